@@ -1,0 +1,244 @@
+"""Typed, validated settings of the simulator and the reaching task.
+
+Every choice the paper leaves open (SPEC §3) is a named field here with its unit;
+``docs/FIDELITY.md`` gives the measurement behind each default. Two presets exist:
+:meth:`SimConfig.paper` (the paper's choices, PyBullet's behaviour where the paper is
+silent) and the default constructor (the measured, improved choices).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass
+from typing import Any, Mapping
+
+import numpy as np
+
+NUM_JOINTS = 7
+
+#: Joint names as in ``kuka_iiwa/model.urdf`` (and on ``/joint_states``).
+JOINT_NAMES: tuple[str, ...] = tuple(f"lbr_iiwa_joint_{i}" for i in range(1, NUM_JOINTS + 1))
+
+#: Centre of every goal box, m (paper §2.3.3).
+GOAL_CENTER: tuple[float, float, float] = (0.6, 0.0, 0.35)
+
+#: Half-extents R_k of the three curriculum stages, m (paper §2.3.3).
+STAGE_HALF_EXTENTS: tuple[tuple[float, float, float], ...] = (
+    (0.02, 0.05, 0.02),
+    (0.05, 0.15, 0.075),
+    (0.10, 0.30, 0.15),
+)
+
+#: Home pose: IK solution for the EE 0.07 m above g_c, rad (see docs/FIDELITY.md).
+HOME_POSE_DEFAULT: tuple[float, ...] = (0.0, 0.621, 0.0, -1.4768, 0.0, 0.9212, 0.0)
+
+#: Upright pose, q = 0 (the URDF's zero; EE at (0, 0, 1.261) m).
+HOME_POSE_UPRIGHT: tuple[float, ...] = (0.0,) * NUM_JOINTS
+
+
+class ConfigError(ValueError):
+    """A setting is out of its valid range; the message names the field and the range."""
+
+
+def _check(cond: bool, msg: str) -> None:
+    if not cond:
+        raise ConfigError(msg)
+
+
+@dataclass(frozen=True)
+class SimConfig:
+    """Physics settings of :class:`iiwa_rl_sim.simulator.IiwaSimulator`.
+
+    Attributes:
+        physics_hz: physics rate, Hz (paper: 240).
+        policy_hz: policy rate, Hz (paper: 60); ``physics_hz / policy_hz`` must be an
+            integer, the number of substeps a command is held for.
+        max_torque: torque ceiling, N·m; every command is clipped to ±max_torque on
+            every substep (the URDF's effort limit is ignored by PyBullet).
+        joint_damping: viscous joint damping, N·m·s/rad, on all 7 joints (URDF: 0.5,
+            which makes joint 7 unstable under explicit integration).
+        max_joint_velocity: joint speed cap, rad/s (URDF: 10; PyBullet default: 100).
+        joint_limit_force: maximum force of PyBullet's joint-limit constraint, N·m;
+            ``None`` keeps PyBullet's default (soft limits that overshoot).
+        joint_friction: Coulomb joint friction, N·m, modelled as a zero-velocity motor
+            with this maximum force; 0 disables it (the paper has none).
+        home_pose: joint angles at reset, rad, shape (7,).
+        gravity: gravity along z, m/s².
+        load_floor: load ``plane.urdf`` (the only contact the arm can make).
+        randomize: apply domain randomization at every reset.
+        mass_scale_range: link-mass scale range (low, high) (paper: U[0.9, 1.1]).
+        mass_scale_per_link: draw one mass scale per link instead of one for the arm.
+        lateral_friction_range: contact ("lateral") friction coefficient range applied
+            to all links (paper: U[0.5, 1.2]; a contact property, see FIDELITY.md).
+    """
+
+    physics_hz: float = 240.0
+    policy_hz: float = 60.0
+    max_torque: float = 300.0
+    joint_damping: float = 0.1
+    max_joint_velocity: float = 10.0
+    joint_limit_force: float | None = None
+    joint_friction: float = 0.0
+    home_pose: tuple[float, ...] = HOME_POSE_DEFAULT
+    gravity: float = -9.81
+    load_floor: bool = True
+    randomize: bool = True
+    mass_scale_range: tuple[float, float] = (0.9, 1.1)
+    mass_scale_per_link: bool = False
+    lateral_friction_range: tuple[float, float] = (0.5, 1.2)
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "home_pose", tuple(float(x) for x in self.home_pose))
+        object.__setattr__(self, "mass_scale_range", tuple(float(x) for x in self.mass_scale_range))
+        object.__setattr__(
+            self, "lateral_friction_range", tuple(float(x) for x in self.lateral_friction_range)
+        )
+        _check(self.physics_hz > 0 and self.policy_hz > 0, "physics_hz and policy_hz must be > 0 Hz")
+        ratio = self.physics_hz / self.policy_hz
+        _check(
+            abs(ratio - round(ratio)) < 1e-9 and round(ratio) >= 1,
+            f"physics_hz / policy_hz must be a whole number of substeps, got {ratio:g}",
+        )
+        _check(self.max_torque > 0, f"max_torque must be > 0 N·m, got {self.max_torque}")
+        _check(self.joint_damping >= 0, f"joint_damping must be >= 0, got {self.joint_damping}")
+        _check(
+            self.max_joint_velocity > 0,
+            f"max_joint_velocity must be > 0 rad/s, got {self.max_joint_velocity}",
+        )
+        _check(
+            self.joint_limit_force is None or self.joint_limit_force > 0,
+            f"joint_limit_force must be > 0 N·m or null, got {self.joint_limit_force}",
+        )
+        _check(self.joint_friction >= 0, f"joint_friction must be >= 0 N·m, got {self.joint_friction}")
+        _check(
+            len(self.home_pose) == NUM_JOINTS and all(math.isfinite(x) for x in self.home_pose),
+            f"home_pose must be 7 finite angles in rad, got {self.home_pose}",
+        )
+        for name in ("mass_scale_range", "lateral_friction_range"):
+            lo_hi = getattr(self, name)
+            _check(
+                len(lo_hi) == 2 and 0 < lo_hi[0] <= lo_hi[1],
+                f"{name} must be (low, high) with 0 < low <= high, got {lo_hi}",
+            )
+
+    @property
+    def substeps(self) -> int:
+        """Physics steps per policy step (240 / 60 = 4)."""
+        return int(round(self.physics_hz / self.policy_hz))
+
+    @property
+    def dt(self) -> float:
+        """Physics time step, s."""
+        return 1.0 / self.physics_hz
+
+    @classmethod
+    def paper(cls) -> "SimConfig":
+        """The paper's setting where it says one, PyBullet's/URDF's where it is silent.
+
+        URDF damping 0.5, PyBullet's 100 rad/s default speed cap, upright start.
+        """
+        return cls(joint_damping=0.5, max_joint_velocity=100.0, home_pose=HOME_POSE_UPRIGHT)
+
+    def replace(self, **changes: Any) -> "SimConfig":
+        """A copy with some fields changed (validated again)."""
+        return dataclasses.replace(self, **changes)
+
+    def to_dict(self) -> dict[str, Any]:
+        return dataclasses.asdict(self)
+
+    @classmethod
+    def from_dict(cls, data: Mapping[str, Any]) -> "SimConfig":
+        return cls(**_known(cls, data))
+
+
+@dataclass(frozen=True)
+class TaskConfig:
+    """Settings of the reaching task.
+
+    Attributes:
+        goal_center: g_c, m, shape (3,).
+        stage_half_extents: R_1..R_3, m, each shape (3,).
+        distance_threshold: success radius δ, m (paper: 0.05).
+        min_start_distance: a goal closer than this to the EE at home is re-drawn, m
+            (so no episode starts already solved); 0 disables the check.
+        max_episode_steps: truncation, policy steps (paper: 500).
+        velocity_scale: joint velocities are multiplied by this in the observation
+            (paper: 1.0, raw rad/s).
+    """
+
+    goal_center: tuple[float, float, float] = GOAL_CENTER
+    stage_half_extents: tuple[tuple[float, float, float], ...] = STAGE_HALF_EXTENTS
+    distance_threshold: float = 0.05
+    min_start_distance: float = 0.05
+    max_episode_steps: int = 500
+    velocity_scale: float = 0.1
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "goal_center", tuple(float(x) for x in self.goal_center))
+        object.__setattr__(
+            self,
+            "stage_half_extents",
+            tuple(tuple(float(x) for x in r) for r in self.stage_half_extents),
+        )
+        _check(len(self.goal_center) == 3, f"goal_center must have 3 values in m, got {self.goal_center}")
+        _check(
+            len(self.stage_half_extents) >= 1
+            and all(len(r) == 3 and min(r) >= 0 for r in self.stage_half_extents),
+            "stage_half_extents must be a list of (x, y, z) half-extents >= 0 m",
+        )
+        _check(self.distance_threshold > 0, "distance_threshold must be > 0 m")
+        _check(self.min_start_distance >= 0, "min_start_distance must be >= 0 m")
+        _check(int(self.max_episode_steps) >= 1, "max_episode_steps must be >= 1")
+        _check(self.velocity_scale > 0, "velocity_scale must be > 0")
+
+    @property
+    def num_stages(self) -> int:
+        return len(self.stage_half_extents)
+
+    @classmethod
+    def paper(cls) -> "TaskConfig":
+        """Raw joint velocities in the observation, no start-distance check."""
+        return cls(velocity_scale=1.0, min_start_distance=0.0)
+
+    def replace(self, **changes: Any) -> "TaskConfig":
+        return dataclasses.replace(self, **changes)
+
+    def to_dict(self) -> dict[str, Any]:
+        return dataclasses.asdict(self)
+
+    @classmethod
+    def from_dict(cls, data: Mapping[str, Any]) -> "TaskConfig":
+        return cls(**_known(cls, data))
+
+
+def _known(cls: type, data: Mapping[str, Any]) -> dict[str, Any]:
+    names = {f.name for f in dataclasses.fields(cls)}
+    unknown = sorted(set(data) - names)
+    if unknown:
+        raise ConfigError(f"{cls.__name__}: unknown setting(s) {unknown}; valid: {sorted(names)}")
+    return dict(data)
+
+
+def as_vector(values: Any, size: int, name: str) -> np.ndarray:
+    """Return ``values`` as a finite float64 array of shape ``(size,)`` or raise ValueError."""
+    arr = np.asarray(values, dtype=np.float64)
+    if arr.shape != (size,):
+        raise ValueError(f"{name} must have shape ({size},), got {arr.shape}")
+    if not np.all(np.isfinite(arr)):
+        raise ValueError(f"{name} must be finite, got {arr.tolist()}")
+    return arr
+
+
+__all__ = [
+    "ConfigError",
+    "GOAL_CENTER",
+    "HOME_POSE_DEFAULT",
+    "HOME_POSE_UPRIGHT",
+    "JOINT_NAMES",
+    "NUM_JOINTS",
+    "STAGE_HALF_EXTENTS",
+    "SimConfig",
+    "TaskConfig",
+    "as_vector",
+]

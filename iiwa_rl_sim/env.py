@@ -1,0 +1,148 @@
+"""``IiwaReach-v0``: the paper's reaching task as a Gymnasium goal env.
+
+The env is the junction of :class:`~iiwa_rl_sim.simulator.IiwaSimulator` (the robot) and
+:class:`~iiwa_rl_sim.task.ReachTask` (goals, reward, success). One policy step holds the
+torque ``300 N·m · a`` for 4 physics substeps; reward and success are read once, at the
+end of the block.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+from gymnasium import spaces
+
+from iiwa_rl_sim.config import NUM_JOINTS, SimConfig, TaskConfig
+from iiwa_rl_sim.observation import ObservationBuilder
+from iiwa_rl_sim.simulator import IiwaSimulator
+from iiwa_rl_sim.task import ReachTask, point_distance
+
+
+class IiwaReachEnv(gym.Env):
+    """Reach a goal with the end effector, sparse reward, torque actions in [-1, 1]^7.
+
+    Args:
+        sim_config: physics settings (``SimConfig()`` by default).
+        task_config: task settings (``TaskConfig()`` by default).
+        stage: initial curriculum stage, 1..3; change with :meth:`set_stage`.
+        terminate_on_success: end the episode when the goal is reached (paper); with
+            False episodes run on to the time limit.
+        render_mode: ``"rgb_array"`` makes :meth:`render` return a camera image
+            (TinyRenderer, works headless); ``None`` renders nothing.
+        gui: open PyBullet's GUI window (needs a display) and show the goal sphere.
+    """
+
+    metadata = {"render_modes": ["rgb_array"], "render_fps": 60}
+
+    def __init__(
+        self,
+        sim_config: SimConfig | dict | None = None,
+        task_config: TaskConfig | dict | None = None,
+        stage: int = 1,
+        terminate_on_success: bool = True,
+        render_mode: str | None = None,
+        gui: bool = False,
+    ) -> None:
+        super().__init__()
+        if isinstance(sim_config, dict):
+            sim_config = SimConfig.from_dict(sim_config)
+        if isinstance(task_config, dict):
+            task_config = TaskConfig.from_dict(task_config)
+        if render_mode not in (None, "rgb_array"):
+            raise ValueError(f"render_mode must be None or 'rgb_array', got {render_mode!r}")
+        self.sim_config = sim_config if sim_config is not None else SimConfig()
+        self.task_config = task_config if task_config is not None else TaskConfig()
+        self.task = ReachTask(self.task_config)
+        self.stage = self.task.check_stage(stage)
+        self.terminate_on_success = bool(terminate_on_success)
+        self.render_mode = render_mode
+        self.max_episode_steps = int(self.task_config.max_episode_steps)
+        self.sim = IiwaSimulator(self.sim_config, gui=gui)
+        self.obs_builder = ObservationBuilder(self.task_config.velocity_scale)
+        self.observation_space = self.obs_builder.space
+        self.action_space = spaces.Box(-1.0, 1.0, shape=(NUM_JOINTS,), dtype=np.float32)
+        self.home_ee = self.sim.forward_kinematics(self.sim.home_pose)
+        self.goal = self.task.sample_goal(self.stage, np.random.default_rng(0), self.home_ee)
+        self._marker = self.sim.add_goal_marker(self.goal, self.task_config.distance_threshold) if self.sim.gui else None
+        self._elapsed = 0
+        self._last_obs: dict[str, np.ndarray] | None = None
+
+    # ------------------------------------------------------------------ API
+    def set_stage(self, stage: int) -> None:
+        """Set the curriculum stage (1-based); takes effect at the next reset."""
+        self.stage = self.task.check_stage(stage)
+
+    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
+        """Start an episode: home pose at rest, new dynamics, new goal.
+
+        ``options`` may hold ``"goal"`` (m, (3,)) to fix the goal and ``"stage"``.
+        """
+        super().reset(seed=seed)
+        options = options or {}
+        if "stage" in options:
+            self.set_stage(options["stage"])
+        if seed is not None:
+            self.sim.rebuild()  # a seeded episode depends on nothing before it
+        self.sim.reset(self.np_random)
+        if "goal" in options:
+            goal = np.asarray(options["goal"], dtype=np.float64)
+            if goal.shape != (3,) or not np.all(np.isfinite(goal)):
+                raise ValueError(f"options['goal'] must be 3 finite values in m, got {options['goal']!r}")
+            self.goal = goal
+        else:
+            self.goal = self.task.sample_goal(self.stage, self.np_random, self.home_ee)
+        if self._marker is not None:
+            self.sim.move_body(self._marker, self.goal)
+        self._elapsed = 0
+        obs = self._observe()
+        info = {
+            "is_success": bool(self.task.is_success(obs["achieved_goal"], obs["desired_goal"])),
+            "stage": self.stage,
+            "mass_scale": self.sim.dynamics.mass_scale.copy(),
+            "lateral_friction": self.sim.dynamics.lateral_friction,
+        }
+        return obs, info
+
+    def step(self, action: np.ndarray):
+        a = np.asarray(action, dtype=np.float64)
+        if a.shape != (NUM_JOINTS,):
+            raise ValueError(f"action must have shape ({NUM_JOINTS},), got {a.shape}")
+        if not np.isfinite(a).all():
+            raise ValueError(f"action must be finite, got {a.tolist()}")
+        self.sim.step_normalized(a)
+        self._elapsed += 1
+        obs = self._observe()
+        # One distance, from the float32 goals HER will see: reward, success and
+        # compute_reward() can never disagree.
+        distance = point_distance(obs["achieved_goal"], obs["desired_goal"])
+        success = distance <= self.task_config.distance_threshold
+        reward = 0.0 if success else -1.0
+        terminated = success and self.terminate_on_success
+        truncated = self._elapsed >= self.max_episode_steps and not terminated
+        info = {"is_success": success, "distance": distance, "stage": self.stage}
+        return obs, reward, terminated, truncated, info
+
+    def compute_reward(self, achieved_goal: np.ndarray, desired_goal: np.ndarray, info: Any = None) -> np.ndarray:
+        """Vectorized sparse reward, as HER calls it; shape ``(...)`` for ``(..., 3)`` inputs."""
+        return self.task.compute_reward(achieved_goal, desired_goal)
+
+    def render(self) -> np.ndarray | None:
+        """An RGB image (480, 640, 3) uint8 of the arm and goal with ``render_mode="rgb_array"``."""
+        if self.render_mode != "rgb_array":
+            return None
+        return self.sim.camera_image(self.goal)
+
+    def close(self) -> None:
+        self.sim.close()
+
+    # ------------------------------------------------------------------ internals
+    def _observe(self) -> dict[str, np.ndarray]:
+        q, qd = self.sim.joint_state()
+        self._last_obs = self.obs_builder.build(q, qd, self.sim.ee_position(), self.goal)
+        return self._last_obs
+
+    @property
+    def elapsed_steps(self) -> int:
+        return self._elapsed

@@ -1,0 +1,55 @@
+"""The observation builder shared by the training env and the ROS policy node.
+
+One function turns the robot state into the policy's input, so a policy trained in the
+env sees exactly the same numbers when it runs on ``/joint_states`` in the ROS stack.
+
+Layout (the paper's 20-d state is ``observation`` + ``desired_goal``):
+
+* ``observation`` (17,): joint angles (rad, 7), joint velocities × ``velocity_scale``
+  (7), end-effector position (m, 3);
+* ``achieved_goal`` (3,): end-effector position, m;
+* ``desired_goal`` (3,): goal position, m.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from gymnasium import spaces
+
+from iiwa_rl_sim.config import NUM_JOINTS
+
+OBS_DIM = 2 * NUM_JOINTS + 3
+GOAL_DIM = 3
+
+
+class ObservationBuilder:
+    """Builds the goal-env observation dict.
+
+    Args:
+        velocity_scale: factor on joint velocities (1.0 = raw rad/s, as in the paper).
+    """
+
+    def __init__(self, velocity_scale: float = 1.0) -> None:
+        self.velocity_scale = float(velocity_scale)
+
+    @property
+    def space(self) -> spaces.Dict:
+        """The matching Gymnasium ``Dict`` space (float32, unbounded)."""
+        box = lambda n: spaces.Box(-np.inf, np.inf, shape=(n,), dtype=np.float32)  # noqa: E731
+        return spaces.Dict(
+            {"observation": box(OBS_DIM), "achieved_goal": box(GOAL_DIM), "desired_goal": box(GOAL_DIM)}
+        )
+
+    def build(self, q: np.ndarray, qd: np.ndarray, ee: np.ndarray, goal: np.ndarray) -> dict[str, np.ndarray]:
+        """Observation dict from joint angles q (rad, (7,)), velocities qd (rad/s, (7,)),
+        EE position (m, (3,)) and goal (m, (3,)); arrays are float32."""
+        obs = np.empty(OBS_DIM, dtype=np.float32)
+        obs[:NUM_JOINTS] = q
+        obs[NUM_JOINTS : 2 * NUM_JOINTS] = qd
+        obs[NUM_JOINTS : 2 * NUM_JOINTS] *= self.velocity_scale
+        obs[2 * NUM_JOINTS :] = ee
+        return {
+            "observation": obs,
+            "achieved_goal": np.array(ee, dtype=np.float32),
+            "desired_goal": np.array(goal, dtype=np.float32),
+        }

@@ -1,0 +1,326 @@
+"""The KUKA LBR iiwa in PyBullet under joint torque control — the one simulator class.
+
+The training env, the ROS sim node and every tool use this class, so the PyBullet traps
+of SPEC §3 are handled once, here:
+
+* each instance owns its own PyBullet client (DIRECT unless ``gui=True``); no call ever
+  goes to the global default connection;
+* the URDF's velocity motors are disabled (VELOCITY_CONTROL with force 0) before torque
+  control — otherwise they hold every joint;
+* a PyBullet torque lasts one physics step only, so :meth:`IiwaSimulator.substep`
+  re-applies it on every substep; torques are clipped to ±``max_torque`` there, the only
+  place a torque can reach the physics;
+* damping, speed cap, joint-limit force and joint friction are set from
+  :class:`~iiwa_rl_sim.config.SimConfig`, never left to the URDF by accident.
+
+Units: rad, rad/s, N·m, m, s.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import pybullet as p
+import pybullet_data
+
+from iiwa_rl_sim.config import JOINT_NAMES, NUM_JOINTS, SimConfig, as_vector
+
+URDF_PATH = "kuka_iiwa/model.urdf"
+EE_LINK_INDEX = 6  # lbr_iiwa_link_7; its frame origin is the end-effector point
+
+
+@dataclass(frozen=True)
+class DynamicsSample:
+    """The physical parameters in force since the last reset.
+
+    Attributes:
+        mass_scale: per-link mass (and inertia) scale, shape (7,).
+        lateral_friction: contact friction coefficient of the arm's links.
+    """
+
+    mass_scale: np.ndarray
+    lateral_friction: float
+
+
+class IiwaSimulator:
+    """One KUKA iiwa, fixed base, torque-controlled, in its own PyBullet client.
+
+    Args:
+        config: physics settings; ``SimConfig()`` by default.
+        gui: open PyBullet's GUI instead of a headless DIRECT client.
+    """
+
+    def __init__(self, config: SimConfig | None = None, gui: bool = False) -> None:
+        self.config = config if config is not None else SimConfig()
+        self._cid = p.connect(p.GUI if gui else p.DIRECT)
+        if self._cid < 0:
+            raise RuntimeError("could not connect to PyBullet")
+        self._closed = False
+        self.gui = gui
+        cid = self._cid
+        p.setAdditionalSearchPath(pybullet_data.getDataPath(), physicsClientId=cid)
+        self._build_world()
+        info = [p.getJointInfo(self.robot_id, j, physicsClientId=cid) for j in self.joint_indices]
+        names = tuple(i[1].decode() for i in info)
+        if names != JOINT_NAMES:
+            raise RuntimeError(f"unexpected joints in {URDF_PATH}: {names}")
+        self.lower_limits = np.array([i[8] for i in info])
+        self.upper_limits = np.array([i[9] for i in info])
+        self.urdf_effort_limits = np.array([i[10] for i in info])
+        self.urdf_velocity_limits = np.array([i[11] for i in info])
+        self.urdf_damping = np.array([i[6] for i in info])
+        dyn = [p.getDynamicsInfo(self.robot_id, j, physicsClientId=cid) for j in self.joint_indices]
+        self.nominal_masses = np.array([d[0] for d in dyn])
+        self.nominal_inertia = np.array([d[2] for d in dyn])
+        self._home = np.asarray(self.config.home_pose, dtype=np.float64)
+        self._torque = np.zeros(NUM_JOINTS)
+        self._zero_forces = [0.0] * NUM_JOINTS
+        self.dynamics = DynamicsSample(np.ones(NUM_JOINTS), 0.5)
+        self.physics_steps = 0
+        self._markers: list[tuple[int, list[float], float]] = []
+        self.reset()
+
+    # ------------------------------------------------------------------ setup
+    def _build_world(self) -> None:
+        """Load floor and robot into an empty world and configure the joints."""
+        cid = self._cid
+        p.setGravity(0.0, 0.0, self.config.gravity, physicsClientId=cid)
+        p.setTimeStep(self.config.dt, physicsClientId=cid)
+        self.floor_id = p.loadURDF("plane.urdf", physicsClientId=cid) if self.config.load_floor else -1
+        self.robot_id = p.loadURDF(URDF_PATH, useFixedBase=True, physicsClientId=cid)
+        self.joint_indices = list(range(NUM_JOINTS))
+        self._configure_joints()
+
+    def rebuild(self) -> None:
+        """Empty the world and load it again.
+
+        PyBullet keeps state that no reset of joint states clears (broad-phase pair
+        cache, contact manifolds, warm-started constraint impulses), so after a few
+        floor contacts the same commands no longer give the same motion. A rebuild
+        makes the next episode depend on nothing before it; the env does it on every
+        seeded reset.
+        """
+        p.resetSimulation(physicsClientId=self._cid)
+        self._build_world()
+        markers, self._markers = self._markers, []
+        for _, pos, radius in markers:
+            self.add_goal_marker(np.asarray(pos), radius)
+        self.reset()
+
+    def _configure_joints(self) -> None:
+        cfg, cid, rid = self.config, self._cid, self.robot_id
+        settings: list[dict] = [
+            {"linearDamping": 0.0},
+            {"angularDamping": 0.0},
+            {"jointDamping": cfg.joint_damping},
+            {"maxJointVelocity": cfg.max_joint_velocity},
+        ]
+        if cfg.joint_limit_force is not None:
+            settings.append({"jointLimitForce": cfg.joint_limit_force})
+        for j in self.joint_indices:
+            # CRUCIAL: one property per changeDynamics call. Passed together with
+            # maxJointVelocity, jointDamping is silently ignored (measured, FIDELITY.md).
+            for kwargs in settings:
+                p.changeDynamics(rid, j, physicsClientId=cid, **kwargs)
+        # CRUCIAL: the URDF's default velocity motors hold every joint. Disable them
+        # (force 0) — or, with joint friction on, keep a zero-velocity motor whose
+        # maximum force is the friction torque (Coulomb friction).
+        p.setJointMotorControlArray(
+            rid,
+            self.joint_indices,
+            p.VELOCITY_CONTROL,
+            targetVelocities=[0.0] * NUM_JOINTS,
+            forces=[cfg.joint_friction] * NUM_JOINTS,
+            physicsClientId=cid,
+        )
+
+    # ------------------------------------------------------------------ control
+    def reset(
+        self,
+        rng: np.random.Generator | None = None,
+        q: np.ndarray | None = None,
+        qd: np.ndarray | None = None,
+    ) -> DynamicsSample:
+        """Put the arm at ``q`` (default: home pose) at rest and draw new dynamics.
+
+        Args:
+            rng: source of the domain randomization; with ``None`` (or
+                ``config.randomize`` off) the nominal dynamics are restored.
+            q: joint angles, rad, shape (7,); the home pose if omitted.
+            qd: joint velocities, rad/s, shape (7,); zero if omitted.
+
+        Returns:
+            The dynamics now in force.
+        """
+        q = self._home if q is None else as_vector(q, NUM_JOINTS, "q")
+        qd = np.zeros(NUM_JOINTS) if qd is None else as_vector(qd, NUM_JOINTS, "qd")
+        if rng is not None and self.config.randomize:
+            lo, hi = self.config.mass_scale_range
+            n = NUM_JOINTS if self.config.mass_scale_per_link else 1
+            scale = np.broadcast_to(rng.uniform(lo, hi, size=n), (NUM_JOINTS,)).copy()
+            friction = float(rng.uniform(*self.config.lateral_friction_range))
+        else:
+            scale, friction = np.ones(NUM_JOINTS), 0.5
+        self.set_dynamics(scale, friction)
+        for j in self.joint_indices:
+            p.resetJointState(
+                self.robot_id, j, float(q[j]), float(qd[j]), physicsClientId=self._cid
+            )
+        self._torque = np.zeros(NUM_JOINTS)
+        return self.dynamics
+
+    def set_dynamics(self, mass_scale: np.ndarray | float, lateral_friction: float) -> None:
+        """Scale link masses (and inertias, as for a uniform change of density) and set
+        the contact friction of every link. Used by reset and the robustness tools."""
+        scale = np.broadcast_to(np.asarray(mass_scale, dtype=np.float64), (NUM_JOINTS,)).copy()
+        if np.any(scale <= 0) or not np.all(np.isfinite(scale)):
+            raise ValueError(f"mass_scale must be finite and > 0, got {scale.tolist()}")
+        if not np.isfinite(lateral_friction) or lateral_friction < 0:
+            raise ValueError(f"lateral_friction must be finite and >= 0, got {lateral_friction}")
+        for j in self.joint_indices:
+            p.changeDynamics(
+                self.robot_id,
+                j,
+                mass=float(self.nominal_masses[j] * scale[j]),
+                localInertiaDiagonal=(self.nominal_inertia[j] * scale[j]).tolist(),
+                lateralFriction=float(lateral_friction),
+                physicsClientId=self._cid,
+            )
+        p.changeDynamics(self.robot_id, -1, lateralFriction=float(lateral_friction), physicsClientId=self._cid)
+        self.dynamics = DynamicsSample(scale, float(lateral_friction))
+
+    def clip_torque(self, torque: np.ndarray) -> np.ndarray:
+        """Validate a torque command (shape (7,), finite) and clip it to ±max_torque N·m."""
+        tau = as_vector(torque, NUM_JOINTS, "torque")
+        limit = self.config.max_torque
+        return np.minimum(np.maximum(tau, -limit), limit)
+
+    def substep(self, torque: np.ndarray) -> None:
+        """Apply ``torque`` (N·m, shape (7,), clipped) for one physics step."""
+        self._hold(self.clip_torque(torque), 1)
+
+    def step(self, torque: np.ndarray) -> None:
+        """Hold ``torque`` (N·m, shape (7,), clipped) for one policy step: the torque is
+        re-applied on each of ``config.substeps`` physics steps."""
+        self._hold(self.clip_torque(torque), self.config.substeps)
+
+    def step_normalized(self, action: np.ndarray) -> None:
+        """Hold ``max_torque · action`` for one policy step; ``action`` must already be a
+        checked finite (7,) float array (the env validates it); it is clipped to [-1, 1]."""
+        self._hold(np.minimum(np.maximum(action, -1.0), 1.0) * self.config.max_torque, self.config.substeps)
+
+    def _hold(self, tau: np.ndarray, substeps: int) -> None:
+        # CRUCIAL: a PyBullet torque lasts one stepSimulation only; re-apply it each time.
+        self._torque = tau
+        forces = tau.tolist()
+        rid, joints, cid = self.robot_id, self.joint_indices, self._cid
+        for _ in range(substeps):
+            p.setJointMotorControlArray(rid, joints, p.TORQUE_CONTROL, forces=forces, physicsClientId=cid)
+            p.stepSimulation(physicsClientId=cid)
+        self.physics_steps += substeps
+
+    # ------------------------------------------------------------------ state
+    def joint_state(self) -> tuple[np.ndarray, np.ndarray]:
+        """Joint angles (rad) and velocities (rad/s), each shape (7,)."""
+        states = p.getJointStates(self.robot_id, self.joint_indices, physicsClientId=self._cid)
+        cols = list(zip(*states))
+        return np.array(cols[0], dtype=np.float64), np.array(cols[1], dtype=np.float64)
+
+    def ee_position(self) -> np.ndarray:
+        """End-effector position (origin of ``lbr_iiwa_link_7``) in the base frame, m, (3,)."""
+        state = p.getLinkState(
+            self.robot_id, EE_LINK_INDEX, computeForwardKinematics=True, physicsClientId=self._cid
+        )
+        return np.array(state[4], dtype=np.float64)
+
+    @property
+    def applied_torque(self) -> np.ndarray:
+        """The clipped torque applied on the last physics step, N·m, shape (7,)."""
+        return self._torque.copy()
+
+    @property
+    def sim_time(self) -> float:
+        """Simulated time since construction, s."""
+        return self.physics_steps * self.config.dt
+
+    @property
+    def home_pose(self) -> np.ndarray:
+        return self._home.copy()
+
+    def forward_kinematics(self, q: np.ndarray) -> np.ndarray:
+        """EE position (m, (3,)) at joint angles ``q``; the arm's state is restored after."""
+        q_now, qd_now = self.joint_state()
+        for j in self.joint_indices:
+            p.resetJointState(self.robot_id, j, float(q[j]), 0.0, physicsClientId=self._cid)
+        ee = self.ee_position()
+        for j in self.joint_indices:
+            p.resetJointState(self.robot_id, j, float(q_now[j]), float(qd_now[j]), physicsClientId=self._cid)
+        return ee
+
+    def inverse_kinematics(self, target: np.ndarray, rest: np.ndarray | None = None) -> np.ndarray:
+        """Joint angles (rad, (7,)) that put the EE at ``target`` (m), near ``rest``."""
+        rest = self._home if rest is None else rest
+        q = p.calculateInverseKinematics(
+            self.robot_id,
+            EE_LINK_INDEX,
+            [float(x) for x in target],
+            lowerLimits=self.lower_limits.tolist(),
+            upperLimits=self.upper_limits.tolist(),
+            jointRanges=(self.upper_limits - self.lower_limits).tolist(),
+            restPoses=[float(x) for x in rest],
+            maxNumIterations=200,
+            residualThreshold=1e-6,
+            physicsClientId=self._cid,
+        )
+        return np.array(q, dtype=np.float64)
+
+    def camera_image(self, look_at: np.ndarray | None = None, width: int = 640, height: int = 480) -> np.ndarray:
+        """RGB image (height, width, 3) uint8 from a fixed camera (TinyRenderer, headless)."""
+        target = [0.4, 0.0, 0.4] if look_at is None else [float(x) for x in look_at]
+        view = p.computeViewMatrixFromYawPitchRoll(target, 1.6, 45.0, -25.0, 0.0, 2, physicsClientId=self._cid)
+        proj = p.computeProjectionMatrixFOV(60.0, width / height, 0.05, 10.0, physicsClientId=self._cid)
+        _, _, rgba, _, _ = p.getCameraImage(
+            width, height, view, proj, renderer=p.ER_TINY_RENDERER, physicsClientId=self._cid
+        )
+        return np.asarray(rgba, dtype=np.uint8).reshape(height, width, 4)[:, :, :3].copy()
+
+    def add_goal_marker(self, position: np.ndarray, radius: float) -> int:
+        """A visual-only sphere (no collision) at ``position``; returns its body id."""
+        vis = p.createVisualShape(
+            p.GEOM_SPHERE, radius=radius, rgbaColor=[0.1, 0.8, 0.1, 0.5], physicsClientId=self._cid
+        )
+        body = p.createMultiBody(
+            baseMass=0, baseVisualShapeIndex=vis, basePosition=list(position), physicsClientId=self._cid
+        )
+        self._markers.append((body, [float(x) for x in position], radius))
+        return body
+
+    def move_body(self, body_id: int, position: np.ndarray) -> None:
+        p.resetBasePositionAndOrientation(body_id, list(position), [0, 0, 0, 1], physicsClientId=self._cid)
+
+    # ------------------------------------------------------------------ lifetime
+    @property
+    def client_id(self) -> int:
+        return self._cid
+
+    def close(self) -> None:
+        """Disconnect the client; calling it again does nothing."""
+        if not self._closed:
+            self._closed = True
+            try:
+                p.disconnect(physicsClientId=self._cid)
+            except p.error:  # already gone (e.g. GUI window closed)
+                pass
+
+    def __enter__(self) -> "IiwaSimulator":
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+    def __del__(self) -> None:  # pragma: no cover - best effort at interpreter exit
+        try:
+            self.close()
+        except Exception:
+            pass

@@ -1,0 +1,71 @@
+"""iiwa_rl: one ament_python distribution installing iiwa_rl_sim, iiwa_rl_policy and
+iiwa_rl_curriculum, their ``ros2 run`` executables and the ``iiwa-rl`` CLI."""
+
+from glob import glob
+
+from setuptools import find_packages, setup
+
+PACKAGE = "iiwa_rl"
+ROS_PACKAGES = ("iiwa_rl_sim", "iiwa_rl_policy", "iiwa_rl_curriculum")
+
+data_files = [
+    ("share/ament_index/resource_index/packages", [f"resource/{PACKAGE}"]),
+    (f"share/{PACKAGE}", ["package.xml"]),
+    (f"share/{PACKAGE}/config", sorted(glob("config/*.yaml") + glob("config/*.xml"))),
+    (f"share/{PACKAGE}/config/train", sorted(glob("config/train/*.yaml"))),
+    (f"share/{PACKAGE}/launch", sorted(glob("launch/*.py"))),
+]
+for pkg in ROS_PACKAGES:
+    # `ros2 run PKG EXE` looks for the marker of PKG and then <prefix>/lib/PKG/EXE.
+    data_files += [
+        ("share/ament_index/resource_index/packages", [f"resource/{pkg}"]),
+        (f"share/{pkg}", ["package.xml"]),
+        (f"lib/{pkg}", sorted(glob(f"scripts/ros2/{pkg}/*"))),
+    ]
+
+setup(
+    name=PACKAGE,
+    version="0.1.0",
+    description="ROS 2 control and training stack for a simulated KUKA iiwa (Curriculum-SAC-HER)",
+    license="Apache-2.0",
+    python_requires=">=3.10",
+    packages=find_packages(include=["iiwa_rl_sim*", "iiwa_rl_policy*", "iiwa_rl_curriculum*"]),
+    data_files=data_files,
+    install_requires=[
+        "torch==2.13.0",
+        "ros-jazzy-rclpy[fastrtps]==7.1.6",
+        "ros-jazzy-common-interfaces==5.3.6",
+        "ros-jazzy-std-srvs==5.3.6",
+        "pybullet==3.2.7",
+        "stable-baselines3==2.9.2",
+        "gymnasium==1.4.0",
+        "numpy==2.4.6",
+        "mcap==1.6.0",
+        "PyYAML==6.0.4",
+        "tqdm==4.70.1",
+        "rich==15.0.0",
+        "tensorboard==2.21.0",
+        "matplotlib==3.11.2",
+        "scipy==1.17.1",
+    ],
+    extras_require={
+        "test": ["pytest==9.2.0", "rosbags==0.11.9"],
+        "colcon": [
+            "colcon-core==0.21.3",
+            "colcon-ros==0.5.0",
+            "colcon-python-setup-py==0.2.9",
+            "colcon-cmake==0.2.30",
+            "colcon-package-selection==0.2.10",
+            "colcon-output==0.2.15",
+        ],
+    },
+    zip_safe=True,
+    entry_points={
+        "console_scripts": [
+            "iiwa-rl = iiwa_rl_policy.cli:main",
+            "sim_node = iiwa_rl_sim.sim_node:main",
+            "policy_node = iiwa_rl_policy.policy_node:main",
+            "curriculum_node = iiwa_rl_curriculum.curriculum_node:main",
+        ],
+    },
+)

@@ -1,0 +1,53 @@
+"""The pure core must import and run with rclpy made unimportable."""
+
+import subprocess
+import sys
+
+CORE_MODULES = [
+    "iiwa_rl_sim",
+    "iiwa_rl_sim.config",
+    "iiwa_rl_sim.simulator",
+    "iiwa_rl_sim.task",
+    "iiwa_rl_sim.observation",
+    "iiwa_rl_sim.env",
+    "iiwa_rl_curriculum.scheduler",
+    "iiwa_rl_policy.rollout",
+    "iiwa_rl_policy.cli",
+]
+
+SCRIPT = """
+import importlib, sys
+
+class BlockROS:
+    def find_spec(self, name, path=None, target=None):
+        if name.split('.')[0] in ('rclpy', 'rosidl_runtime_py', 'rclpy_message_converter'):
+            raise ImportError('rclpy is blocked in this test')
+        return None
+
+sys.meta_path.insert(0, BlockROS())
+try:
+    import rclpy  # noqa
+except ImportError:
+    pass
+else:
+    raise SystemExit('blocker failed')
+for m in {modules!r}:
+    importlib.import_module(m)
+import numpy as np
+from iiwa_rl_sim.env import IiwaReachEnv
+env = IiwaReachEnv()
+env.reset(seed=0)
+env.step(np.zeros(7))
+env.close()
+assert not any(k.split('.')[0] == 'rclpy' for k in sys.modules)
+print('CORE-OK')
+"""
+
+
+def test_core_imports_and_runs_without_rclpy(subprocess_env):
+    out = subprocess.run(
+        [sys.executable, "-c", SCRIPT.format(modules=CORE_MODULES)],
+        capture_output=True, text=True, timeout=120, env=subprocess_env,
+    )
+    assert out.returncode == 0, out.stderr
+    assert "CORE-OK" in out.stdout

@@ -1,0 +1,177 @@
+import gymnasium as gym
+import numpy as np
+import pytest
+from gymnasium.utils.env_checker import check_env
+from stable_baselines3.common.env_checker import check_env as sb3_check_env
+
+from iiwa_rl_sim.config import STAGE_HALF_EXTENTS, GOAL_CENTER, TaskConfig
+from iiwa_rl_sim.env import IiwaReachEnv
+from iiwa_rl_sim.task import ReachTask, compute_reward, goal_distance
+
+
+def test_registered_and_passes_gymnasium_and_sb3_checkers():
+    env = gym.make("IiwaReach-v0")
+    check_env(env.unwrapped, skip_render_check=False)
+    sb3_check_env(env.unwrapped, warn=False)
+    env.close()
+
+
+def test_spaces_and_paper_state(env):
+    obs, info = env.reset(seed=0)
+    assert env.action_space.shape == (7,) and env.action_space.low.min() == -1 and env.action_space.high.max() == 1
+    assert obs["observation"].shape == (17,) and obs["desired_goal"].shape == (3,)
+    # paper's 20-d state = observation + desired goal; achieved goal is the EE position
+    np.testing.assert_allclose(obs["achieved_goal"], obs["observation"][14:17])
+    assert "is_success" in info
+
+
+def _trajectory(env, seed, steps=400):
+    obs, _ = env.reset(seed=seed)
+    rng = np.random.default_rng(123)
+    out = [np.concatenate([obs["observation"], obs["desired_goal"]])]
+    for _ in range(steps):
+        obs, r, term, trunc, _ = env.step(rng.uniform(-1, 1, 7))
+        out.append(np.concatenate([obs["observation"], obs["desired_goal"], [r]]))
+        if term or trunc:
+            obs, _ = env.reset()
+    return out
+
+
+def test_same_seed_same_trajectory_in_two_envs_and_after_reuse():
+    a, b = IiwaReachEnv(), IiwaReachEnv()
+    try:
+        ta, tb = _trajectory(a, 7), _trajectory(b, 7)
+        tc = _trajectory(a, 7)
+        for x, y, z in zip(ta, tb, tc):
+            np.testing.assert_array_equal(x, y)
+            np.testing.assert_array_equal(x, z)
+        td = _trajectory(b, 8)
+        assert any(not np.array_equal(x, y) for x, y in zip(ta, td))
+    finally:
+        a.close(), b.close()
+
+
+def test_close_twice_is_fine():
+    env = IiwaReachEnv()
+    env.close()
+    env.close()
+
+
+@pytest.mark.parametrize("action", [np.full(7, np.nan), np.zeros(6), np.zeros((7, 1)), [0, 0, 0, 0, 0, 0, np.inf]])
+def test_bad_action_raises_clear_error(env, action):
+    env.reset(seed=0)
+    with pytest.raises(ValueError, match="action must"):
+        env.step(action)
+
+
+def test_every_step_reports_success_and_reward_matches(env):
+    env.reset(seed=1)
+    for _ in range(20):
+        obs, r, term, trunc, info = env.step(env.action_space.sample())
+        assert isinstance(info["is_success"], bool)
+        assert r == (0.0 if info["is_success"] else -1.0)
+        assert r == env.compute_reward(obs["achieved_goal"], obs["desired_goal"], info)
+        if term or trunc:
+            break
+
+
+def test_terminate_on_success_true_ends_on_success(env):
+    env.reset(seed=0)
+    goal = env.sim.ee_position() + np.array([0.0, 0.0, -0.06])  # just outside δ below the EE
+    obs, _ = env.reset(seed=0, options={"goal": goal})
+    for _ in range(500):
+        # fall under gravity (zero torque) until the EE passes through the goal ball
+        obs, r, term, trunc, info = env.step(np.zeros(7))
+        if info["is_success"]:
+            assert term and r == 0.0
+            return
+        assert not term
+    pytest.fail("EE never reached a goal 6 cm below it while falling")
+
+
+def test_no_termination_runs_to_time_limit():
+    env = gym.make("IiwaReach-v0", terminate_on_success=False)
+    env.reset(seed=0)
+    steps, successes = 0, 0
+    goal = env.unwrapped.sim.ee_position() + np.array([0.0, 0.0, -0.06])
+    env.reset(seed=0, options={"goal": goal})
+    while True:
+        _, _, term, trunc, info = env.step(np.zeros(7))
+        steps += 1
+        successes += info["is_success"]
+        assert not term
+        if trunc:
+            break
+    assert steps == 500 and successes >= 1
+    env.close()
+
+
+def test_stage_set_at_run_time_changes_goal_box(env):
+    lo3 = np.array(GOAL_CENTER) - STAGE_HALF_EXTENTS[2]
+    hi3 = np.array(GOAL_CENTER) + STAGE_HALF_EXTENTS[2]
+    for stage in (1, 2, 3):
+        env.unwrapped.set_stage(stage)
+        r = np.array(STAGE_HALF_EXTENTS[stage - 1])
+        goals = np.array([env.reset(seed=s)[0]["desired_goal"] for s in range(30)])
+        assert np.all(goals >= np.array(GOAL_CENTER) - r - 1e-6) and np.all(goals <= np.array(GOAL_CENTER) + r + 1e-6)
+        assert np.all(goals >= lo3 - 1e-6) and np.all(goals <= hi3 + 1e-6)
+    with pytest.raises(ValueError):
+        env.set_stage(4)
+
+
+def test_no_goal_starts_within_threshold_of_home_ee():
+    env = IiwaReachEnv(stage=3)
+    rng = np.random.default_rng(0)
+    try:
+        for stage in (1, 2, 3):
+            goals = np.array([env.task.sample_goal(stage, rng, env.home_ee) for _ in range(3000)])
+            assert goal_distance(goals, env.home_ee).min() >= 0.05
+        # the check is a real one: without it, stage 3 draws goals near the home EE
+        unchecked = ReachTask(TaskConfig(min_start_distance=0.0))
+        goals = np.array([unchecked.sample_goal(3, rng, env.home_ee) for _ in range(3000)])
+        assert goal_distance(goals, env.home_ee).min() < 0.05
+    finally:
+        env.close()
+
+
+def test_compute_reward_vectorized_on_batches(env):
+    rng = np.random.default_rng(0)
+    ag = rng.uniform(-1, 1, size=(64, 3))
+    dg = ag + rng.normal(scale=0.05, size=(64, 3))
+    batch = env.compute_reward(ag, dg, [{}] * 64)
+    single = np.array([env.compute_reward(a, d, {}) for a, d in zip(ag, dg)])
+    assert batch.shape == (64,) and batch.dtype == np.float32
+    np.testing.assert_array_equal(batch, single)
+    assert set(np.unique(batch)) <= {0.0, -1.0} and (batch == 0).any() and (batch == -1).any()
+    assert compute_reward(ag.reshape(8, 8, 3), dg.reshape(8, 8, 3), 0.05).shape == (8, 8)
+    # boundary: exactly δ is success
+    assert compute_reward(np.zeros(3), np.array([0.05, 0, 0]), 0.05) == 0.0
+
+
+def test_reward_identical_across_stages(env):
+    ag, dg = np.array([0.6, 0.0, 0.35]), np.array([0.6, 0.04, 0.35])
+    values = []
+    for stage in (1, 2, 3):
+        env.set_stage(stage)
+        env.reset(seed=0)
+        values.append(float(env.compute_reward(ag, dg, {})))
+    assert values == [0.0, 0.0, 0.0]
+
+
+def test_rgb_array_render():
+    env = IiwaReachEnv(render_mode="rgb_array")
+    env.reset(seed=0)
+    img = env.render()
+    assert img.shape == (480, 640, 3) and img.dtype == np.uint8 and img.std() > 0
+    env.close()
+
+
+def test_step_distance_path_matches_batch_path_bit_for_bit():
+    from iiwa_rl_sim.task import point_distance
+
+    rng = np.random.default_rng(5)
+    ag = rng.uniform(0, 1, size=(5000, 3)).astype(np.float32)
+    dg = (ag + rng.normal(scale=0.03, size=ag.shape)).astype(np.float32)
+    batch = goal_distance(ag, dg)
+    single = np.array([point_distance(a, d) for a, d in zip(ag, dg)])
+    np.testing.assert_array_equal(batch, single)

@@ -1,0 +1,98 @@
+"""Packaging: console scripts, the ros2-run layout in the venv, and a colcon build."""
+
+import json
+import os
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from conftest import REPO
+
+ROS_EXECUTABLES = {
+    "iiwa_rl_sim": "sim_node",
+    "iiwa_rl_policy": "policy_node",
+    "iiwa_rl_curriculum": "curriculum_node",
+}
+
+
+def run(cmd, **kw):
+    kw.setdefault("timeout", 300)
+    return subprocess.run(cmd, capture_output=True, text=True, **kw)
+
+
+def test_iiwa_rl_env_info_console_script(bin_dir):
+    exe = bin_dir / "iiwa-rl"
+    assert exe.exists(), "iiwa-rl not installed: run scripts/setup.sh"
+    out = run([str(exe), "env-info", "--json"])
+    assert out.returncode == 0, out.stderr
+    info = json.loads(out.stdout)
+    assert [j["name"] for j in info["joints"]] == [f"lbr_iiwa_joint_{i}" for i in range(1, 8)]
+    assert info["ee_link"] == "lbr_iiwa_link_7"
+    assert len(info["home_pose_rad"]) == 7 and len(info["home_ee_position_m"]) == 3
+    text = run([str(exe), "env-info"])
+    assert text.returncode == 0 and "lbr_iiwa_joint_7" in text.stdout
+
+
+def test_rollout_console_script_json(bin_dir):
+    out = run([str(bin_dir / "iiwa-rl"), "rollout", "--policy", "zero", "--episodes", "1", "--json"])
+    assert out.returncode == 0, out.stderr
+    res = json.loads(out.stdout)
+    for key in ("success_rate", "mean_closest_approach", "frac_at_velocity_cap", "frac_at_joint_limit"):
+        assert key in res
+
+
+def test_bad_cli_input_gives_one_line_error(bin_dir):
+    out = run([str(bin_dir / "iiwa-rl"), "rollout", "--episodes", "0"])
+    assert out.returncode == 2 and "error" in out.stderr and "Traceback" not in out.stderr
+    out = run([str(bin_dir / "iiwa-rl"), "rollout", "--sim", "joint_damping=-1"])
+    assert out.returncode == 2 and "joint_damping" in out.stderr and "Traceback" not in out.stderr
+    out = run([str(bin_dir / "iiwa-rl"), "rollout", "--sim", "no_such_setting=1"])
+    assert out.returncode == 2 and "no_such_setting" in out.stderr
+
+
+def _check_ros2_run_layout(prefix: Path) -> None:
+    """What `ros2 run PKG EXE` resolves: the package marker, then <prefix>/lib/PKG/EXE."""
+    for pkg, exe in ROS_EXECUTABLES.items():
+        marker = prefix / "share" / "ament_index" / "resource_index" / "packages" / pkg
+        assert marker.is_file(), f"missing ament marker {marker}"
+        path = prefix / "lib" / pkg / exe
+        assert path.is_file() and os.access(path, os.X_OK), f"missing executable {path}"
+        assert (prefix / "share" / pkg / "package.xml").is_file()
+
+
+def test_venv_is_an_ament_prefix_with_ros2_run_layout():
+    _check_ros2_run_layout(Path(sys.prefix))
+
+
+@pytest.mark.skipif(shutil.which("colcon", path=str(Path(sys.executable).parent)) is None,
+                    reason="colcon not installed (pip install .[colcon])")
+def test_colcon_build_gives_ros2_run_layout(tmp_path):
+    ws = tmp_path / "ws"
+    src = ws / "src" / "iiwa_rl"
+    shutil.copytree(REPO, src, ignore=shutil.ignore_patterns(
+        ".git", ".venv*", "build", "install", "log", "runs", "models", "__pycache__", "*.egg-info"))
+    env = dict(os.environ)
+    venv = sys.prefix
+    env.update(
+        AMENT_PREFIX_PATH=venv, CMAKE_PREFIX_PATH=venv, COLCON_HOME=str(ws / ".colcon"),
+        COLCON_LOG_PATH=str(ws / "log"), PATH=str(Path(sys.executable).parent) + os.pathsep + env["PATH"],
+    )
+    colcon = str(Path(sys.executable).parent / "colcon")
+    out = run([colcon, "build", "--base-paths", "src", "--build-base", "build", "--install-base", "install"],
+              cwd=ws, env=env, timeout=600)
+    assert out.returncode == 0, out.stdout + out.stderr
+    prefix = ws / "install" / "iiwa_rl"
+    if not prefix.exists():  # --merge-install layout
+        prefix = ws / "install"
+    _check_ros2_run_layout(prefix)
+    assert (prefix / "share" / "iiwa_rl" / "package.xml").is_file()
+    # the CLI installed by colcon runs from the install tree
+    site = next(prefix.glob("lib/python3*/site-packages"))
+    env["PYTHONPATH"] = str(site)
+    cli = prefix / "lib" / "iiwa_rl" / "iiwa-rl"
+    assert cli.is_file()
+    info = run([sys.executable, str(cli), "env-info", "--json"], env=env, cwd=tmp_path)
+    assert info.returncode == 0, info.stderr

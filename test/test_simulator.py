@@ -1,0 +1,133 @@
+import numpy as np
+import pybullet as p
+import pytest
+
+from iiwa_rl_sim.config import ConfigError, SimConfig
+from iiwa_rl_sim.simulator import IiwaSimulator
+
+
+def _max_speed_at_zero_torque(cfg: SimConfig, steps: int = 480) -> np.ndarray:
+    """Per-joint peak |q̇| over ``steps`` physics steps at zero torque, from home."""
+    with IiwaSimulator(cfg) as sim:
+        peak = np.zeros(7)
+        for _ in range(steps):
+            sim.substep(np.zeros(7))
+            peak = np.maximum(peak, np.abs(sim.joint_state()[1]))
+    return peak
+
+
+def test_joint7_damping_instability_gone_and_reproducible():
+    # The URDF's damping 0.5 (with PyBullet's 100 rad/s cap) drives joint 7 to the cap
+    # at zero torque: the explicit-integration instability of SPEC §3 ...
+    bad = _max_speed_at_zero_torque(SimConfig(joint_damping=0.5, max_joint_velocity=100.0))
+    assert bad[6] > 99.0
+    # ... and our settings remove it: joint 7 stays far below the cap while the arm falls.
+    good = _max_speed_at_zero_torque(SimConfig())
+    assert good[6] < 0.9 * SimConfig().max_joint_velocity
+
+
+def test_joint_damping_really_reaches_pybullet():
+    # PyBullet ignores jointDamping when it shares a changeDynamics call with
+    # maxJointVelocity: a damped and an undamped arm must move differently.
+    a = _max_speed_at_zero_torque(SimConfig(joint_damping=0.0, max_joint_velocity=100.0), 120)
+    b = _max_speed_at_zero_torque(SimConfig(joint_damping=0.25, max_joint_velocity=100.0), 120)
+    assert not np.allclose(a, b)
+
+
+def test_velocity_motors_disabled():
+    # With the URDF's default velocity motors the arm would hold its pose; disabled,
+    # it falls under gravity at zero torque.
+    with IiwaSimulator() as sim:
+        q0 = sim.joint_state()[0]
+        for _ in range(60):
+            sim.substep(np.zeros(7))
+        assert np.abs(sim.joint_state()[0] - q0).max() > 0.05
+
+
+def test_torques_are_clipped_and_held_for_every_substep():
+    with IiwaSimulator() as sim:
+        sim.step(np.full(7, 1e6))
+        np.testing.assert_array_equal(sim.applied_torque, np.full(7, 300.0))
+        sim.step(np.array([-1e9, 5, 0, 0, 0, 0, 0]))
+        assert sim.applied_torque[0] == -300.0 and sim.applied_torque[1] == 5.0
+        n = sim.physics_steps
+        sim.step(np.zeros(7))
+        assert sim.physics_steps == n + 4
+        for bad in (np.full(7, np.nan), np.zeros(6)):
+            with pytest.raises(ValueError):
+                sim.step(bad)
+        assert sim.physics_steps == n + 4  # a rejected command never reached the physics
+
+
+def test_clipped_torque_equals_torque_at_limit():
+    """A 1e6 N·m command moves the arm exactly as 300 N·m does."""
+    out = []
+    for tau in (1e6, 300.0):
+        with IiwaSimulator() as sim:
+            for _ in range(10):
+                sim.step(np.full(7, tau))
+            out.append(sim.joint_state()[0])
+    np.testing.assert_array_equal(out[0], out[1])
+
+
+def test_speed_cap_holds():
+    with IiwaSimulator() as sim:
+        peak = 0.0
+        for _ in range(120):
+            sim.step(np.full(7, 300.0))
+            peak = max(peak, np.abs(sim.joint_state()[1]).max())
+        assert peak <= SimConfig().max_joint_velocity + 1e-6
+
+
+def test_domain_randomization_inside_ranges():
+    cfg = SimConfig()
+    rng = np.random.default_rng(0)
+    with IiwaSimulator(cfg) as sim:
+        scales, frictions = [], []
+        for _ in range(200):
+            d = sim.reset(rng)
+            scales.append(d.mass_scale[0])
+            frictions.append(d.lateral_friction)
+            info = p.getDynamicsInfo(sim.robot_id, 3, physicsClientId=sim.client_id)
+            assert info[0] == pytest.approx(sim.nominal_masses[3] * d.mass_scale[3])
+            assert info[1] == pytest.approx(d.lateral_friction)
+            assert np.all(d.mass_scale == d.mass_scale[0])  # one factor for the arm (paper)
+        assert 0.9 <= min(scales) and max(scales) <= 1.1 and max(scales) - min(scales) > 0.15
+        assert 0.5 <= min(frictions) and max(frictions) <= 1.2 and max(frictions) - min(frictions) > 0.5
+        d = sim.reset(None)  # no rng: nominal dynamics
+        np.testing.assert_array_equal(d.mass_scale, np.ones(7))
+        assert p.getDynamicsInfo(sim.robot_id, 3, physicsClientId=sim.client_id)[0] == pytest.approx(2.7)
+
+
+def test_reset_restores_home_at_rest():
+    with IiwaSimulator() as sim:
+        for _ in range(20):
+            sim.step(np.full(7, 100.0))
+        sim.reset()
+        q, qd = sim.joint_state()
+        np.testing.assert_allclose(q, sim.home_pose, atol=1e-12)
+        np.testing.assert_allclose(qd, 0.0, atol=1e-12)
+
+
+def test_each_simulator_has_its_own_client():
+    a, b = IiwaSimulator(), IiwaSimulator()
+    try:
+        assert a.client_id != b.client_id
+        a.step(np.full(7, 300.0))
+        np.testing.assert_allclose(b.joint_state()[0], b.home_pose, atol=1e-12)
+    finally:
+        a.close(), b.close()
+
+
+@pytest.mark.parametrize(
+    "kwargs",
+    [dict(policy_hz=70.0), dict(max_torque=0.0), dict(joint_damping=-1.0), dict(home_pose=(0.0,) * 6),
+     dict(mass_scale_range=(1.1, 0.9)), dict(max_joint_velocity=0.0)],
+)
+def test_bad_sim_config_rejected(kwargs):
+    with pytest.raises(ConfigError):
+        SimConfig(**kwargs)
+
+
+def test_substeps_from_rates():
+    assert SimConfig().substeps == 4 and SimConfig(policy_hz=120.0).substeps == 2
