@@ -7,9 +7,10 @@ prints; errors the user can fix end with a one-line message and exit status 2.
 from __future__ import annotations
 
 import argparse
+import importlib
 import json
 import sys
-from typing import Callable, Sequence
+from typing import Sequence
 
 import numpy as np
 
@@ -181,13 +182,15 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(func=cmd_rollout)
 
-    for register in EXTRA_COMMANDS:
-        register(sub)
+    for module in COMMAND_MODULES:
+        importlib.import_module(module).register(sub)
     return parser
 
 
-#: Later modules add subcommands here: ``f(subparsers) -> None``.
-EXTRA_COMMANDS: list[Callable[[argparse._SubParsersAction], None]] = []
+#: Modules that add subcommands: each has ``register(subparsers) -> None`` and must keep
+#: its heavy imports (torch, rclpy, ...) inside the command functions, so ``--help`` and
+#: the light commands stay fast.
+COMMAND_MODULES: list[str] = []
 
 
 def main(argv: Sequence[str] | None = None) -> int:
