@@ -15,8 +15,7 @@ from typing import Sequence
 import numpy as np
 
 
-class UserError(Exception):
-    """An error the user can fix; printed as one line, exit status 2."""
+from iiwa_rl_policy.errors import UserError
 
 
 def _json_default(o):
@@ -190,7 +189,7 @@ def build_parser() -> argparse.ArgumentParser:
 #: Modules that add subcommands: each has ``register(subparsers) -> None`` and must keep
 #: its heavy imports (torch, rclpy, ...) inside the command functions, so ``--help`` and
 #: the light commands stay fast.
-COMMAND_MODULES: list[str] = []
+COMMAND_MODULES: list[str] = ["iiwa_rl_policy.cmd_train"]
 
 
 def main(argv: Sequence[str] | None = None) -> int:

@@ -165,6 +165,12 @@ class TaskConfig:
         max_episode_steps: truncation, policy steps (paper: 500).
         velocity_scale: joint velocities are multiplied by this in the observation
             (paper: 1.0, raw rad/s).
+        action_rate_penalty: λ of the torque-rate penalty −λ‖a_t − a_{t−1}‖²/7 added to
+            every step's reward (paper's future work; 0 = off). Goal-independent, so HER
+            carries it unchanged through relabelling.
+        joint_velocity_penalty: μ of −μ‖q̇ · velocity_scale‖²/7 per step (0 = off).
+        prev_action_in_obs: append a_{t−1} (7) to ``observation`` (needed for the
+            action-rate penalty to be Markov).
     """
 
     goal_center: tuple[float, float, float] = GOAL_CENTER
@@ -173,6 +179,9 @@ class TaskConfig:
     min_start_distance: float = 0.05
     max_episode_steps: int = 500
     velocity_scale: float = 0.1
+    action_rate_penalty: float = 0.0
+    joint_velocity_penalty: float = 0.0
+    prev_action_in_obs: bool = False
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "goal_center", tuple(float(x) for x in self.goal_center))
@@ -191,6 +200,8 @@ class TaskConfig:
         _check(self.min_start_distance >= 0, "min_start_distance must be >= 0 m")
         _check(int(self.max_episode_steps) >= 1, "max_episode_steps must be >= 1")
         _check(self.velocity_scale > 0, "velocity_scale must be > 0")
+        _check(self.action_rate_penalty >= 0, "action_rate_penalty must be >= 0")
+        _check(self.joint_velocity_penalty >= 0, "joint_velocity_penalty must be >= 0")
 
     @property
     def num_stages(self) -> int:

@@ -60,13 +60,14 @@ class IiwaReachEnv(gym.Env):
         self.render_mode = render_mode
         self.max_episode_steps = int(self.task_config.max_episode_steps)
         self.sim = IiwaSimulator(self.sim_config, gui=gui)
-        self.obs_builder = ObservationBuilder(self.task_config.velocity_scale)
+        self.obs_builder = ObservationBuilder(self.task_config.velocity_scale, self.task_config.prev_action_in_obs)
         self.observation_space = self.obs_builder.space
         self.action_space = spaces.Box(-1.0, 1.0, shape=(NUM_JOINTS,), dtype=np.float32)
         self.home_ee = self.sim.forward_kinematics(self.sim.home_pose)
         self.goal = self.task.sample_goal(self.stage, np.random.default_rng(0), self.home_ee)
         self._marker = self.sim.add_goal_marker(self.goal, self.task_config.distance_threshold) if self.sim.gui else None
         self._elapsed = 0
+        self._prev_action = np.zeros(NUM_JOINTS)
         self._last_obs: dict[str, np.ndarray] | None = None
 
     # ------------------------------------------------------------------ API
@@ -96,6 +97,7 @@ class IiwaReachEnv(gym.Env):
         if self._marker is not None:
             self.sim.move_body(self._marker, self.goal)
         self._elapsed = 0
+        self._prev_action = np.zeros(NUM_JOINTS)
         obs = self._observe()
         info = {
             "is_success": bool(self.task.is_success(obs["achieved_goal"], obs["desired_goal"])),
@@ -111,22 +113,48 @@ class IiwaReachEnv(gym.Env):
             raise ValueError(f"action must have shape ({NUM_JOINTS},), got {a.shape}")
         if not np.isfinite(a).all():
             raise ValueError(f"action must be finite, got {a.tolist()}")
+        a = np.minimum(np.maximum(a, -1.0), 1.0)
         self.sim.step_normalized(a)
         self._elapsed += 1
+        prev, self._prev_action = self._prev_action, a
         obs = self._observe()
         # One distance, from the float32 goals HER will see: reward, success and
         # compute_reward() can never disagree.
         distance = point_distance(obs["achieved_goal"], obs["desired_goal"])
         success = distance <= self.task_config.distance_threshold
-        reward = 0.0 if success else -1.0
+        penalty = self._penalty(a, prev)
+        reward = (0.0 if success else -1.0) + penalty
         terminated = success and self.terminate_on_success
         truncated = self._elapsed >= self.max_episode_steps and not terminated
-        info = {"is_success": success, "distance": distance, "stage": self.stage}
+        info = {"is_success": success, "distance": distance, "stage": self.stage, "penalty": penalty}
         return obs, reward, terminated, truncated, info
 
+    def _penalty(self, a: np.ndarray, prev: np.ndarray) -> float:
+        """Goal-independent shaping (≤ 0): torque-rate and joint-speed penalties."""
+        cfg = self.task_config
+        penalty = 0.0
+        if cfg.action_rate_penalty:
+            da = a - prev
+            penalty -= cfg.action_rate_penalty * float(da @ da) / NUM_JOINTS
+        if cfg.joint_velocity_penalty:
+            v = self._last_obs["observation"][NUM_JOINTS : 2 * NUM_JOINTS].astype(np.float64)
+            penalty -= cfg.joint_velocity_penalty * float(v @ v) / NUM_JOINTS
+        return penalty
+
     def compute_reward(self, achieved_goal: np.ndarray, desired_goal: np.ndarray, info: Any = None) -> np.ndarray:
-        """Vectorized sparse reward, as HER calls it; shape ``(...)`` for ``(..., 3)`` inputs."""
-        return self.task.compute_reward(achieved_goal, desired_goal)
+        """Vectorized reward, as HER calls it; shape ``(...)`` for ``(..., 3)`` inputs.
+
+        The sparse part (0 / −1) comes from the goals; the goal-independent penalty of
+        the step, if any, from ``info["penalty"]`` (a dict, or a sequence of dicts for
+        a batch). HER buffers that do not pass infos must add the stored penalty
+        themselves (:class:`iiwa_rl_policy.her.GoalTerminalHerReplayBuffer` does).
+        """
+        reward = self.task.compute_reward(achieved_goal, desired_goal)
+        if isinstance(info, dict):
+            reward = reward + np.float32(info.get("penalty", 0.0))
+        elif info is not None and len(info) and isinstance(info[0], dict) and "penalty" in info[0]:
+            reward = reward + np.array([i.get("penalty", 0.0) for i in info], dtype=np.float32).reshape(reward.shape)
+        return reward
 
     def render(self) -> np.ndarray | None:
         """An RGB image (480, 640, 3) uint8 of the arm and goal with ``render_mode="rgb_array"``."""
@@ -140,7 +168,7 @@ class IiwaReachEnv(gym.Env):
     # ------------------------------------------------------------------ internals
     def _observe(self) -> dict[str, np.ndarray]:
         q, qd = self.sim.joint_state()
-        self._last_obs = self.obs_builder.build(q, qd, self.sim.ee_position(), self.goal)
+        self._last_obs = self.obs_builder.build(q, qd, self.sim.ee_position(), self.goal, self._prev_action)
         return self._last_obs
 
     @property

@@ -6,7 +6,7 @@ env sees exactly the same numbers when it runs on ``/joint_states`` in the ROS s
 Layout (the paper's 20-d state is ``observation`` + ``desired_goal``):
 
 * ``observation`` (17,): joint angles (rad, 7), joint velocities × ``velocity_scale``
-  (7), end-effector position (m, 3);
+  (7), end-effector position (m, 3) — and, optionally, the previous action (7);
 * ``achieved_goal`` (3,): end-effector position, m;
 * ``desired_goal`` (3,): goal position, m.
 """
@@ -27,27 +27,40 @@ class ObservationBuilder:
 
     Args:
         velocity_scale: factor on joint velocities (1.0 = raw rad/s, as in the paper).
+        prev_action: append the previous action (7, in [-1, 1]) to ``observation``.
     """
 
-    def __init__(self, velocity_scale: float = 1.0) -> None:
+    def __init__(self, velocity_scale: float = 1.0, prev_action: bool = False) -> None:
         self.velocity_scale = float(velocity_scale)
+        self.prev_action = bool(prev_action)
+        self.obs_dim = OBS_DIM + (NUM_JOINTS if self.prev_action else 0)
 
     @property
     def space(self) -> spaces.Dict:
         """The matching Gymnasium ``Dict`` space (float32, unbounded)."""
         box = lambda n: spaces.Box(-np.inf, np.inf, shape=(n,), dtype=np.float32)  # noqa: E731
         return spaces.Dict(
-            {"observation": box(OBS_DIM), "achieved_goal": box(GOAL_DIM), "desired_goal": box(GOAL_DIM)}
+            {"observation": box(self.obs_dim), "achieved_goal": box(GOAL_DIM), "desired_goal": box(GOAL_DIM)}
         )
 
-    def build(self, q: np.ndarray, qd: np.ndarray, ee: np.ndarray, goal: np.ndarray) -> dict[str, np.ndarray]:
+    def build(
+        self,
+        q: np.ndarray,
+        qd: np.ndarray,
+        ee: np.ndarray,
+        goal: np.ndarray,
+        prev_action: np.ndarray | None = None,
+    ) -> dict[str, np.ndarray]:
         """Observation dict from joint angles q (rad, (7,)), velocities qd (rad/s, (7,)),
-        EE position (m, (3,)) and goal (m, (3,)); arrays are float32."""
-        obs = np.empty(OBS_DIM, dtype=np.float32)
+        EE position (m, (3,)), goal (m, (3,)) and, if configured, the previous action
+        ((7,), zeros when None); arrays are float32."""
+        obs = np.empty(self.obs_dim, dtype=np.float32)
         obs[:NUM_JOINTS] = q
         obs[NUM_JOINTS : 2 * NUM_JOINTS] = qd
         obs[NUM_JOINTS : 2 * NUM_JOINTS] *= self.velocity_scale
-        obs[2 * NUM_JOINTS :] = ee
+        obs[2 * NUM_JOINTS : OBS_DIM] = ee
+        if self.prev_action:
+            obs[OBS_DIM:] = 0.0 if prev_action is None else prev_action
         return {
             "observation": obs,
             "achieved_goal": np.array(ee, dtype=np.float32),

@@ -1,0 +1,7 @@
+"""``python -m iiwa_rl_policy`` = ``iiwa-rl``."""
+
+import sys
+
+from iiwa_rl_policy.cli import main
+
+sys.exit(main())

@@ -1,0 +1,85 @@
+"""The SB3 callback of a training run: evaluation, checkpoints, progress, TensorBoard.
+
+Bookkeeping lives in :class:`~iiwa_rl_policy.training.Trainer`; this callback only
+decides *when* (every ``evaluation.freq`` and ``checkpoint_freq`` env steps; training is
+paused meanwhile, as SB3 calls it between steps) and reports.
+"""
+
+from __future__ import annotations
+
+import sys
+import time
+from collections import deque
+
+from stable_baselines3.common.callbacks import BaseCallback
+
+
+class TrainingCallback(BaseCallback):
+    def __init__(self, trainer) -> None:
+        super().__init__(verbose=0)
+        self.trainer = trainer
+        self.cfg = trainer.cfg
+        self._bar = None
+        self._recent: deque[bool] = deque(maxlen=100)
+        self._t_last = time.perf_counter()
+        self._steps_last = 0
+        self._fps = 0.0
+
+    def _on_training_start(self) -> None:
+        self._t_last = time.perf_counter()
+        self._steps_last = self.num_timesteps
+        if self.trainer.progress:
+            from tqdm import tqdm
+
+            self._bar = tqdm(total=self.cfg.steps, initial=self.num_timesteps, unit="step",
+                             file=sys.stderr, mininterval=2.0, dynamic_ncols=True, desc=self.cfg.algo)
+
+    def _on_step(self) -> bool:
+        infos, dones = self.locals.get("infos", []), self.locals.get("dones", [])
+        for info, done in zip(infos, dones):
+            if done:
+                self._recent.append(bool(info.get("is_success", False)))
+        n = self.num_timesteps
+        sched = self.trainer.scheduler
+        if n % 1000 == 0:
+            now = time.perf_counter()
+            self._fps = (n - self._steps_last) / max(now - self._t_last, 1e-9)
+            self.trainer.state.wall_time += now - self._t_last
+            self._t_last, self._steps_last = now, n
+            self.logger.record("curriculum/stage", sched.stage if sched else 3)
+            if sched:
+                self.logger.record("curriculum/rolling_success", sched.rolling_success)
+            if self._recent:
+                self.logger.record("rollout/success_last100", sum(self._recent) / len(self._recent))
+            self.logger.record("time/fps_recent", self._fps)
+        if n % self.cfg.evaluation.freq == 0:
+            entry = self.trainer.run_evaluation()
+            self.logger.record("eval/success_rate", entry["success_rate"])
+            self.logger.record("eval/mean_return", entry["mean_return"])
+            self.logger.record("eval/mean_length", entry["mean_length"])
+            if entry["hold_fraction"] is not None:
+                self.logger.record("eval/hold_fraction", entry["hold_fraction"])
+            self.logger.record("eval/chatter_max", entry["chatter_max"])
+            self.logger.record("eval/action_rate", entry["action_rate"])
+            self.logger.dump(n)
+            msg = (f"[{self.cfg.algo} seed {self.cfg.seed}] step {n}: eval success {entry['success_rate']:.2f} "
+                   f"return {entry['mean_return']:.1f} stage {entry['stage']}")
+            (self._bar.write if self._bar else print)(msg)
+            self._t_last = time.perf_counter()  # evaluation time is not training fps
+        if n % self.cfg.checkpoint_freq == 0:
+            self.trainer.checkpoint()
+            self._t_last = time.perf_counter()
+        if self._bar is not None:
+            self._bar.update(n - self._bar.n)
+            if n % 500 == 0:
+                post = {"stage": sched.stage if sched else 3, "fps": f"{self._fps:.0f}"}
+                if sched:
+                    post["roll"] = f"{sched.rolling_success:.2f}"
+                elif self._recent:
+                    post["succ100"] = f"{sum(self._recent) / len(self._recent):.2f}"
+                self._bar.set_postfix(post, refresh=False)
+        return True
+
+    def close(self) -> None:
+        if self._bar is not None:
+            self._bar.close()

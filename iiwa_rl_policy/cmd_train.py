@@ -1,0 +1,142 @@
+"""``iiwa-rl train`` and ``iiwa-rl evaluate``."""
+
+from __future__ import annotations
+
+import argparse
+import zipfile
+from pathlib import Path
+
+from iiwa_rl_policy.cli import _print_json
+from iiwa_rl_policy.errors import UserError
+from iiwa_rl_policy.train_config import ALGOS, PROFILES
+
+
+def cmd_train(args: argparse.Namespace) -> int:
+    from iiwa_rl_policy.train_config import TrainConfig, profile_path
+    from iiwa_rl_policy.training import TrainingError, train
+    from iiwa_rl_sim.config import ConfigError
+
+    out = Path(args.out)
+    try:
+        if args.resume:
+            stored = out / "config.yaml"
+            if not stored.is_file():
+                raise UserError(f"{out}: no config.yaml, nothing to resume; start without --resume")
+            cfg = TrainConfig.load(stored)
+            for name, value in (("algo", args.algo), ("seed", args.seed)):
+                if value is not None and getattr(cfg, name) != value:
+                    raise UserError(f"--resume: the run in {out} has {name}={getattr(cfg, name)!r}, not {value!r}")
+            if args.steps is not None:
+                cfg.steps = args.steps  # extending a run's budget is allowed
+        else:
+            path = Path(args.config) if args.config else profile_path(args.profile)
+            cfg = TrainConfig.load(path, algo=args.algo, seed=args.seed, steps=args.steps)
+        cfg.validate()
+    except ConfigError as exc:
+        raise UserError(str(exc)) from exc
+    env_factory = None
+    if args.transport == "ros":
+        try:
+            from iiwa_rl_policy.ros_env import make_ros_env_factory
+        except ImportError as exc:
+            raise UserError(f"--transport ros is not available: {exc}") from exc
+        env_factory = make_ros_env_factory()
+    try:
+        result = train(cfg, out, resume=args.resume, progress=not args.no_progress, env_factory=env_factory)
+    except TrainingError as exc:
+        raise UserError(str(exc)) from exc
+    fs, cs = result["final_success"], result["convergence_step"]
+    print(f"done: {cfg.algo} seed {cfg.seed}, {cfg.steps} steps -> {out}")
+    print(f"  final success (mean of last 5 evaluations): {fs if fs is None else round(fs, 3)}")
+    print(f"  convergence step: {cs}")
+    print(f"  stage changes: {[(c['episode'], c['to_stage']) for c in result['stage_changes']]}")
+    return 0
+
+
+def _model_config(model_path: Path):
+    """The TrainConfig saved beside a model (``<stem>.config.yaml`` or ``config.yaml``)."""
+    from iiwa_rl_policy.train_config import TrainConfig
+
+    for candidate in (model_path.with_name(model_path.stem + ".config.yaml"), model_path.parent / "config.yaml"):
+        if candidate.is_file():
+            return TrainConfig.load(candidate)
+    return None
+
+
+def load_for_evaluation(model_path: Path):
+    """(model, TrainConfig) for a model file, with a one-line error if it is unusable."""
+    if not model_path.is_file():
+        raise UserError(f"model file not found: {model_path}")
+    if not zipfile.is_zipfile(model_path):
+        raise UserError(f"{model_path} is not an SB3 model (not a zip file)")
+    cfg = _model_config(model_path)
+    if cfg is None:
+        raise UserError(f"no config beside {model_path} ({model_path.stem}.config.yaml or config.yaml): "
+                        "cannot know the sim/task settings it was trained with")
+    from stable_baselines3 import DDPG, SAC
+
+    cls = DDPG if cfg.is_ddpg else SAC
+    try:
+        model = cls.load(str(model_path), device="cpu")
+    except Exception as exc:  # SB3 raises many kinds on a corrupt file
+        raise UserError(f"{model_path} could not be loaded as an SB3 {cls.__name__} model: "
+                        f"{type(exc).__name__}: {exc}") from exc
+    return model, cfg
+
+
+def cmd_evaluate(args: argparse.Namespace) -> int:
+    from iiwa_rl_policy.evaluation import evaluate
+    from iiwa_rl_policy.training import make_env, predictor
+
+    if args.episodes < 1:
+        raise UserError(f"--episodes must be >= 1, got {args.episodes}")
+    model, cfg = load_for_evaluation(Path(args.model))
+    env = make_env(cfg, args.stage)
+    try:
+        res = evaluate(env, predictor(model), args.episodes, args.seed)
+    finally:
+        env.close()
+    out = {"model": str(args.model), "stage": args.stage, "seed": args.seed, **res.to_dict()}
+    out.pop("successes")
+    if args.json:
+        _print_json(out)
+        return 0
+    opt = lambda v, f: "n/a" if v is None else format(v, f)  # noqa: E731
+    print(f"{args.model}: stage {args.stage}, {res.episodes} deterministic episodes, seed {args.seed}")
+    print(f"  success rate             {res.success_rate:.3f}")
+    print(f"  mean return              {res.mean_return:.1f}")
+    print(f"  mean steps to goal       {opt(res.mean_steps_to_reach, '.1f')} (successful episodes)")
+    print(f"  mean final distance      {res.mean_final_distance:.4f} m (at episode end)")
+    print(f"  EE speed at first reach  {opt(res.mean_ee_speed_at_reach, '.2f')} m/s")
+    print(f"  hold fraction            {opt(res.hold_fraction, '.3f')} (run on to 500 steps)")
+    print(f"  action rate              {res.action_rate:.3f} (mean |a_t - a_t-1|)")
+    print(f"  chatter per joint        {res.chatter_per_joint} (max {res.chatter_max:.3f})")
+    print(f"  at velocity cap          {res.frac_at_velocity_cap:.3f} of joint-steps")
+    return 0
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("train", help="train Curriculum-SAC-HER or a baseline (resumable)")
+    p.add_argument("--algo", choices=ALGOS, default=None, help="default: the config's (curriculum-sac-her)")
+    p.add_argument("--seed", type=int, default=None)
+    g = p.add_mutually_exclusive_group()
+    g.add_argument("--profile", choices=PROFILES, default="default", help="config/train/<profile>.yaml")
+    g.add_argument("--config", help="a training config YAML instead of a profile")
+    p.add_argument("--out", required=True, help="run directory")
+    p.add_argument("--steps", type=int, default=None, help="budget in env steps (default: the config's, 300000)")
+    p.add_argument("--resume", action="store_true", help="continue the run in --out from its last checkpoint")
+    p.add_argument("--transport", choices=["inprocess", "ros"], default="inprocess",
+                   help="in-process env, or a running sim_node in lock-step over ROS 2")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.set_defaults(func=cmd_train)
+
+    p = sub.add_parser("evaluate", help="deterministic evaluation of a trained model")
+    p.add_argument("model", help="SB3 .zip (with its .config.yaml or config.yaml beside it)")
+    p.add_argument("--episodes", type=int, default=100)
+    p.add_argument("--stage", type=int, choices=[1, 2, 3], default=3)
+    p.add_argument("--seed", type=int, default=12345)
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.set_defaults(func=cmd_evaluate)
+
+
+__all__ = ["register"]

@@ -1,0 +1,185 @@
+"""Deterministic evaluation: the paper's success figures and how the arm moves.
+
+One evaluation runs each episode on to the time limit (``terminate_on_success=False``).
+Under a deterministic policy the steps up to the first reach are exactly those of the
+paper's episode (which would stop there), so both sets of figures come from one run:
+
+* paper figures — success (reached within 0.05 m at some step), return (−1 per step
+  before the reaching step), episode length, final distance of that episode;
+* control quality — steps to first reach; EE speed at first reach (m/s, finite
+  difference at the policy rate); hold fraction (share of the steps after the first
+  reach spent within 0.05 m); action rate (mean ‖a_t − a_{t−1}‖); chatter per joint
+  (share of steps on which the joint's velocity changes sign while above 1 rad/s on
+  both sides); share of joint-steps at the speed cap.
+
+Pure core: no rclpy. The policy is any ``obs -> action`` callable.
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass, field
+from typing import Callable
+
+import numpy as np
+
+from iiwa_rl_sim.config import NUM_JOINTS
+from iiwa_rl_sim.env import IiwaReachEnv
+
+Policy = Callable[[dict[str, np.ndarray]], np.ndarray]
+
+#: A velocity sign change counts as chatter only above this speed on both sides, rad/s.
+CHATTER_SPEED = 1.0
+
+
+@dataclass
+class EpisodeRecord:
+    """What one run-on episode did (arrays over policy steps)."""
+
+    distances: np.ndarray  # (T,) m, after each step
+    ee: np.ndarray  # (T + 1, 3) m, from the reset on
+    qd: np.ndarray  # (T + 1, 7) rad/s
+    actions: np.ndarray  # (T, 7)
+
+
+@dataclass
+class EvalResult:
+    """Figures over the evaluation episodes (see the module docstring)."""
+
+    episodes: int
+    success_rate: float
+    mean_return: float
+    mean_length: float
+    mean_final_distance: float
+    mean_steps_to_reach: float | None
+    mean_ee_speed_at_reach: float | None
+    hold_fraction: float | None
+    action_rate: float
+    chatter_per_joint: list[float]
+    chatter_max: float
+    frac_at_velocity_cap: float
+    mean_final_distance_runon: float
+    successes: list[bool] = field(default_factory=list)
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+
+def run_episode(env: IiwaReachEnv, policy: Policy, seed: int | None = None) -> EpisodeRecord:
+    """One episode run on to the time limit, whatever the env's termination setting."""
+    keep, env.terminate_on_success = env.terminate_on_success, False
+    try:
+        obs, _ = env.reset(seed=seed)
+        ee, qd, dist, acts = [env.sim.ee_position()], [env.sim.joint_state()[1]], [], []
+        while True:
+            a = np.asarray(policy(obs), dtype=np.float64)
+            obs, _, _, truncated, info = env.step(a)
+            acts.append(np.clip(a, -1, 1))
+            dist.append(info["distance"])
+            ee.append(env.sim.ee_position())
+            qd.append(env.sim.joint_state()[1])
+            if truncated:
+                break
+    finally:
+        env.terminate_on_success = keep
+    return EpisodeRecord(np.array(dist), np.array(ee), np.array(qd), np.array(acts))
+
+
+def chatter(qd: np.ndarray, speed: float = CHATTER_SPEED) -> np.ndarray:
+    """Per-joint share of steps whose velocity reverses while |q̇| > speed on both sides.
+
+    Args:
+        qd: joint velocities, (T, 7) rad/s.
+    Returns:
+        (7,) shares in [0, 1].
+    """
+    a, b = qd[:-1], qd[1:]
+    flips = (a * b < 0) & (np.abs(a) > speed) & (np.abs(b) > speed)
+    return flips.mean(axis=0) if len(flips) else np.zeros(qd.shape[1])
+
+
+def summarize(records: list[EpisodeRecord], threshold: float, policy_hz: float, speed_cap: float) -> EvalResult:
+    """Paper and control-quality figures from run-on episodes."""
+    succ, returns, lengths, final_d, final_d_runon = [], [], [], [], []
+    reach_steps, reach_speed, holds, rates, flips, at_cap = [], [], [], [], [], []
+    for r in records:
+        inside = r.distances <= threshold
+        first = int(np.argmax(inside)) if inside.any() else None
+        T = len(r.distances)
+        succ.append(first is not None)
+        if first is None:
+            returns.append(-float(T))
+            lengths.append(T)
+            final_d.append(float(r.distances[-1]))
+        else:
+            returns.append(-float(first))  # -1 per step before the reaching step, 0 on it
+            lengths.append(first + 1)
+            final_d.append(float(r.distances[first]))
+            reach_steps.append(first + 1)
+            # EE speed over the reaching step: ee[first + 1] is after step first
+            reach_speed.append(float(np.linalg.norm(r.ee[first + 1] - r.ee[first]) * policy_hz))
+            after = inside[first + 1 :]
+            holds.append(float(after.mean()) if len(after) else 1.0)
+        final_d_runon.append(float(r.distances[-1]))
+        if len(r.actions) > 1:
+            rates.append(np.linalg.norm(np.diff(r.actions, axis=0), axis=1).mean())
+        flips.append(chatter(r.qd))
+        at_cap.append(np.mean(np.abs(r.qd[1:]) >= 0.99 * speed_cap))
+    per_joint = np.mean(flips, axis=0)
+    mean = lambda xs: float(np.mean(xs)) if xs else None  # noqa: E731
+    return EvalResult(
+        episodes=len(records),
+        success_rate=float(np.mean(succ)),
+        mean_return=float(np.mean(returns)),
+        mean_length=float(np.mean(lengths)),
+        mean_final_distance=float(np.mean(final_d)),
+        mean_steps_to_reach=mean(reach_steps),
+        mean_ee_speed_at_reach=mean(reach_speed),
+        hold_fraction=mean(holds),
+        action_rate=float(np.mean(rates)) if rates else 0.0,
+        chatter_per_joint=[round(float(x), 4) for x in per_joint],
+        chatter_max=float(per_joint.max()),
+        frac_at_velocity_cap=float(np.mean(at_cap)),
+        mean_final_distance_runon=float(np.mean(final_d_runon)),
+        successes=[bool(s) for s in succ],
+    )
+
+
+def evaluate(env: IiwaReachEnv, policy: Policy, episodes: int, seed: int) -> EvalResult:
+    """``episodes`` deterministic run-on episodes; the first reset is seeded with ``seed``
+    (so every evaluation with the same seed sees the same goals and dynamics)."""
+    if episodes < 1:
+        raise ValueError(f"episodes must be >= 1, got {episodes}")
+    records = [run_episode(env, policy, seed if i == 0 else None) for i in range(episodes)]
+    return summarize(
+        records, env.task_config.distance_threshold, env.sim_config.policy_hz, env.sim_config.max_joint_velocity
+    )
+
+
+def final_success(history: list[dict], last: int = 5) -> float | None:
+    """Paper's final success: mean success rate of the last ``last`` evaluations."""
+    if not history:
+        return None
+    return float(np.mean([h["success_rate"] for h in history[-last:]]))
+
+
+def convergence_step(history: list[dict], threshold: float = 0.8, consecutive: int = 3) -> int | None:
+    """Paper's convergence step: the step of the first evaluation that starts
+    ``consecutive`` evaluations in a row with success ≥ ``threshold``; None if none."""
+    rates = [h["success_rate"] for h in history]
+    for i in range(len(rates) - consecutive + 1):
+        if all(r >= threshold for r in rates[i : i + consecutive]):
+            return int(history[i]["step"])
+    return None
+
+
+__all__ = [
+    "EvalResult",
+    "EpisodeRecord",
+    "NUM_JOINTS",
+    "chatter",
+    "convergence_step",
+    "evaluate",
+    "final_success",
+    "run_episode",
+    "summarize",
+]

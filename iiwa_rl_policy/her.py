@@ -1,0 +1,93 @@
+"""HER that is right when episodes end on success, and that keeps shaping penalties.
+
+SB3's :class:`~stable_baselines3.HerReplayBuffer` recomputes the reward of a relabelled
+transition from its new (virtual) goal but keeps the *original* ``done``. With
+termination on success that is wrong both ways:
+
+* a transition that reached the *real* goal is stored with ``done = 1``; relabelled with
+  a virtual goal it did not reach, it would still cut the bootstrap (as if the episode
+  had ended there for that goal — it would not have);
+* a transition that reaches the *virtual* goal (reward 0) keeps ``done = 0`` and
+  bootstraps past a success at which the episode would have stopped.
+
+:class:`GoalTerminalHerReplayBuffer` sets, for every sampled transition (real or
+virtual), ``done = success(next achieved goal, goal)`` when the env terminates on success
+and ``done = 0`` otherwise. Time-limit truncation is never terminal.
+
+It also stores each step's goal-independent penalty (``info["penalty"]``, e.g. the
+torque-rate penalty) in an array of its own and adds it to the relabelled sparse reward,
+so the penalty survives relabelling without ``copy_info_dict`` (SB3 passes empty infos to
+``compute_reward`` by default, and a penalty carried in ``info`` would silently vanish).
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+from stable_baselines3 import HerReplayBuffer
+from stable_baselines3.common.type_aliases import DictReplayBufferSamples
+from stable_baselines3.common.vec_env import VecNormalize
+
+
+class GoalTerminalHerReplayBuffer(HerReplayBuffer):
+    """HER buffer whose ``done`` follows the goal each sample is judged against.
+
+    Args (beyond :class:`~stable_baselines3.HerReplayBuffer`'s):
+        terminate_on_success: the env ends episodes on success (so a transition that
+            meets its goal is terminal).
+        distance_threshold: success radius δ, m — must match the env's.
+    """
+
+    def __init__(
+        self,
+        *args: Any,
+        terminate_on_success: bool = True,
+        distance_threshold: float = 0.05,
+        **kwargs: Any,
+    ) -> None:
+        super().__init__(*args, **kwargs)
+        self.terminate_on_success = bool(terminate_on_success)
+        self.distance_threshold = float(distance_threshold)
+        self.penalties = np.zeros((self.buffer_size, self.n_envs), dtype=np.float32)
+
+    def add(self, obs, next_obs, action, reward, done, infos) -> None:  # type: ignore[override]
+        self.penalties[self.pos] = np.array([info.get("penalty", 0.0) for info in infos], dtype=np.float32)
+        super().add(obs, next_obs, action, reward, done, infos)
+
+    def _success(self, next_achieved: np.ndarray, goal: np.ndarray) -> np.ndarray:
+        from iiwa_rl_sim.task import goal_distance
+
+        return goal_distance(next_achieved, goal) <= self.distance_threshold
+
+    def _dones(self, next_achieved: np.ndarray, goal: np.ndarray) -> np.ndarray:
+        if not self.terminate_on_success:
+            return np.zeros(len(goal), dtype=np.float32)
+        return self._success(next_achieved, goal).astype(np.float32)
+
+    def _get_real_samples(self, batch_indices, env_indices, env: VecNormalize | None = None):
+        samples = super()._get_real_samples(batch_indices, env_indices, env)
+        next_ag = self.next_observations["achieved_goal"][batch_indices, env_indices]
+        goal = self.observations["desired_goal"][batch_indices, env_indices]
+        dones = self._dones(next_ag, goal).reshape(-1, 1)
+        return samples._replace(dones=self.to_torch(dones))
+
+    def _get_virtual_samples(self, batch_indices, env_indices, env: VecNormalize | None = None):
+        obs = {key: o[batch_indices, env_indices, :] for key, o in self.observations.items()}
+        next_obs = {key: o[batch_indices, env_indices, :] for key, o in self.next_observations.items()}
+        new_goals = self._sample_goals(batch_indices, env_indices)
+        obs["desired_goal"] = new_goals
+        next_obs["desired_goal"] = new_goals
+        assert self.env is not None, "GoalTerminalHerReplayBuffer needs a VecEnv to compute rewards"
+        sparse = self.env.env_method("compute_reward", next_obs["achieved_goal"], new_goals, None, indices=[0])[0]
+        rewards = sparse.astype(np.float32) + self.penalties[batch_indices, env_indices]
+        dones = self._dones(next_obs["achieved_goal"], new_goals)
+        obs = self._normalize_obs(obs, env)  # type: ignore[assignment]
+        next_obs = self._normalize_obs(next_obs, env)  # type: ignore[assignment]
+        return DictReplayBufferSamples(
+            observations={k: self.to_torch(v) for k, v in obs.items()},
+            actions=self.to_torch(self.actions[batch_indices, env_indices]),
+            next_observations={k: self.to_torch(v) for k, v in next_obs.items()},
+            dones=self.to_torch(dones.reshape(-1, 1)),
+            rewards=self.to_torch(self._normalize_reward(rewards.reshape(-1, 1), env)),  # type: ignore[attr-defined]
+        )

@@ -1,0 +1,216 @@
+"""Training configuration: typed dataclasses loaded from ``config/train/*.yaml``.
+
+A training config names a *profile* (``paper`` or ``default``: the sim/task presets of
+``docs/FIDELITY.md``) and may override any sim or task field on top of it. Every other
+number of the run lives here, with the paper's value where the paper gives one.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Mapping
+
+import yaml
+
+from iiwa_rl_sim.config import ConfigError, SimConfig, TaskConfig
+
+ALGOS = ("curriculum-sac-her", "sac-her", "ddpg", "ddpg-her")
+PROFILES = ("paper", "default")
+
+
+@dataclass
+class SacConfig:
+    """SAC (and, where they apply, DDPG) hyperparameters (paper Table 2)."""
+
+    learning_rate: float = 3e-4  # Adam, constant
+    batch_size: int = 256
+    buffer_size: int = 500_000
+    gamma: float = 0.99
+    tau: float = 0.005  # soft target update
+    net_arch: list[int] = field(default_factory=lambda: [256, 256])  # ReLU MLP, actor and critics
+    learning_starts: int = 100  # random-action steps before the first update (SB3 default)
+    ent_coef: str | float = "auto"  # automatic entropy tuning
+    train_freq: int = 1  # env steps per update round
+    gradient_steps: int = 1  # updates per round
+
+
+@dataclass
+class HerConfig:
+    n_sampled_goal: int = 4  # k
+    goal_selection_strategy: str = "future"
+
+
+@dataclass
+class CurriculumConfig:
+    window: int = 100  # W, episodes
+    threshold: float = 0.8  # θ
+
+
+@dataclass
+class DdpgConfig:
+    """DDPG exploration noise: Ornstein–Uhlenbeck, as the paper implies ("typically OU"),
+    with the original DDPG paper's θ = 0.15, σ = 0.2 (on actions in [-1, 1])."""
+
+    noise: str = "ou"  # "ou" or "gaussian"
+    noise_sigma: float = 0.2
+    noise_theta: float = 0.15
+
+
+@dataclass
+class EvalConfig:
+    freq: int = 10_000  # env steps between evaluations (training paused)
+    episodes: int = 30  # deterministic episodes per evaluation
+    stage: int = 3  # goal distribution of the evaluation
+    seed_offset: int = 1_000_000  # eval env seed = run seed + offset
+
+
+@dataclass
+class TrainConfig:
+    """One training run.
+
+    Attributes:
+        algo: one of :data:`ALGOS`.
+        profile: sim/task preset, ``paper`` or ``default``.
+        steps: budget, env (policy) steps.
+        seed: run seed (model, env, HER sampling).
+        sim, task: overrides of the profile's SimConfig / TaskConfig fields.
+        terminate_on_success: end training episodes on success (paper).
+        checkpoint_freq: env steps between resumable checkpoints.
+        torch_threads: PyTorch intra-op threads (1 lets two runs share 2 cores).
+    """
+
+    algo: str = "curriculum-sac-her"
+    profile: str = "default"
+    steps: int = 300_000
+    seed: int = 0
+    sim: dict[str, Any] = field(default_factory=dict)
+    task: dict[str, Any] = field(default_factory=dict)
+    terminate_on_success: bool = True
+    sac: SacConfig = field(default_factory=SacConfig)
+    her: HerConfig = field(default_factory=HerConfig)
+    curriculum: CurriculumConfig = field(default_factory=CurriculumConfig)
+    ddpg: DdpgConfig = field(default_factory=DdpgConfig)
+    evaluation: EvalConfig = field(default_factory=EvalConfig)
+    checkpoint_freq: int = 10_000
+    torch_threads: int = 1
+
+    def __post_init__(self) -> None:
+        self.validate()
+
+    # ------------------------------------------------------------------ checks
+    def validate(self) -> None:
+        def need(cond: bool, msg: str) -> None:
+            if not cond:
+                raise ConfigError(msg)
+
+        need(self.algo in ALGOS, f"algo must be one of {ALGOS}, got {self.algo!r}")
+        need(self.profile in PROFILES, f"profile must be one of {PROFILES}, got {self.profile!r}")
+        need(int(self.steps) >= 1, f"steps must be >= 1, got {self.steps}")
+        s = self.sac
+        need(s.learning_rate > 0, f"sac.learning_rate must be > 0, got {s.learning_rate}")
+        need(s.batch_size >= 1 and s.buffer_size >= s.batch_size, "sac.buffer_size must be >= sac.batch_size >= 1")
+        need(0 < s.gamma <= 1, f"sac.gamma must be in (0, 1], got {s.gamma}")
+        need(0 < s.tau <= 1, f"sac.tau must be in (0, 1], got {s.tau}")
+        need(len(s.net_arch) >= 1 and all(int(n) >= 1 for n in s.net_arch), "sac.net_arch must list layer sizes >= 1")
+        need(s.learning_starts >= 0, "sac.learning_starts must be >= 0")
+        need(s.ent_coef == "auto" or (isinstance(s.ent_coef, (int, float)) and s.ent_coef > 0)
+             or (isinstance(s.ent_coef, str) and s.ent_coef.startswith("auto")),
+             f"sac.ent_coef must be 'auto', 'auto_<init>' or a number > 0, got {s.ent_coef!r}")
+        need(self.her.n_sampled_goal >= 1, "her.n_sampled_goal must be >= 1")
+        need(self.her.goal_selection_strategy in ("future", "final", "episode"),
+             "her.goal_selection_strategy must be future, final or episode")
+        need(self.curriculum.window >= 1, "curriculum.window must be >= 1")
+        need(0 < self.curriculum.threshold <= 1, "curriculum.threshold must be in (0, 1]")
+        need(self.ddpg.noise in ("ou", "gaussian"), "ddpg.noise must be 'ou' or 'gaussian'")
+        need(self.ddpg.noise_sigma > 0, "ddpg.noise_sigma must be > 0")
+        e = self.evaluation
+        need(e.freq >= 1 and e.episodes >= 1, "evaluation.freq and evaluation.episodes must be >= 1")
+        need(e.stage in (1, 2, 3), "evaluation.stage must be 1, 2 or 3")
+        need(self.checkpoint_freq >= 1, "checkpoint_freq must be >= 1")
+        need(self.torch_threads >= 1, "torch_threads must be >= 1")
+        self.sim_config(), self.task_config()  # the overrides must be valid too
+
+    # ------------------------------------------------------------------ derived
+    def sim_config(self) -> SimConfig:
+        base = SimConfig.paper() if self.profile == "paper" else SimConfig()
+        try:
+            return base.replace(**self.sim)
+        except TypeError as exc:
+            raise ConfigError(f"sim: {exc}") from exc
+
+    def task_config(self) -> TaskConfig:
+        base = TaskConfig.paper() if self.profile == "paper" else TaskConfig()
+        try:
+            return base.replace(**self.task)
+        except TypeError as exc:
+            raise ConfigError(f"task: {exc}") from exc
+
+    @property
+    def uses_her(self) -> bool:
+        return self.algo in ("curriculum-sac-her", "sac-her", "ddpg-her")
+
+    @property
+    def uses_curriculum(self) -> bool:
+        return self.algo == "curriculum-sac-her"
+
+    @property
+    def is_ddpg(self) -> bool:
+        return self.algo.startswith("ddpg")
+
+    # ------------------------------------------------------------------ I/O
+    def to_dict(self) -> dict[str, Any]:
+        return dataclasses.asdict(self)
+
+    @classmethod
+    def from_dict(cls, data: Mapping[str, Any]) -> "TrainConfig":
+        return _build(cls, data, "")
+
+    @classmethod
+    def load(cls, path: str | Path, **overrides: Any) -> "TrainConfig":
+        """Read a YAML file; ``overrides`` (non-None) replace top-level keys."""
+        path = Path(path)
+        try:
+            data = yaml.safe_load(path.read_text()) or {}
+        except FileNotFoundError:
+            raise ConfigError(f"config file not found: {path}") from None
+        except yaml.YAMLError as exc:
+            raise ConfigError(f"{path}: not valid YAML: {exc}") from None
+        if not isinstance(data, dict):
+            raise ConfigError(f"{path}: expected a mapping at the top level")
+        data.update({k: v for k, v in overrides.items() if v is not None})
+        return cls.from_dict(data)
+
+    def save(self, path: str | Path) -> None:
+        Path(path).write_text(yaml.safe_dump(self.to_dict(), sort_keys=False))
+
+
+def _build(cls: type, data: Mapping[str, Any], where: str):
+    if not isinstance(data, Mapping):
+        raise ConfigError(f"{where or 'config'}: expected a mapping, got {type(data).__name__}")
+    fields = {f.name: f for f in dataclasses.fields(cls)}
+    unknown = sorted(set(data) - set(fields))
+    if unknown:
+        raise ConfigError(f"{where or 'config'}: unknown key(s) {unknown}; valid: {sorted(fields)}")
+    kwargs = {}
+    for name, value in data.items():
+        sub = fields[name].default_factory if fields[name].default_factory is not dataclasses.MISSING else None
+        if sub is not None and dataclasses.is_dataclass(sub):
+            kwargs[name] = _build(sub, value or {}, f"{where}{name}.")
+        else:
+            kwargs[name] = value
+    try:
+        return cls(**kwargs)
+    except TypeError as exc:
+        raise ConfigError(f"{where or 'config'}: {exc}") from None
+
+
+def profile_path(profile: str) -> Path:
+    """``config/train/<profile>.yaml`` from a source checkout or an install."""
+    from iiwa_rl_sim.paths import config_dir
+
+    path = config_dir() / "train" / f"{profile}.yaml"
+    if not path.is_file():
+        raise ConfigError(f"no training profile {profile!r} ({path} not found)")
+    return path

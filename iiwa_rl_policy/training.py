@@ -1,0 +1,380 @@
+"""Curriculum-SAC-HER and its baselines on Stable-Baselines3, resumable.
+
+A run directory holds everything about one run::
+
+    config.yaml          the TrainConfig (with its seed)
+    run_info.json        git revision, package versions, command, times
+    evaluations.json     every evaluation + final success, convergence step, stage changes
+    best_model.zip       SB3 model with the best evaluation success so far
+    final_model.zip      SB3 model at the end of the budget
+    checkpoint/          model, replay buffer, scheduler, RNG states, evaluation history
+    tb/                  TensorBoard scalars
+
+Checkpoints are atomic (written to ``checkpoint.tmp/``, then renamed), so a run killed at
+any moment resumes with ``--resume`` from its last checkpoint: the step counter,
+evaluation history and curriculum continue, nothing duplicated or missing (evaluations
+after the checkpoint are dropped and redone).
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import pickle
+import platform
+import random
+import shutil
+import subprocess
+import sys
+import time
+from dataclasses import dataclass, field
+from importlib import metadata
+from pathlib import Path
+from typing import Any, Callable
+
+import numpy as np
+
+from iiwa_rl_curriculum.scheduler import CurriculumScheduler
+from iiwa_rl_curriculum.wrapper import CurriculumWrapper
+from iiwa_rl_policy.evaluation import convergence_step, evaluate, final_success
+from iiwa_rl_policy.train_config import TrainConfig
+from iiwa_rl_sim.env import IiwaReachEnv
+
+CHECKPOINT = "checkpoint"
+EVALUATIONS = "evaluations.json"
+
+
+class TrainingError(RuntimeError):
+    """A run cannot start or resume; the message says why and what to do."""
+
+
+# ---------------------------------------------------------------------- helpers
+def atomic_write_text(path: Path, text: str) -> None:
+    tmp = path.with_name(path.name + ".tmp")
+    tmp.write_text(text)
+    os.replace(tmp, path)
+
+
+def atomic_write_json(path: Path, obj: Any) -> None:
+    atomic_write_text(path, json.dumps(obj, indent=2, default=_json_default))
+
+
+def _json_default(o: Any) -> Any:
+    if isinstance(o, np.ndarray):
+        return o.tolist()
+    if isinstance(o, np.generic):
+        return o.item()
+    raise TypeError(f"not JSON serializable: {type(o).__name__}")
+
+
+def run_info(cfg: TrainConfig) -> dict[str, Any]:
+    from iiwa_rl_sim.paths import repo_root
+
+    rev = None
+    root = repo_root()
+    if root is not None:
+        try:
+            rev = subprocess.run(["git", "-C", str(root), "rev-parse", "HEAD"], capture_output=True,
+                                 text=True, timeout=10).stdout.strip() or None
+            dirty = subprocess.run(["git", "-C", str(root), "status", "--porcelain", "--untracked-files=no"],
+                                   capture_output=True, text=True, timeout=10).stdout.strip()
+            rev = f"{rev}{'-dirty' if dirty else ''}" if rev else None
+        except (OSError, subprocess.SubprocessError):
+            rev = None
+    versions = {}
+    for pkg in ("torch", "stable_baselines3", "gymnasium", "pybullet", "numpy", "iiwa_rl"):
+        try:
+            versions[pkg] = metadata.version(pkg)
+        except metadata.PackageNotFoundError:
+            versions[pkg] = None
+    return {
+        "seed": cfg.seed,
+        "algo": cfg.algo,
+        "profile": cfg.profile,
+        "git_revision": rev,
+        "versions": versions,
+        "python": platform.python_version(),
+        "machine": f"{platform.machine()} {os.cpu_count()} cpus",
+        "command": " ".join(sys.argv),
+        "started": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
+    }
+
+
+def make_env(cfg: TrainConfig, stage: int, terminate_on_success: bool | None = None) -> IiwaReachEnv:
+    """The training/evaluation env of a config (in-process transport)."""
+    return IiwaReachEnv(
+        cfg.sim_config(),
+        cfg.task_config(),
+        stage=stage,
+        terminate_on_success=cfg.terminate_on_success if terminate_on_success is None else terminate_on_success,
+    )
+
+
+def build_model(cfg: TrainConfig, vec_env, tb_dir: Path | None):
+    """The SB3 model for ``cfg.algo`` on ``vec_env``."""
+    from stable_baselines3 import DDPG, SAC
+    from stable_baselines3.common.noise import NormalActionNoise, OrnsteinUhlenbeckActionNoise
+
+    from iiwa_rl_policy.her import GoalTerminalHerReplayBuffer
+
+    s = cfg.sac
+    common = dict(
+        learning_rate=s.learning_rate,
+        buffer_size=s.buffer_size,
+        learning_starts=s.learning_starts,
+        batch_size=s.batch_size,
+        tau=s.tau,
+        gamma=s.gamma,
+        train_freq=s.train_freq,
+        gradient_steps=s.gradient_steps,
+        policy_kwargs=dict(net_arch=list(s.net_arch)),
+        seed=cfg.seed,
+        verbose=0,
+        tensorboard_log=str(tb_dir) if tb_dir else None,
+        device="cpu",
+    )
+    if cfg.uses_her:
+        common["replay_buffer_class"] = GoalTerminalHerReplayBuffer
+        common["replay_buffer_kwargs"] = dict(
+            n_sampled_goal=cfg.her.n_sampled_goal,
+            goal_selection_strategy=cfg.her.goal_selection_strategy,
+            terminate_on_success=cfg.terminate_on_success,
+            distance_threshold=cfg.task_config().distance_threshold,
+        )
+    if cfg.is_ddpg:
+        n = vec_env.action_space.shape[0]
+        if cfg.ddpg.noise == "ou":
+            noise = OrnsteinUhlenbeckActionNoise(np.zeros(n), cfg.ddpg.noise_sigma * np.ones(n), theta=cfg.ddpg.noise_theta)
+        else:
+            noise = NormalActionNoise(np.zeros(n), cfg.ddpg.noise_sigma * np.ones(n))
+        return DDPG("MultiInputPolicy", vec_env, action_noise=noise, **common)
+    return SAC("MultiInputPolicy", vec_env, ent_coef=s.ent_coef, **common)
+
+
+def load_model(cfg: TrainConfig, path: Path, vec_env):
+    from stable_baselines3 import DDPG, SAC
+
+    cls = DDPG if cfg.is_ddpg else SAC
+    return cls.load(str(path), env=vec_env, device="cpu")
+
+
+def predictor(model) -> Callable[[dict[str, np.ndarray]], np.ndarray]:
+    """Deterministic ``obs -> action`` (the actor's mean) of an SB3 model."""
+    return lambda obs: model.predict(obs, deterministic=True)[0]
+
+
+# ---------------------------------------------------------------------- run state
+@dataclass
+class RunState:
+    """What a checkpoint stores beside the model and the replay buffer."""
+
+    history: list[dict] = field(default_factory=list)
+    best_success: float = -1.0
+    best_step: int | None = None
+    scheduler: dict | None = None
+    wall_time: float = 0.0
+
+
+def summary(cfg: TrainConfig, state: RunState, scheduler: CurriculumScheduler | None) -> dict[str, Any]:
+    changes = [vars(h) for h in scheduler.history] if scheduler else []
+    return {
+        "algo": cfg.algo,
+        "profile": cfg.profile,
+        "seed": cfg.seed,
+        "steps": cfg.steps,
+        "final_success": final_success(state.history),
+        "convergence_step": convergence_step(state.history),
+        "best_success": state.best_success if state.history else None,
+        "best_step": state.best_step,
+        "stage_changes": changes,
+        "evaluations": state.history,
+        "wall_time_s": round(state.wall_time, 1),
+    }
+
+
+# ---------------------------------------------------------------------- the run
+class Trainer:
+    """One training run in ``run_dir``.
+
+    Args:
+        cfg: the run's configuration.
+        run_dir: its directory (created).
+        progress: show a progress bar on stderr.
+        env_factory: ``(cfg, stage, terminate_on_success) -> env`` for the training env
+            (in-process by default; the ROS transport passes its own).
+    """
+
+    def __init__(self, cfg: TrainConfig, run_dir: Path, progress: bool = True,
+                 env_factory: Callable[..., Any] | None = None) -> None:
+        self.cfg = cfg
+        self.run_dir = Path(run_dir)
+        self.progress = progress
+        self.env_factory = env_factory or make_env
+        self.state = RunState()
+        self.scheduler: CurriculumScheduler | None = None
+
+    # ------------------------------------------------------------------ setup
+    def _make_vec_env(self):
+        from stable_baselines3.common.monitor import Monitor
+        from stable_baselines3.common.vec_env import DummyVecEnv
+
+        cfg = self.cfg
+        if cfg.uses_curriculum:
+            self.scheduler = CurriculumScheduler(3, cfg.curriculum.window, cfg.curriculum.threshold)
+            stage = 1
+        else:
+            stage = 3
+        env = self.env_factory(cfg, stage, cfg.terminate_on_success)
+        self.base_env = env
+        if self.scheduler is not None:
+            env = CurriculumWrapper(env, self.scheduler)
+        self.wrapped_env = env
+        vec = DummyVecEnv([lambda: Monitor(env)])
+        vec.seed(cfg.seed)
+        return vec
+
+    def start(self, resume: bool = False):
+        import torch
+
+        torch.set_num_threads(self.cfg.torch_threads)
+        self.run_dir.mkdir(parents=True, exist_ok=True)
+        ckpt = self._checkpoint_dir()
+        if resume and ckpt is None:
+            raise TrainingError(f"{self.run_dir}: no checkpoint to resume from; start without --resume")
+        if not resume and (self.run_dir / EVALUATIONS).exists():
+            raise TrainingError(f"{self.run_dir} already holds a run; pass --resume to continue it "
+                                "or choose another --out")
+        vec = self._make_vec_env()
+        self.eval_env = make_env(self.cfg, self.cfg.evaluation.stage, terminate_on_success=False)
+        if resume:
+            self.model = self._restore(ckpt, vec)
+        else:
+            self.cfg.save(self.run_dir / "config.yaml")
+            atomic_write_json(self.run_dir / "run_info.json", run_info(self.cfg))
+            self.model = build_model(self.cfg, vec, self.run_dir / "tb")
+        return self.model
+
+    # ------------------------------------------------------------------ checkpoints
+    def _checkpoint_dir(self) -> Path | None:
+        for name in (CHECKPOINT, CHECKPOINT + ".old"):  # .old: killed between the two renames
+            d = self.run_dir / name
+            if (d / "state.json").is_file() and (d / "model.zip").is_file():
+                return d
+        return None
+
+    def checkpoint(self) -> None:
+        """Write model, buffer, scheduler, RNG states and history; atomically."""
+        tmp = self.run_dir / (CHECKPOINT + ".tmp")
+        final = self.run_dir / CHECKPOINT
+        old = self.run_dir / (CHECKPOINT + ".old")
+        shutil.rmtree(tmp, ignore_errors=True)
+        tmp.mkdir()
+        self.model.save(tmp / "model.zip")
+        self.model.save_replay_buffer(tmp / "replay_buffer.pkl")
+        import torch
+
+        rng = {
+            "python": random.getstate(),
+            "numpy": np.random.get_state(),
+            "torch": torch.get_rng_state(),
+            "env": self.base_env.np_random.bit_generator.state,
+            "action_space": self.base_env.action_space.np_random.bit_generator.state,
+        }
+        with open(tmp / "rng.pkl", "wb") as f:
+            pickle.dump(rng, f)
+        self.state.scheduler = self.scheduler.state_dict() if self.scheduler else None
+        state = {"num_timesteps": int(self.model.num_timesteps), **vars(self.state)}
+        (tmp / "state.json").write_text(json.dumps(state, default=_json_default))
+        if final.exists():
+            shutil.rmtree(old, ignore_errors=True)
+            os.replace(final, old)
+        os.replace(tmp, final)
+        shutil.rmtree(old, ignore_errors=True)
+
+    def _restore(self, ckpt: Path, vec):
+        try:
+            state = json.loads((ckpt / "state.json").read_text())
+            model = load_model(self.cfg, ckpt / "model.zip", vec)
+            model.load_replay_buffer(ckpt / "replay_buffer.pkl", truncate_last_traj=True)
+            with open(ckpt / "rng.pkl", "rb") as f:
+                rng = pickle.load(f)  # our own checkpoint file
+        except (OSError, ValueError, KeyError, pickle.UnpicklingError, EOFError) as exc:
+            raise TrainingError(f"checkpoint {ckpt} is unreadable ({exc}); the run cannot resume") from exc
+        if int(model.num_timesteps) != int(state["num_timesteps"]):
+            raise TrainingError(f"checkpoint {ckpt}: model step {model.num_timesteps} != state "
+                                f"{state['num_timesteps']}")
+        self.state = RunState(
+            history=state["history"], best_success=state["best_success"], best_step=state["best_step"],
+            scheduler=state["scheduler"], wall_time=state["wall_time"],
+        )
+        if self.scheduler is not None and state["scheduler"] is not None:
+            restored = CurriculumScheduler.from_state_dict(state["scheduler"])
+            self.scheduler.__dict__.update(restored.__dict__)
+            self.wrapped_env.sync_stage()
+        import torch
+
+        random.setstate(rng["python"])
+        np.random.set_state(rng["numpy"])
+        torch.set_rng_state(rng["torch"])
+        self.base_env.np_random.bit_generator.state = rng["env"]
+        self.base_env.action_space.np_random.bit_generator.state = rng["action_space"]
+        # evaluations.json may hold evaluations made after this checkpoint: redo them.
+        self._write_evaluations()
+        return model
+
+    # ------------------------------------------------------------------ evaluation
+    def run_evaluation(self) -> dict:
+        cfg = self.cfg
+        step = int(self.model.num_timesteps)
+        t0 = time.perf_counter()
+        res = evaluate(self.eval_env, predictor(self.model), cfg.evaluation.episodes,
+                       cfg.seed + cfg.evaluation.seed_offset)
+        entry = {"step": step, **res.to_dict()}
+        entry.pop("successes")
+        entry["stage"] = self.scheduler.stage if self.scheduler else 3
+        entry["rolling_success"] = self.scheduler.rolling_success if self.scheduler else None
+        entry["eval_seconds"] = round(time.perf_counter() - t0, 2)
+        self.state.history.append(entry)
+        if res.success_rate > self.state.best_success:
+            self.state.best_success, self.state.best_step = res.success_rate, step
+            self.model.save(self.run_dir / "best_model.zip")
+            self._write_bundle_config()
+        self._write_evaluations()
+        return entry
+
+    def _write_bundle_config(self) -> None:
+        """``best_model.config.yaml``: what a user of best_model.zip needs (sim/task)."""
+        self.cfg.save(self.run_dir / "best_model.config.yaml")
+
+    def _write_evaluations(self) -> None:
+        atomic_write_json(self.run_dir / EVALUATIONS, summary(self.cfg, self.state, self.scheduler))
+
+    # ------------------------------------------------------------------ learn
+    def learn(self) -> dict[str, Any]:
+        from iiwa_rl_policy.callbacks import TrainingCallback
+
+        remaining = self.cfg.steps - int(self.model.num_timesteps)
+        if remaining > 0:
+            callback = TrainingCallback(self)
+            self.model.learn(total_timesteps=remaining, reset_num_timesteps=False, callback=callback,
+                             tb_log_name="run", log_interval=10)
+            callback.close()
+        self.model.save(self.run_dir / "final_model.zip")
+        self._write_evaluations()
+        return summary(self.cfg, self.state, self.scheduler)
+
+    def close(self) -> None:
+        for env in (getattr(self, "eval_env", None), getattr(self, "base_env", None)):
+            if env is not None:
+                env.close()
+
+
+def train(cfg: TrainConfig, run_dir: Path, resume: bool = False, progress: bool = True,
+          env_factory: Callable[..., Any] | None = None) -> dict[str, Any]:
+    """Train (or resume) a run; returns the summary written to evaluations.json."""
+    trainer = Trainer(cfg, run_dir, progress=progress, env_factory=env_factory)
+    try:
+        trainer.start(resume=resume)
+        return trainer.learn()
+    finally:
+        trainer.close()

@@ -1,0 +1,50 @@
+import numpy as np
+import pytest
+
+from iiwa_rl_policy.evaluation import EpisodeRecord, chatter, convergence_step, final_success, summarize
+
+
+def H(rates, freq=10_000):
+    return [{"step": (i + 1) * freq, "success_rate": r} for i, r in enumerate(rates)]
+
+
+def test_final_success_is_mean_of_last_five():
+    assert final_success(H([0, 0, 0.5, 1, 1, 1, 0.9, 0.6])) == pytest.approx((1 + 1 + 1 + 0.9 + 0.6) / 5)
+    assert final_success(H([0.4, 0.6])) == pytest.approx(0.5)
+    assert final_success([]) is None
+
+
+def test_convergence_step_first_of_three_consecutive():
+    # 0.8 at 30k but broken at 40k; 50k, 60k, 70k all >= 0.8 -> 50k
+    assert convergence_step(H([0.1, 0.5, 0.8, 0.7, 0.8, 0.9, 0.85, 0.2])) == 50_000
+    assert convergence_step(H([0.9, 0.9])) is None  # fewer than three
+    assert convergence_step(H([0.9, 0.79, 0.9, 0.9])) is None
+    assert convergence_step(H([0.8, 0.8, 0.8])) == 10_000
+
+
+def test_chatter_counts_fast_reversals_only():
+    qd = np.zeros((11, 7))
+    qd[:, 0] = [5, -5] * 5 + [5]  # reverses every step above 1 rad/s
+    qd[:, 1] = [0.5, -0.5] * 5 + [0.5]  # reverses, but slowly: not chatter
+    qd[:, 2] = np.linspace(5, -5, 11)  # one smooth zero crossing through slow speeds
+    c = chatter(qd)
+    assert c[0] == 1.0 and c[1] == 0.0 and c[2] == 0.0
+
+
+def _record(dist, T=10):
+    ee = np.zeros((T + 1, 3))
+    ee[:, 0] = np.arange(T + 1) * 0.01  # 0.01 m per step -> 0.6 m/s at 60 Hz
+    return EpisodeRecord(np.asarray(dist, float), ee, np.zeros((T + 1, 7)), np.zeros((T, 7)))
+
+
+def test_summarize_paper_and_quality_figures():
+    reach_at_3_then_hold_half = [0.2, 0.1, 0.06, 0.04, 0.03, 0.07, 0.08, 0.02, 0.09, 0.1]
+    never = [0.3] * 10
+    res = summarize([_record(reach_at_3_then_hold_half), _record(never)], 0.05, 60.0, 10.0)
+    assert res.success_rate == 0.5
+    assert res.mean_return == pytest.approx((-3 + -10) / 2)  # -1 per step before the reaching step
+    assert res.mean_length == pytest.approx((4 + 10) / 2)
+    assert res.mean_steps_to_reach == 4
+    assert res.mean_ee_speed_at_reach == pytest.approx(0.6)
+    assert res.hold_fraction == pytest.approx(2 / 6)  # steps after the first reach within 0.05 m
+    assert res.mean_final_distance == pytest.approx((0.04 + 0.3) / 2)

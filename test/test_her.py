@@ -1,0 +1,110 @@
+"""HER with termination on success: relabelled rewards, dones and penalties."""
+
+import numpy as np
+import pytest
+from stable_baselines3.common.monitor import Monitor
+from stable_baselines3.common.vec_env import DummyVecEnv
+
+from iiwa_rl_policy.her import GoalTerminalHerReplayBuffer
+from iiwa_rl_sim.config import TaskConfig
+from iiwa_rl_sim.env import IiwaReachEnv
+from iiwa_rl_sim.task import goal_distance
+
+
+def _filled_buffer(terminate_on_success=True, task=None, episodes=6, max_steps=40, seed=0):
+    env = IiwaReachEnv(task_config=task or TaskConfig(max_episode_steps=max_steps),
+                       terminate_on_success=terminate_on_success)
+    vec = DummyVecEnv([lambda: Monitor(env)])
+    buf = GoalTerminalHerReplayBuffer(
+        5000, env.observation_space, env.action_space, vec, n_sampled_goal=4,
+        goal_selection_strategy="future", terminate_on_success=terminate_on_success,
+    )
+    rng = np.random.default_rng(seed)
+    obs = vec.reset()
+    done_eps = 0
+    while done_eps < episodes:
+        action = rng.uniform(-1, 1, size=(1, 7))
+        next_obs, reward, done, infos = vec.step(action)
+        real_next = next_obs
+        if done[0]:
+            real_next = {k: np.expand_dims(v, 0) for k, v in infos[0]["terminal_observation"].items()}
+            done_eps += 1
+        buf.add(obs, real_next, action, reward, done, infos)
+        obs = next_obs
+    return buf, vec, env
+
+
+def _check_samples(buf, samples, terminate_on_success):
+    next_ag = samples.next_observations["achieved_goal"].numpy()
+    goal = samples.observations["desired_goal"].numpy()
+    np.testing.assert_array_equal(goal, samples.next_observations["desired_goal"].numpy())
+    success = goal_distance(next_ag, goal) <= 0.05
+    rewards = samples.rewards.numpy().ravel()
+    dones = samples.dones.numpy().ravel()
+    return success, rewards, dones
+
+
+def test_relabelled_rewards_and_dones_follow_the_goal():
+    buf, vec, env = _filled_buffer()
+    for _ in range(5):
+        s = buf._get_virtual_samples(*_indices(buf, 512))
+        success, rewards, dones = _check_samples(buf, s, True)
+        assert success.any() and (~success).any(), "need both kinds of relabelled transitions"
+        # reached the virtual goal: reward 0 and terminal; not reached: -1 and not terminal
+        np.testing.assert_array_equal(rewards[success], 0.0)
+        np.testing.assert_array_equal(dones[success], 1.0)
+        np.testing.assert_array_equal(rewards[~success], -1.0)
+        np.testing.assert_array_equal(dones[~success], 0.0)
+    env.close()
+
+
+def _indices(buf, n):
+    from numpy.random import randint
+
+    is_valid = buf.ep_length > 0
+    valid = np.flatnonzero(is_valid)
+    pick = valid[randint(0, len(valid), size=n)]
+    return np.unravel_index(pick, is_valid.shape)
+
+
+def test_time_limit_truncation_is_never_terminal():
+    buf, vec, env = _filled_buffer(max_steps=15, episodes=8)
+    trunc = np.argwhere(buf.timeouts[: buf.pos, 0])
+    assert len(trunc), "expected time-limit truncations"
+    b, e = trunc[:, 0], np.zeros(len(trunc), dtype=int)
+    real = buf._get_real_samples(b, e)
+    _, rewards, dones = _check_samples(buf, real, True)
+    np.testing.assert_array_equal(dones[rewards < 0], 0.0)  # truncated, not at the goal: bootstrap
+    # SB3 stores done = 1 on those steps; our samples must not cut the bootstrap there
+    assert buf.dones[b, e].all()
+    env.close()
+
+
+def test_without_termination_nothing_is_terminal():
+    buf, vec, env = _filled_buffer(terminate_on_success=False)
+    s = buf._get_virtual_samples(*_indices(buf, 512))
+    success, rewards, dones = _check_samples(buf, s, False)
+    np.testing.assert_array_equal(rewards[success], 0.0)
+    np.testing.assert_array_equal(dones, 0.0)
+    env.close()
+
+
+def test_goal_independent_penalty_carried_through_relabelling():
+    task = TaskConfig(max_episode_steps=40, action_rate_penalty=0.5, prev_action_in_obs=True)
+    buf, vec, env = _filled_buffer(task=task)
+    assert (buf.penalties[: buf.pos] < 0).all()
+    b, e = _indices(buf, 512)
+    s = buf._get_virtual_samples(b, e)
+    success, rewards, _ = _check_samples(buf, s, True)
+    pen = buf.penalties[b, e]
+    np.testing.assert_allclose(rewards, np.where(success, 0.0, -1.0) + pen, rtol=0, atol=1e-6)
+    # real samples: the stored env reward equals sparse + the same penalty
+    real = buf._get_real_samples(b, e)
+    r_succ, r_rewards, _ = _check_samples(buf, real, True)
+    np.testing.assert_allclose(r_rewards, np.where(r_succ, 0.0, -1.0) + pen, rtol=0, atol=1e-6)
+    # and the env's own compute_reward agrees when given the infos
+    infos = [{"penalty": float(p)} for p in pen]
+    np.testing.assert_allclose(
+        env.compute_reward(s.next_observations["achieved_goal"].numpy(), s.observations["desired_goal"].numpy(), infos),
+        rewards, atol=1e-6)
+    env.close()

@@ -1,0 +1,140 @@
+"""Short training runs: every algorithm, the curriculum, resume after SIGKILL."""
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+import yaml
+
+from iiwa_rl_curriculum.scheduler import CurriculumScheduler
+from iiwa_rl_curriculum.wrapper import CurriculumWrapper
+from iiwa_rl_policy.train_config import ALGOS, TrainConfig
+from iiwa_rl_policy.training import train
+from iiwa_rl_sim.config import ConfigError, TaskConfig
+from iiwa_rl_sim.env import IiwaReachEnv
+
+from conftest import REPO
+
+SMALL = dict(
+    steps=300,
+    task={"max_episode_steps": 40},
+    sac={"learning_starts": 100, "buffer_size": 3000, "batch_size": 64, "net_arch": [32, 32]},
+    evaluation={"freq": 150, "episodes": 1},
+    checkpoint_freq=150,
+)
+
+
+@pytest.mark.parametrize("algo", ALGOS)
+def test_smoke_run_each_algorithm(tmp_path, algo):
+    cfg = TrainConfig.from_dict({**SMALL, "algo": algo, "seed": 3})
+    out = train(cfg, tmp_path / algo, progress=False)
+    assert [e["step"] for e in out["evaluations"]] == [150, 300]
+    for name in ("best_model.zip", "final_model.zip", "config.yaml", "run_info.json", "evaluations.json"):
+        assert (tmp_path / algo / name).is_file()
+    info = json.loads((tmp_path / algo / "run_info.json").read_text())
+    assert info["seed"] == 3 and info["versions"]["stable_baselines3"]
+    e = out["evaluations"][-1]
+    for key in ("success_rate", "mean_return", "mean_length", "stage", "hold_fraction", "chatter_per_joint",
+                "action_rate", "mean_ee_speed_at_reach", "mean_steps_to_reach"):
+        assert key in e
+    assert e["stage"] == 3 if algo != "curriculum-sac-her" else e["stage"] in (1, 2, 3)
+
+
+def test_curriculum_advances_when_fed_successes():
+    # δ = 0.5 m: every episode succeeds at once, so the window fills with successes
+    env = IiwaReachEnv(task_config=TaskConfig(distance_threshold=0.5, min_start_distance=0.0))
+    wrapped = CurriculumWrapper(env, CurriculumScheduler(window=3, threshold=0.8))
+    stages = []
+    wrapped.reset(seed=0)
+    for _ in range(12):
+        _, _, term, trunc, info = wrapped.step(env.action_space.sample() * 0)
+        assert term and info["is_success"]
+        stages.append(env.stage)  # the env's stage for the NEXT episode
+        wrapped.reset()
+    assert stages[:7] == [1, 1, 2, 2, 2, 3, 3]
+    assert wrapped.scheduler.stage == 3
+    env.close()
+
+
+def test_curriculum_run_records_stage_changes(tmp_path):
+    cfg = TrainConfig.from_dict({**SMALL, "task": {"max_episode_steps": 40, "distance_threshold": 0.5,
+                                                   "min_start_distance": 0.0},
+                                 "curriculum": {"window": 3, "threshold": 0.8}})
+    out = train(cfg, tmp_path / "r", progress=False)
+    assert [c["to_stage"] for c in out["stage_changes"]] == [2, 3]
+    assert all(c["reason"] == "threshold" for c in out["stage_changes"])
+
+
+def test_bad_config_values_are_clear_errors(tmp_path):
+    with pytest.raises(ConfigError, match="gamma"):
+        TrainConfig.from_dict({"sac": {"gamma": 1.5}})
+    with pytest.raises(ConfigError, match="unknown key"):
+        TrainConfig.from_dict({"sac": {"gama": 0.9}})
+    with pytest.raises(ConfigError, match="joint_damping"):
+        TrainConfig.from_dict({"sim": {"joint_damping": -1}})
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("sac: [1, 2")
+    with pytest.raises(ConfigError, match="YAML"):
+        TrainConfig.load(bad)
+
+
+def _cli(*args, **kw):
+    env = dict(os.environ, PYTHONPATH=str(REPO))
+    return subprocess.Popen([sys.executable, "-m", "iiwa_rl_policy", *args], env=env,
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, **kw)
+
+
+def test_cli_train_bad_input_one_line_error(tmp_path):
+    cfg = tmp_path / "c.yaml"
+    cfg.write_text(yaml.safe_dump({"sac": {"gamma": 2}}))
+    p = _cli("train", "--config", str(cfg), "--out", str(tmp_path / "o"))
+    out, err = p.communicate(timeout=120)
+    assert p.returncode == 2 and "gamma" in err and "Traceback" not in err
+    p = _cli("train", "--resume", "--out", str(tmp_path / "none"))
+    out, err = p.communicate(timeout=120)
+    assert p.returncode == 2 and "nothing to resume" in err
+
+
+def test_resume_after_sigkill_continues_without_gaps(tmp_path):
+    cfg_path = tmp_path / "small.yaml"
+    cfg_path.write_text(yaml.safe_dump({**SMALL, "steps": 1000, "evaluation": {"freq": 200, "episodes": 1},
+                                        "checkpoint_freq": 200,
+                                        "curriculum": {"window": 3, "threshold": 0.3}}))
+    run = tmp_path / "run"
+    p = _cli("train", "--config", str(cfg_path), "--out", str(run), "--seed", "5", "--no-progress")
+    state_file = run / "checkpoint" / "state.json"
+    deadline = time.monotonic() + 240
+    ckpt_step = 0
+    while time.monotonic() < deadline and p.poll() is None:
+        try:
+            ckpt_step = json.loads(state_file.read_text())["num_timesteps"]
+        except (OSError, ValueError):
+            ckpt_step = 0
+        if ckpt_step >= 400:
+            break
+        time.sleep(0.2)  # polling a file another process writes; the deadline bounds it
+    assert p.poll() is None, "the run ended before it could be killed: " + p.stderr.read()
+    p.send_signal(signal.SIGKILL)
+    p.wait(timeout=30)
+    killed = json.loads(state_file.read_text())
+    assert killed["num_timesteps"] >= 400
+    before = [e["step"] for e in killed["history"]]
+    assert before == list(range(200, killed["num_timesteps"] + 1, 200))
+    sched_before = killed["scheduler"]
+
+    p = _cli("train", "--resume", "--out", str(run), "--no-progress")
+    out, err = p.communicate(timeout=300)
+    assert p.returncode == 0, err
+    final = json.loads((run / "evaluations.json").read_text())
+    assert [e["step"] for e in final["evaluations"]] == [200, 400, 600, 800, 1000]
+    assert final["evaluations"][: len(before)] == killed["history"]  # kept, not redone
+    last = json.loads(state_file.read_text())
+    assert last["num_timesteps"] == 1000
+    # the curriculum went on from where it was: same or more episodes, history kept
+    assert last["scheduler"]["episodes"] > sched_before["episodes"]
+    assert last["scheduler"]["history"][: len(sched_before["history"])] == sched_before["history"]
