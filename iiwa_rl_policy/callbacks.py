@@ -31,8 +31,10 @@ class TrainingCallback(BaseCallback):
         if self.trainer.progress:
             from tqdm import tqdm
 
-            self._bar = tqdm(total=self.cfg.steps, initial=self.num_timesteps, unit="step",
-                             file=sys.stderr, mininterval=2.0, dynamic_ncols=True, desc=self.cfg.algo)
+            tty = sys.stderr.isatty()  # in a log file, one line a minute is plenty
+            self._bar = tqdm(total=self.cfg.steps, initial=self.num_timesteps, unit="step", file=sys.stderr,
+                             mininterval=2.0 if tty else 60.0, maxinterval=600.0 if tty else 120.0,
+                             dynamic_ncols=tty, ascii=not tty, desc=self.cfg.algo)
 
     def _on_step(self) -> bool:
         infos, dones = self.locals.get("infos", []), self.locals.get("dones", [])
