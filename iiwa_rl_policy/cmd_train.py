@@ -74,10 +74,14 @@ def load_for_evaluation(model_path: Path):
         raise UserError(f"no config beside {model_path} ({model_path.stem}.config.yaml or config.yaml): "
                         "cannot know the sim/task settings it was trained with")
     from stable_baselines3 import DDPG, SAC
+    from stable_baselines3.common.vec_env import DummyVecEnv
+
+    from iiwa_rl_policy.training import make_env
 
     cls = DDPG if cfg.is_ddpg else SAC
+    env = DummyVecEnv([lambda: make_env(cfg, 3)])  # SB3 needs an env to load a HER model
     try:
-        model = cls.load(str(model_path), device="cpu")
+        model = cls.load(str(model_path), env=env, device="cpu")
     except Exception as exc:  # SB3 raises many kinds on a corrupt file
         raise UserError(f"{model_path} could not be loaded as an SB3 {cls.__name__} model: "
                         f"{type(exc).__name__}: {exc}") from exc

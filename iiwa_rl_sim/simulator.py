@@ -18,11 +18,41 @@ Units: rad, rad/s, N·m, m, s.
 
 from __future__ import annotations
 
+import contextlib
+import os
+import sys
 from dataclasses import dataclass
 
 import numpy as np
-import pybullet as p
-import pybullet_data
+
+
+@contextlib.contextmanager
+def _quiet_c_output():
+    """Silence what PyBullet's C code prints on import and connect ("pybullet build
+    time", "argv[0]=") so CLI output and one-line errors stay clean."""
+    try:
+        saved = [os.dup(1), os.dup(2)]
+    except OSError:  # no usable fds (embedded interpreter): print as usual
+        yield
+        return
+    for stream in (sys.stdout, sys.stderr):  # what Python holds must not land in /dev/null
+        if stream is not None:
+            stream.flush()
+    devnull = os.open(os.devnull, os.O_WRONLY)
+    try:
+        os.dup2(devnull, 1)
+        os.dup2(devnull, 2)
+        yield
+    finally:
+        os.dup2(saved[0], 1)
+        os.dup2(saved[1], 2)
+        for fd in (*saved, devnull):
+            os.close(fd)
+
+
+with _quiet_c_output():
+    import pybullet as p
+import pybullet_data  # noqa: E402
 
 from iiwa_rl_sim.config import JOINT_NAMES, NUM_JOINTS, SimConfig, as_vector
 
@@ -53,7 +83,8 @@ class IiwaSimulator:
 
     def __init__(self, config: SimConfig | None = None, gui: bool = False) -> None:
         self.config = config if config is not None else SimConfig()
-        self._cid = p.connect(p.GUI if gui else p.DIRECT)
+        with _quiet_c_output():
+            self._cid = p.connect(p.GUI if gui else p.DIRECT)
         if self._cid < 0:
             raise RuntimeError("could not connect to PyBullet")
         self._closed = False

@@ -138,3 +138,25 @@ def test_resume_after_sigkill_continues_without_gaps(tmp_path):
     # the curriculum went on from where it was: same or more episodes, history kept
     assert last["scheduler"]["episodes"] > sched_before["episodes"]
     assert last["scheduler"]["history"][: len(sched_before["history"])] == sched_before["history"]
+
+
+def test_evaluate_json_on_a_trained_model_and_clear_errors(tmp_path):
+    cfg = TrainConfig.from_dict({**SMALL, "seed": 2})
+    train(cfg, tmp_path / "run", progress=False)
+    p = _cli("evaluate", str(tmp_path / "run" / "best_model.zip"), "--episodes", "2", "--seed", "7", "--json")
+    out, err = p.communicate(timeout=120)
+    assert p.returncode == 0, err
+    res = json.loads(out)
+    assert res["episodes"] == 2 and 0.0 <= res["success_rate"] <= 1.0
+    for key in ("mean_return", "mean_steps_to_reach", "mean_final_distance", "hold_fraction", "chatter_per_joint"):
+        assert key in res
+    # missing and corrupt files: one line, exit 2
+    p = _cli("evaluate", str(tmp_path / "nope.zip"))
+    _, err = p.communicate(timeout=60)
+    assert p.returncode == 2 and "not found" in err and "Traceback" not in err
+    bad = tmp_path / "run" / "corrupt.zip"
+    bad.write_bytes(b"PK\x03\x04 this is not a model")
+    (tmp_path / "run" / "corrupt.config.yaml").write_text((tmp_path / "run" / "config.yaml").read_text())
+    p = _cli("evaluate", str(bad))
+    _, err = p.communicate(timeout=60)
+    assert p.returncode == 2 and "Traceback" not in err and len(err.strip().splitlines()) == 1
