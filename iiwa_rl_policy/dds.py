@@ -1,0 +1,125 @@
+"""Keep DDS on this host: the environment every iiwa_rl process runs ROS 2 under.
+
+Fast DDS multicasts discovery on every interface by default (SPEC §4). Every node, tool and
+test therefore runs with
+
+- ``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST``;
+- a fresh ``ROS_DOMAIN_ID`` per run (random in ``DOMAIN_ID_RANGE``), so parallel runs and
+  other users on the machine do not see each other's topics;
+- the Fast DDS profile ``config/fastdds_loopback.xml`` (``FASTRTPS_DEFAULT_PROFILES_FILE``):
+  shared memory + UDPv4 bound to 127.0.0.1 only, builtin transports off, unicast discovery
+  to 127.0.0.1.
+
+``ros_environment()`` gives these variables for child processes; ``apply_ros_environment()``
+sets them in this process (call it before ``rclpy.init``). This module does not import
+rclpy.
+"""
+
+from __future__ import annotations
+
+import os
+import random
+import sys
+from pathlib import Path
+from typing import Mapping, MutableMapping
+
+PROFILE_NAME = "fastdds_loopback.xml"
+
+#: Domain ids drawn for a fresh run. Linux's ephemeral ports start at 32768; with the
+#: profile's 32 participants per domain, ids up to 101 keep every DDS port below that.
+DOMAIN_ID_RANGE = (1, 101)
+
+
+#: Removed from the environment: a discovery server elsewhere, and the deprecated
+#: ``ROS_LOCALHOST_ONLY`` (Jazzy warns about it and it would fight the discovery range).
+_UNSET = ("ROS_DISCOVERY_SERVER", "ROS_LOCALHOST_ONLY")
+
+
+class DdsConfigError(RuntimeError):
+    """The loopback profile cannot be found, or a domain id is out of range."""
+
+
+def profile_path() -> Path:
+    """The loopback Fast DDS profile: the source tree's ``config/``, else the installed one
+    under ``<prefix>/share/iiwa_rl/config/``."""
+    candidates = [
+        Path(__file__).resolve().parents[1] / "config" / PROFILE_NAME,
+        Path(sys.prefix) / "share" / "iiwa_rl" / "config" / PROFILE_NAME,
+    ]
+    for path in candidates:
+        if path.is_file():
+            return path
+    raise DdsConfigError(
+        f"Fast DDS loopback profile not found (looked in {', '.join(map(str, candidates))}); "
+        "reinstall the package (bash scripts/setup.sh)"
+    )
+
+
+def fresh_domain_id() -> int:
+    """A random domain id in ``DOMAIN_ID_RANGE`` (OS entropy, not the seeded ``random``)."""
+    lo, hi = DOMAIN_ID_RANGE
+    return random.SystemRandom().randint(lo, hi)
+
+
+def _check_domain_id(domain_id: int) -> int:
+    domain_id = int(domain_id)
+    if not 0 <= domain_id <= 232:
+        raise DdsConfigError(f"ROS_DOMAIN_ID must be in 0..232, got {domain_id}")
+    return domain_id
+
+
+def ros_environment(domain_id: int | None = None) -> dict[str, str]:
+    """Environment variables that confine ROS 2 / Fast DDS to this host.
+
+    Args:
+        domain_id: ``ROS_DOMAIN_ID`` to use; ``None`` draws a fresh one.
+
+    Returns:
+        ``{name: value}`` to merge into a child process's environment.
+    """
+    domain_id = fresh_domain_id() if domain_id is None else _check_domain_id(domain_id)
+    profile = str(profile_path())
+    return {
+        "ROS_DOMAIN_ID": str(domain_id),
+        "ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST",
+        "RMW_IMPLEMENTATION": "rmw_fastrtps_cpp",
+        "FASTRTPS_DEFAULT_PROFILES_FILE": profile,
+        "FASTDDS_DEFAULT_PROFILES_FILE": profile,
+        # No static peers on other hosts, and no discovery server.
+        "ROS_STATIC_PEERS": "",
+    }
+
+
+def apply_ros_environment(
+    domain_id: int | None = None, environ: MutableMapping[str, str] | None = None
+) -> int:
+    """Set the loopback environment in this process (before ``rclpy.init``).
+
+    Args:
+        domain_id: ``ROS_DOMAIN_ID``; ``None`` keeps one already set in the environment
+            (a run started by ``iiwa-rl up`` or a test passes its id down that way) and
+            otherwise draws a fresh one.
+        environ: the mapping to update (default ``os.environ``).
+
+    Returns:
+        The domain id in effect.
+    """
+    environ = os.environ if environ is None else environ
+    if domain_id is None and environ.get("ROS_DOMAIN_ID", "").strip():
+        domain_id = int(environ["ROS_DOMAIN_ID"])
+    env = ros_environment(domain_id)
+    environ.update(env)
+    for name in _UNSET:
+        environ.pop(name, None)
+    return int(env["ROS_DOMAIN_ID"])
+
+
+def child_environment(
+    domain_id: int | None = None, base: Mapping[str, str] | None = None
+) -> dict[str, str]:
+    """``base`` (default ``os.environ``) plus ``ros_environment(domain_id)``."""
+    env = dict(os.environ if base is None else base)
+    env.update(ros_environment(domain_id))
+    for name in _UNSET:
+        env.pop(name, None)
+    return env
