@@ -197,6 +197,23 @@ def qos_profile(
     }
 
 
+def subscription_qos(offered: Sequence[dict], depth: int = 100) -> dict[str, Any]:
+    """A subscription QoS that matches every publisher in ``offered`` (rosbag2's rule).
+
+    Reliable only if every publisher is reliable (a reliable reader does not match a
+    best-effort writer); transient-local only if every publisher is transient-local (so a
+    late-joining recorder still gets a latched goal, yet matches volatile writers too).
+    """
+    offered = list(offered)
+    reliable = bool(offered) and all(p.get("reliability") == "reliable" for p in offered)
+    latched = bool(offered) and all(p.get("durability") == "transient_local" for p in offered)
+    return qos_profile(
+        reliability="reliable" if reliable else "best_effort",
+        durability="transient_local" if latched else "volatile",
+        depth=max([depth] + [int(p.get("depth", 0)) for p in offered]),
+    )
+
+
 def _dump_qos(profiles: Sequence[dict]) -> str:
     return yaml.safe_dump(list(profiles), default_flow_style=False, sort_keys=False).strip()
 

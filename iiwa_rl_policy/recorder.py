@@ -1,0 +1,204 @@
+"""The recorder node: every topic (or a chosen few) in raw form into a rosbag2 MCAP bag.
+
+Run as ``iiwa-rl record DIR`` or, without the console script (what ``iiwa-rl up --record``
+starts as a child process), ``python -m iiwa_rl_policy.recorder DIR [--topics ...]``.
+
+The node scans the graph every ``--discovery-period`` seconds
+(``get_topic_names_and_types``) and subscribes to each new topic with ``raw=True``, so the
+CDR bytes go to the bag untouched. Its QoS matches every publisher seen
+(``bag.subscription_qos``: transient-local publishers such as ``/curriculum/goal`` hand it
+their latched message). Messages are stamped with their receive time (ns since the Unix
+epoch). SIGINT/SIGTERM or ``--duration`` end the recording with a clean close: the MCAP
+summary and ``metadata.yaml`` are written. A SIGKILL leaves a bag that
+``iiwa-rl bag-info --recover`` repairs, losing at most the open chunk (<= ~0.5 s).
+
+DDS stays on this host (``iiwa_rl_policy.dds``); the domain is ``--domain-id``, else
+``$ROS_DOMAIN_ID``, else a fresh one, printed on start.
+"""
+
+from __future__ import annotations
+
+import argparse
+import functools
+import sys
+import time
+from typing import Iterable, Sequence
+
+from iiwa_rl_policy import bag as bagmod
+from iiwa_rl_policy import dds
+
+#: Not recorded unless asked for with ``--topics``.
+DEFAULT_EXCLUDE = ("/rosout", "/parameter_events")
+
+
+def _hidden(topic: str) -> bool:
+    return any(part.startswith("_") for part in topic.split("/") if part)
+
+
+def _log(text: str) -> None:
+    print(f"record: {text}", flush=True)
+
+
+def make_node(writer: bagmod.BagWriter, topics: Iterable[str] | None = None,
+              discovery_period: float = 0.25):
+    """Build the recorder node (rclpy must be initialised)."""
+    from rclpy.node import Node
+    from rclpy.qos import QoSProfile
+
+    from iiwa_rl_policy.ros_util import UnknownMessageType, message_class, qos_from_dict, qos_to_dict
+
+    class RecorderNode(Node):
+        """Subscribes (raw) to every discovered topic and writes what arrives into ``writer``."""
+
+        def __init__(self):
+            super().__init__("iiwa_rl_recorder")
+            self.writer = writer
+            self.wanted = None if topics is None else set(topics)
+            self.subscriptions_by_topic: dict = {}
+            self.skipped: set[str] = set()
+            self.discovery_timer = self.create_timer(discovery_period, self.discovery_callback)
+            self.flush_timer = self.create_timer(0.1, self.flush_callback)
+            self.discovery_callback()
+
+        def wants(self, topic: str) -> bool:
+            if self.wanted is not None:
+                return topic in self.wanted
+            return topic not in DEFAULT_EXCLUDE and not _hidden(topic)
+
+        def discovery_callback(self) -> None:
+            for name, types in self.get_topic_names_and_types():
+                if name in self.subscriptions_by_topic or name in self.skipped or not self.wants(name):
+                    continue
+                publishers = self.get_publishers_info_by_topic(name)
+                if not publishers:
+                    continue  # only subscribers so far: wait for a publisher and its QoS
+                if len(types) != 1:
+                    _log(f"skipping {name}: several types {types}")
+                    self.skipped.add(name)
+                    continue
+                try:
+                    cls = message_class(types[0])
+                except UnknownMessageType as exc:
+                    _log(f"skipping {name}: {exc}")
+                    self.skipped.add(name)
+                    continue
+                offered = [qos_to_dict(p.qos_profile) for p in publishers]
+                qos: QoSProfile = qos_from_dict(bagmod.subscription_qos(offered))
+                self.writer.add_topic(name, types[0], offered)
+                self.subscriptions_by_topic[name] = self.create_subscription(
+                    cls, name, functools.partial(self.message_callback, name), qos, raw=True
+                )
+                _log(f"recording {name} ({types[0]}, {qos.reliability.name.lower()}, "
+                     f"{qos.durability.name.lower()})")
+
+        def message_callback(self, topic: str, data: bytes) -> None:
+            self.writer.write(topic, data, time.time_ns())
+
+        def flush_callback(self) -> None:
+            self.writer.maybe_flush()
+
+    return RecorderNode()
+
+
+def _drain(executor, writer: bagmod.BagWriter, limit_s: float = 1.0) -> None:
+    """Take what DDS has already delivered before closing (a clean stop loses nothing that
+    arrived): spin until a pass writes nothing new, at most ``limit_s``."""
+    end = time.monotonic() + limit_s
+    while time.monotonic() < end:
+        before = writer.message_count
+        for _ in range(50):
+            executor.spin_once(timeout_sec=0.005)
+        if writer.message_count == before:
+            break
+
+
+def record(
+    bag_dir: str,
+    *,
+    topics: Sequence[str] | None = None,
+    duration: float | None = None,
+    discovery_period: float = 0.25,
+    domain_id: int | None = None,
+    chunk_size: int | None = None,
+    flush_interval: float | None = None,
+) -> bagmod.BagInfo:
+    """Record until SIGINT/SIGTERM or ``duration`` seconds; returns the closed bag's info."""
+    import rclpy
+    from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+    from rclpy.signals import SignalHandlerOptions
+
+    from iiwa_rl_policy.ros_util import StopFlag
+
+    options = {}
+    if chunk_size is not None:
+        options["chunk_size"] = chunk_size
+    if flush_interval is not None:
+        options["flush_interval_s"] = flush_interval
+    writer = bagmod.BagWriter(bag_dir, **options)
+    domain = dds.apply_ros_environment(domain_id)
+    stop = StopFlag()
+    node = None
+    info = None
+    try:
+        rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
+        node = make_node(writer, topics, discovery_period)
+        executor = SingleThreadedExecutor()
+        executor.add_node(node)
+        _log(f"writing {writer.mcap_path} (ROS_DOMAIN_ID={domain}; Ctrl-C to stop)")
+        end = None if duration is None else time.monotonic() + duration
+        while not stop and (end is None or time.monotonic() < end):
+            executor.spin_once(timeout_sec=0.05)
+        _drain(executor, writer)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        info = writer.close()
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+        stop.restore()
+    _log(f"closed {info.path}: {info.message_count} messages on {len(info.topics)} topics, "
+         f"{info.duration_ns / 1e9:.2f} s")
+    return info
+
+
+def run(args: argparse.Namespace) -> int:
+    """Entry for ``iiwa-rl record`` and ``python -m iiwa_rl_policy.recorder``."""
+    from iiwa_rl_policy.cli import UserError
+
+    if args.duration is not None and args.duration <= 0:
+        raise UserError(f"--duration must be > 0 s, got {args.duration}")
+    if args.discovery_period <= 0:
+        raise UserError(f"--discovery-period must be > 0 s, got {args.discovery_period}")
+    try:
+        record(
+            args.bag,
+            topics=args.topics,
+            duration=args.duration,
+            discovery_period=args.discovery_period,
+            domain_id=args.domain_id,
+            chunk_size=args.chunk_size,
+            flush_interval=args.flush_interval,
+        )
+    except (bagmod.BagError, dds.DdsConfigError) as exc:
+        raise UserError(str(exc)) from exc
+    return 0
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    from iiwa_rl_policy.cli import UserError
+    from iiwa_rl_policy.cmd_bag import add_record_args
+
+    parser = argparse.ArgumentParser(prog="python -m iiwa_rl_policy.recorder",
+                                     description="Record ROS 2 topics to a rosbag2 MCAP bag.")
+    add_record_args(parser)
+    args = parser.parse_args(argv)
+    try:
+        return run(args)
+    except UserError as exc:
+        print(f"record: error: {exc}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())

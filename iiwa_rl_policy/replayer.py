@@ -1,0 +1,203 @@
+"""The replayer: republish a bag's messages with their recorded timing.
+
+``iiwa-rl replay BAG [--rate R] [--topics ...] [--loop] [--wait-for-subscribers S]``, or
+``python -m iiwa_rl_policy.replayer BAG ...``.
+
+Messages go out as the recorded CDR bytes (``Publisher.publish(bytes)``, rclpy >= Jazzy),
+in receive-time order, message *i* at ``start + (t_i - t_0) / rate``. Each topic is
+published with its recorded QoS (the first offered profile): ``/curriculum/goal`` stays
+transient-local, so a node started after the replay still gets the goal.
+
+To feed a node from a bag (e.g. the policy node from ``/joint_states``, ``/ee_position``,
+``/curriculum/goal``), start the node first and replay with ``--topics`` and
+``--wait-for-subscribers``, so nothing is published before the node has matched.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from dataclasses import dataclass
+from typing import Callable, Sequence
+
+from iiwa_rl_policy import bag as bagmod
+from iiwa_rl_policy import dds
+
+
+#: Seconds between "every topic has a subscriber" and the first message (see replay()).
+SETTLE_S = 0.25
+
+
+@dataclass
+class ReplayStats:
+    """What a replay sent. ``lateness_*``: how late each publish was against its schedule."""
+
+    messages: int
+    loops: int
+    wall_s: float
+    bag_s: float
+    lateness_p50_ms: float
+    lateness_max_ms: float
+    interrupted: bool
+
+
+def _log(text: str, *, end: str = "\n") -> None:
+    print(f"replay: {text}", end=end, flush=True)
+
+
+def _select_topics(info: bagmod.BagInfo, topics: Sequence[str] | None) -> list[bagmod.TopicInfo]:
+    from iiwa_rl_policy.cli import UserError
+
+    by_name = {t.name: t for t in info.topics}
+    if topics is None:
+        return list(info.topics)
+    missing = [t for t in topics if t not in by_name]
+    if missing:
+        raise UserError(
+            f"not in {info.path}: {', '.join(missing)} (it has {', '.join(sorted(by_name)) or 'no topics'})"
+        )
+    return [by_name[t] for t in dict.fromkeys(topics)]
+
+
+def replay(
+    bag_path: str,
+    *,
+    rate: float = 1.0,
+    topics: Sequence[str] | None = None,
+    loop: bool = False,
+    wait_for_subscribers: float = 0.0,
+    domain_id: int | None = None,
+    progress: Callable[[str], None] | None = _log,
+) -> ReplayStats:
+    """Republish ``bag_path``; returns when it ends (or on SIGINT/SIGTERM)."""
+    import rclpy
+    from rclpy.duration import Duration
+    from rclpy.signals import SignalHandlerOptions
+
+    from iiwa_rl_policy.cli import UserError
+    from iiwa_rl_policy.ros_util import StopFlag, UnknownMessageType, message_class, qos_from_dict
+
+    if not rate > 0:
+        raise UserError(f"--rate must be > 0, got {rate}")
+    try:
+        info = bagmod.bag_info(bag_path)
+    except bagmod.BagError as exc:
+        raise UserError(str(exc)) from exc
+    selected = [t for t in _select_topics(info, topics) if t.message_count > 0]
+    names = [t.name for t in selected]
+    domain = dds.apply_ros_environment(domain_id)
+    stop = StopFlag()
+    node = None
+    lateness: list[int] = []
+    sent = loops = 0
+    t_wall0 = time.monotonic()
+    bag_s = 0.0
+    try:
+        rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
+        node = rclpy.create_node("iiwa_rl_replayer")
+        publishers = {}
+        for t in selected:
+            try:
+                cls = message_class(t.type)
+            except UnknownMessageType as exc:
+                raise UserError(f"cannot replay {t.name}: {exc}") from exc
+            profile = t.offered_qos_profiles[0] if t.offered_qos_profiles else None
+            publishers[t.name] = node.create_publisher(cls, t.name, qos_from_dict(profile))
+        if progress:
+            progress(f"{info.path}: {sum(t.message_count for t in selected)} messages on "
+                     f"{len(selected)} topics, {info.duration_ns / 1e9:.2f} s at rate {rate:g} "
+                     f"(ROS_DOMAIN_ID={domain})")
+        if wait_for_subscribers > 0:
+            end = time.monotonic() + wait_for_subscribers
+            while not stop and time.monotonic() < end:
+                if all(p.get_subscription_count() > 0 for p in publishers.values()):
+                    break
+                time.sleep(0.01)
+            lonely = [n for n, p in publishers.items() if p.get_subscription_count() == 0]
+            if lonely and progress:
+                progress(f"no subscriber after {wait_for_subscribers:g} s on: {', '.join(lonely)}")
+            # Our writers matched their readers; the readers match our writers in the same
+            # discovery exchange, a little later, and drop data from writers they do not know
+            # yet. Give them that moment so the first messages are not lost.
+            time.sleep(SETTLE_S)
+        while not stop:
+            t0_log = start_ns = None
+            next_report = time.monotonic() + 1.0
+            for m in bagmod.read_messages(info.path, names):
+                if t0_log is None:  # the clock starts at the first message, file opened
+                    t0_log, start_ns = m.log_time_ns, time.monotonic_ns()
+                due = start_ns + int((m.log_time_ns - t0_log) / rate)
+                while not stop:
+                    wait = (due - time.monotonic_ns()) / 1e9
+                    if wait <= 0:
+                        break
+                    time.sleep(min(wait, 0.1))
+                if stop:
+                    break
+                publishers[m.topic].publish(m.data)
+                lateness.append(time.monotonic_ns() - due)
+                sent += 1
+                bag_s = (m.log_time_ns - t0_log) / 1e9
+                if progress and time.monotonic() >= next_report:
+                    next_report += 1.0
+                    progress(f"{bag_s:7.2f} / {info.duration_ns / 1e9:.2f} s  {sent} messages")
+            loops += 1
+            if not loop:
+                break
+        for p in publishers.values():  # let reliable readers get the tail before we leave
+            p.wait_for_all_acked(Duration(seconds=2))
+    except KeyboardInterrupt:
+        pass
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+        stop.restore()
+    lateness.sort()
+    stats = ReplayStats(
+        messages=sent,
+        loops=loops,
+        wall_s=time.monotonic() - t_wall0,
+        bag_s=bag_s,
+        lateness_p50_ms=lateness[len(lateness) // 2] / 1e6 if lateness else 0.0,
+        lateness_max_ms=lateness[-1] / 1e6 if lateness else 0.0,
+        interrupted=bool(stop),
+    )
+    if progress:
+        progress(f"done: {stats.messages} messages, {stats.loops} pass(es), lateness p50 "
+                 f"{stats.lateness_p50_ms:.2f} ms, max {stats.lateness_max_ms:.2f} ms"
+                 + (" (interrupted)" if stats.interrupted else ""))
+    return stats
+
+
+def run(args: argparse.Namespace) -> int:
+    """Entry for ``iiwa-rl replay`` and ``python -m iiwa_rl_policy.replayer``."""
+    replay(
+        args.bag,
+        rate=args.rate,
+        topics=args.topics,
+        loop=args.loop,
+        wait_for_subscribers=args.wait_for_subscribers,
+        domain_id=args.domain_id,
+        progress=None if args.quiet else _log,
+    )
+    return 0
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    from iiwa_rl_policy.cli import UserError
+    from iiwa_rl_policy.cmd_bag import add_replay_args
+
+    parser = argparse.ArgumentParser(prog="python -m iiwa_rl_policy.replayer",
+                                     description="Republish a rosbag2 MCAP bag with its recorded timing.")
+    add_replay_args(parser)
+    try:
+        return run(parser.parse_args(argv))
+    except UserError as exc:
+        print(f"replay: error: {exc}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())
