@@ -164,16 +164,12 @@ def replay(
         lateness_max_ms=lateness[-1] / 1e6 if lateness else 0.0,
         interrupted=bool(stop),
     )
-    if progress:
-        progress(f"done: {stats.messages} messages, {stats.loops} pass(es), lateness p50 "
-                 f"{stats.lateness_p50_ms:.2f} ms, max {stats.lateness_max_ms:.2f} ms"
-                 + (" (interrupted)" if stats.interrupted else ""))
     return stats
 
 
 def run(args: argparse.Namespace) -> int:
     """Entry for ``iiwa-rl replay`` and ``python -m iiwa_rl_policy.replayer``."""
-    replay(
+    stats = replay(
         args.bag,
         rate=args.rate,
         topics=args.topics,
@@ -182,6 +178,9 @@ def run(args: argparse.Namespace) -> int:
         domain_id=args.domain_id,
         progress=None if args.quiet else _log,
     )
+    _log(f"done: {stats.messages} messages, {stats.loops} pass(es) in {stats.wall_s:.2f} s, "
+         f"lateness p50 {stats.lateness_p50_ms:.2f} ms, max {stats.lateness_max_ms:.2f} ms"
+         + (" (interrupted)" if stats.interrupted else ""))
     return 0
 
 

@@ -2,7 +2,8 @@
 
 Every JointState carries its sequence number in ``header.frame_id`` and in
 ``header.stamp.sec``. Waits until every topic has a subscriber (the recorder), publishes on
-an absolute schedule for ``--duration`` seconds, waits for reliable delivery, then prints
+an absolute schedule for ``--duration`` seconds (``--progress-every N``: a line
+``{"progress": i}`` after every N JointStates), waits for reliable delivery, then prints
 one JSON line ``{"published": {topic: count}}`` and exits 0 (3 if no subscriber came).
 """
 
@@ -27,6 +28,7 @@ p = argparse.ArgumentParser()
 p.add_argument("--rate", type=float, default=240.0)
 p.add_argument("--duration", type=float, default=2.0)
 p.add_argument("--extras", action="store_true", help="also /clock, /effort_controller/commands, /curriculum/goal")
+p.add_argument("--progress-every", type=int, default=0, help="print {\"progress\": i} every N JointStates")
 p.add_argument("--wait", type=float, default=20.0, help="seconds to wait for subscribers")
 args = p.parse_args()
 
@@ -45,6 +47,7 @@ while not all(pub.get_subscription_count() > 0 for pub in pubs.values()):
         print(json.dumps({"error": "no subscriber"}), flush=True)
         sys.exit(3)
     time.sleep(0.01)
+time.sleep(0.25)  # the readers match us a moment after we match them (see replayer.SETTLE_S)
 
 counts = dict.fromkeys(pubs, 0)
 if args.extras:
@@ -67,6 +70,8 @@ for i in range(n):
     js.header.stamp.sec = i
     pubs["/joint_states"].publish(js)
     counts["/joint_states"] += 1
+    if args.progress_every and counts["/joint_states"] % args.progress_every == 0:
+        print(json.dumps({"progress": counts["/joint_states"]}), flush=True)
     if args.extras:
         clock = Clock()
         clock.clock.sec, clock.clock.nanosec = divmod(i * 4_166_667, 1_000_000_000)
