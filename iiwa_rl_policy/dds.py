@@ -3,7 +3,8 @@
 Fast DDS multicasts discovery on every interface by default (SPEC §4). Every node, tool and
 test therefore runs with
 
-- ``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST``;
+- ``ROS_AUTOMATIC_DISCOVERY_RANGE`` = ``DISCOVERY_RANGE`` (see there: ``SYSTEM_DEFAULT``, so
+  that the profile below is the only transport configuration);
 - a fresh ``ROS_DOMAIN_ID`` per run (random in ``DOMAIN_ID_RANGE``), so parallel runs and
   other users on the machine do not see each other's topics;
 - the Fast DDS profile ``config/fastdds_loopback.xml`` (``FASTRTPS_DEFAULT_PROFILES_FILE``):
@@ -22,8 +23,20 @@ import random
 import sys
 from pathlib import Path
 from typing import Mapping, MutableMapping
+from xml.etree import ElementTree
 
 PROFILE_NAME = "fastdds_loopback.xml"
+
+#: ``ROS_AUTOMATIC_DISCOVERY_RANGE``. Measured here (Jazzy, rmw_fastrtps, Fast DDS 2.14,
+#: strace + /proc/net/udp): with ``LOCALHOST`` *and* the loopback profile, rmw_fastrtps adds
+#: a second UDPv4 transport of its own: each participant also binds a socket to 0.0.0.0 and
+#: one to the eth0 address, and sends every packet twice (both copies to 127.0.0.1).
+#: With ``SYSTEM_DEFAULT`` ("leave the middleware's settings alone") and the profile, every
+#: socket is bound to 127.0.0.1, each packet goes once, discovery takes ~0.1 s. Both keep all
+#: traffic on 127.0.0.1; only the latter binds nothing but loopback (+ SHM). The profile is
+#: checked to exist and parse before it is handed out, since without it SYSTEM_DEFAULT
+#: would mean Fast DDS's multicast defaults.
+DISCOVERY_RANGE = "SYSTEM_DEFAULT"
 
 #: Domain ids drawn for a fresh run. Linux's ephemeral ports start at 32768; with the
 #: profile's 32 participants per domain, ids up to 101 keep every DDS port below that.
@@ -48,6 +61,12 @@ def profile_path() -> Path:
     ]
     for path in candidates:
         if path.is_file():
+            try:
+                root = ElementTree.parse(path).getroot()
+            except ElementTree.ParseError as exc:
+                raise DdsConfigError(f"{path}: not valid XML ({exc})") from exc
+            if not root.tag.endswith("dds"):
+                raise DdsConfigError(f"{path}: not a Fast DDS profile (root <{root.tag}>)")
             return path
     raise DdsConfigError(
         f"Fast DDS loopback profile not found (looked in {', '.join(map(str, candidates))}); "
@@ -68,20 +87,26 @@ def _check_domain_id(domain_id: int) -> int:
     return domain_id
 
 
-def ros_environment(domain_id: int | None = None) -> dict[str, str]:
+def ros_environment(
+    domain_id: int | None = None, discovery_range: str = DISCOVERY_RANGE
+) -> dict[str, str]:
     """Environment variables that confine ROS 2 / Fast DDS to this host.
 
     Args:
         domain_id: ``ROS_DOMAIN_ID`` to use; ``None`` draws a fresh one.
+        discovery_range: ``ROS_AUTOMATIC_DISCOVERY_RANGE`` (``SYSTEM_DEFAULT`` or
+            ``LOCALHOST``; see ``DISCOVERY_RANGE`` for why the default).
 
     Returns:
         ``{name: value}`` to merge into a child process's environment.
     """
+    if discovery_range not in ("SYSTEM_DEFAULT", "LOCALHOST"):
+        raise DdsConfigError(f"discovery_range must be SYSTEM_DEFAULT or LOCALHOST, got {discovery_range!r}")
     domain_id = fresh_domain_id() if domain_id is None else _check_domain_id(domain_id)
     profile = str(profile_path())
     return {
         "ROS_DOMAIN_ID": str(domain_id),
-        "ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST",
+        "ROS_AUTOMATIC_DISCOVERY_RANGE": discovery_range,
         "RMW_IMPLEMENTATION": "rmw_fastrtps_cpp",
         "FASTRTPS_DEFAULT_PROFILES_FILE": profile,
         "FASTDDS_DEFAULT_PROFILES_FILE": profile,

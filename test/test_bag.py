@@ -308,7 +308,7 @@ def test_bag_modules_import_without_rclpy(subprocess_env):
 
 def test_loopback_profile_and_environment():
     env = dds.ros_environment()
-    assert env["ROS_AUTOMATIC_DISCOVERY_RANGE"] == "LOCALHOST"
+    assert env["ROS_AUTOMATIC_DISCOVERY_RANGE"] == dds.DISCOVERY_RANGE == "SYSTEM_DEFAULT"
     lo, hi = dds.DOMAIN_ID_RANGE
     assert lo <= int(env["ROS_DOMAIN_ID"]) <= hi
     assert dds.ros_environment(7)["ROS_DOMAIN_ID"] == "7"
