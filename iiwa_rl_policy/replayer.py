@@ -142,7 +142,8 @@ def replay(
                 if progress and time.monotonic() >= next_report:
                     next_report += 1.0
                     progress(f"{bag_s:7.2f} / {info.duration_ns / 1e9:.2f} s  {sent} messages")
-            loops += 1
+            if not stop:
+                loops += 1  # complete passes only
             if not loop:
                 break
         for p in publishers.values():  # let reliable readers get the tail before we leave
@@ -178,7 +179,7 @@ def run(args: argparse.Namespace) -> int:
         domain_id=args.domain_id,
         progress=None if args.quiet else _log,
     )
-    _log(f"done: {stats.messages} messages, {stats.loops} pass(es) in {stats.wall_s:.2f} s, "
+    _log(f"done: {stats.messages} messages, {stats.loops} complete pass(es) in {stats.wall_s:.2f} s, "
          f"lateness p50 {stats.lateness_p50_ms:.2f} ms, max {stats.lateness_max_ms:.2f} ms"
          + (" (interrupted)" if stats.interrupted else ""))
     return 0
