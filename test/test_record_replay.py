@@ -146,14 +146,14 @@ def test_killed_recorder_leaves_a_recoverable_bag(tmp_path, ros_env, procs, caps
 
 @pytest.fixture(scope="module")
 def recorded(tmp_path_factory, ros_env):
-    """A bag recorded from the publisher helper with all stack-like topics, closed by SIGINT."""
+    """A bag recorded from the publisher helper with all stack-like topics, closed by SIGTERM."""
     path = tmp_path_factory.mktemp("rec") / "stack"
     rec = Proc(["-m", "iiwa_rl_policy.recorder", str(path)], ros_env)
     pub = Proc([str(HELPERS / "publisher.py"), "--extras", "--duration", "1.5"], ros_env)
     try:
         rec.wait_for(lambda l: "writing" in l, 30)
         counts = _published(pub)
-        rec.p.send_signal(signal.SIGINT)
+        rec.p.send_signal(signal.SIGTERM)
         rc = rec.wait_exit(20)
     finally:
         pub.stop()
@@ -161,7 +161,7 @@ def recorded(tmp_path_factory, ros_env):
     return path, counts, rc, rec.seen
 
 
-def test_recorder_records_every_topic_and_closes_on_sigint(recorded, capsys):
+def test_recorder_records_every_topic_and_closes_on_sigterm(recorded, capsys):
     path, counts, rc, output = recorded
     assert rc == 0, output
     assert any(l.startswith("record: closed") for l in output)
