@@ -56,6 +56,7 @@ def make_node(writer: bagmod.BagWriter, topics: Iterable[str] | None = None,
             self.wanted = None if topics is None else set(topics)
             self.subscriptions_by_topic: dict = {}
             self.skipped: set[str] = set()
+            self.heard: set[str] = set()
             self.discovery_timer = self.create_timer(discovery_period, self.discovery_callback)
             self.flush_timer = self.create_timer(0.1, self.flush_callback)
             self.discovery_callback()
@@ -93,6 +94,9 @@ def make_node(writer: bagmod.BagWriter, topics: Iterable[str] | None = None,
 
         def message_callback(self, topic: str, data: bytes) -> None:
             self.writer.write(topic, data, time.time_ns())
+            if topic not in self.heard:
+                self.heard.add(topic)
+                _log(f"first message on {topic}")
 
         def flush_callback(self) -> None:
             self.writer.maybe_flush()

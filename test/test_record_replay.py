@@ -144,6 +144,26 @@ def test_killed_recorder_leaves_a_recoverable_bag(tmp_path, ros_env, procs, caps
     assert n - 240 <= len(seqs) <= n + 24, (n, len(seqs))  # +24: published while we killed
 
 
+def test_late_recorder_gets_the_latched_goal(tmp_path, ros_env, procs):
+    """A recorder started after /curriculum/goal was published still records it
+    (transient-local publisher -> transient-local subscription)."""
+    pub = Proc([str(HELPERS / "publisher.py"), "--extras", "--wait", "0", "--duration", "30",
+                "--progress-every", "24"], ros_env)
+    procs.append(pub)
+    pub.wait_for(lambda l: l.startswith('{"progress"'), 40)  # the goal went out before this
+    path = tmp_path / "late"
+    rec = Proc(["-m", "iiwa_rl_policy.recorder", str(path), "--topics", "/curriculum/goal",
+                "--duration", "30"], ros_env)
+    procs.append(rec)
+    rec.wait_for(lambda l: "first message on /curriculum/goal" in l, 30)
+    rec.p.send_signal(signal.SIGTERM)
+    assert rec.wait_exit(20) == 0, rec.seen
+    store = get_typestore(Stores.ROS2_JAZZY)
+    with Reader(path) as r:
+        goals = [store.deserialize_cdr(raw, c.msgtype) for c, _, raw in r.messages()]
+    assert len(goals) == 1 and goals[0].point.y == pytest.approx(-0.1)
+
+
 @pytest.fixture(scope="module")
 def recorded(tmp_path_factory, ros_env):
     """A bag recorded from the publisher helper with all stack-like topics, closed by SIGTERM."""

@@ -29,7 +29,7 @@ p.add_argument("--rate", type=float, default=240.0)
 p.add_argument("--duration", type=float, default=2.0)
 p.add_argument("--extras", action="store_true", help="also /clock, /effort_controller/commands, /curriculum/goal")
 p.add_argument("--progress-every", type=int, default=0, help="print {\"progress\": i} every N JointStates")
-p.add_argument("--wait", type=float, default=20.0, help="seconds to wait for subscribers")
+p.add_argument("--wait", type=float, default=20.0, help="seconds to wait for subscribers (0: do not wait)")
 args = p.parse_args()
 
 rclpy.init()
@@ -42,12 +42,13 @@ if args.extras:
     pubs["/curriculum/goal"] = node.create_publisher(PointStamped, "/curriculum/goal", latched)
 
 end = time.monotonic() + args.wait
-while not all(pub.get_subscription_count() > 0 for pub in pubs.values()):
+while args.wait > 0 and not all(pub.get_subscription_count() > 0 for pub in pubs.values()):
     if time.monotonic() > end:
         print(json.dumps({"error": "no subscriber"}), flush=True)
         sys.exit(3)
     time.sleep(0.01)
-time.sleep(0.25)  # the readers match us a moment after we match them (see replayer.SETTLE_S)
+if args.wait > 0:
+    time.sleep(0.25)  # the readers match us a moment after we match them (see replayer.SETTLE_S)
 
 counts = dict.fromkeys(pubs, 0)
 if args.extras:
