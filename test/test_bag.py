@@ -296,7 +296,7 @@ def test_bag_modules_import_without_rclpy(subprocess_env):
         "    def find_spec(self, name, path=None, target=None):\n"
         "        if name.split('.')[0] == 'rclpy': raise ImportError('blocked')\n"
         "sys.meta_path.insert(0, Block())\n"
-        "import iiwa_rl_policy.bag, iiwa_rl_policy.dds, iiwa_rl_policy.cmd_bag, iiwa_rl_policy.cli\n"
+        "import iiwa_rl_policy.bag, iiwa_rl_policy.bag.recovery, iiwa_rl_policy.dds, iiwa_rl_policy.cmd_bag, iiwa_rl_policy.cli\n"
         "iiwa_rl_policy.cli.build_parser()\n"
         "assert not any(k.split('.')[0] == 'rclpy' for k in sys.modules)\n"
         "print('OK')\n"

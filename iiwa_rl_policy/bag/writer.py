@@ -1,0 +1,303 @@
+"""Writers: one MCAP file to a path or stream (``McapWriter``), a bag directory (``BagWriter``)."""
+
+from __future__ import annotations
+
+import os
+import time
+from pathlib import Path
+from typing import IO, Callable, Sequence
+
+import yaml
+from mcap.writer import CompressionType, IndexType
+from mcap.writer import Writer as _McapWriter
+
+from .errors import BagError, MessageDefinitionError
+from .metadata import (
+    METADATA_FILE,
+    SERIALIZATION_FORMAT,
+    BagInfo,
+    TopicInfo,
+    _info_from_document,
+    _write_text_atomic,
+    metadata_document,
+)
+from .qos import _dump_qos
+from .schema import (
+    SCHEMA_ENCODING,
+    message_definition,
+    normalize_type,
+    share_directories,
+    type_description_hash,
+)
+
+
+#: Uncompressed bytes per chunk. The whole stack (JointState, PointStamped and Clock at
+#: 240 Hz, commands at 60 Hz) produces ~115 kB/s, so a 64 KiB chunk closes every ~0.5 s.
+DEFAULT_CHUNK_SIZE = 64 * 1024
+#: Seconds after its first message at which an open chunk is closed, however small.
+DEFAULT_FLUSH_INTERVAL_S = 0.5
+
+
+class McapWriter:
+    """Writes one rosbag2-style MCAP file to a path or a binary stream.
+
+    Args:
+        output: file path (opened, and closed by ``close()``) or a writable binary stream
+            (flushed, never closed).
+        chunk_size: uncompressed bytes at which a chunk is closed.
+        flush_interval_s: seconds after a chunk's first message at which it is closed.
+        compression: ``"zstd"`` (default) or ``"none"``.
+        clock: monotonic clock in seconds, used only for ``flush_interval_s``.
+        share_dirs: where ``.msg`` definitions are looked up (default ``share_directories()``).
+    """
+
+    def __init__(
+        self,
+        output: str | os.PathLike | IO[bytes],
+        *,
+        chunk_size: int = DEFAULT_CHUNK_SIZE,
+        flush_interval_s: float = DEFAULT_FLUSH_INTERVAL_S,
+        compression: str = "zstd",
+        clock: Callable[[], float] = time.monotonic,
+        share_dirs: Sequence[Path] | None = None,
+    ):
+        if chunk_size < 1:
+            raise BagError(f"chunk_size must be >= 1 byte, got {chunk_size}")
+        if flush_interval_s <= 0:
+            raise BagError(f"flush_interval_s must be > 0 s, got {flush_interval_s}")
+        kinds = {"zstd": CompressionType.ZSTD, "none": CompressionType.NONE}
+        if compression not in kinds:
+            raise BagError(f"compression must be one of {sorted(kinds)}, got {compression!r}")
+        if isinstance(output, (str, os.PathLike)):
+            self._stream: IO[bytes] = open(output, "wb")
+            self._owns_stream = True
+        else:
+            self._stream = output
+            self._owns_stream = False
+        self.compression = compression
+        self.chunk_size = int(chunk_size)
+        self.flush_interval_s = float(flush_interval_s)
+        self._clock = clock
+        self._share_dirs = share_directories() if share_dirs is None else list(share_dirs)
+        # The mcap Writer never closes a chunk by itself here (chunk_size of 2**62): this
+        # class decides when, so that every closed chunk is also flushed to the OS.
+        self._mcap = _McapWriter(
+            self._stream,
+            chunk_size=2**62,
+            compression=kinds[compression],
+            index_types=IndexType.ALL,
+        )
+        self._finalize_chunk = getattr(self._mcap, "_Writer__finalize_chunk", None)
+        if self._finalize_chunk is None:  # pragma: no cover - guards an mcap upgrade
+            raise BagError("this mcap version has no chunk finalizer; pin mcap==1.6.0")
+        self._mcap.start(profile="ros2", library="iiwa_rl")
+        self._topics: dict[str, TopicInfo] = {}
+        self._channel_ids: dict[str, int] = {}
+        self._schema_ids: dict[str, int] = {}
+        self._open_bytes = 0
+        self._open_since: float | None = None
+        self.chunk_count = 0
+        self.start_time_ns: int | None = None
+        self.end_time_ns: int | None = None
+        self._closed = False
+
+    # -- topics
+    @property
+    def topics(self) -> list[TopicInfo]:
+        """Topics in registration order, with their message counts so far."""
+        return list(self._topics.values())
+
+    @property
+    def message_count(self) -> int:
+        return sum(t.message_count for t in self._topics.values())
+
+    def has_topic(self, name: str) -> bool:
+        return name in self._topics
+
+    def add_topic(
+        self,
+        name: str,
+        type_name: str,
+        offered_qos_profiles: Sequence[dict] | None = None,
+        *,
+        definition: str | None = None,
+    ) -> None:
+        """Register a topic before writing to it.
+
+        Args:
+            name: topic name, e.g. ``/joint_states``.
+            type_name: ROS type, ``pkg/msg/Name`` (``pkg/Name`` is accepted).
+            offered_qos_profiles: the publishers' QoS in ``qos_profile()`` form.
+            definition: ``ros2msg`` text; looked up with ``message_definition`` if omitted.
+                A type without an installed ``.msg`` gets no schema (schema id 0).
+
+        Raises:
+            BagError: the topic is already registered, or the writer is closed.
+        """
+        self._check_open()
+        if name in self._topics:
+            raise BagError(f"topic {name} is already registered")
+        type_name = normalize_type(type_name)
+        if type_name not in self._schema_ids:
+            if definition is None:
+                try:
+                    definition = message_definition(type_name, self._share_dirs)
+                except MessageDefinitionError:
+                    definition = None
+            self._schema_ids[type_name] = (
+                0 if definition is None
+                else self._mcap.register_schema(type_name, SCHEMA_ENCODING, definition.encode())
+            )
+        profiles = [dict(p) for p in (offered_qos_profiles or [])]
+        digest = type_description_hash(type_name, self._share_dirs)
+        metadata = {"offered_qos_profiles": _dump_qos(profiles) if profiles else ""}
+        if digest:
+            metadata["topic_type_hash"] = digest
+        self._channel_ids[name] = self._mcap.register_channel(
+            topic=name,
+            message_encoding=SERIALIZATION_FORMAT,
+            schema_id=self._schema_ids[type_name],
+            metadata=metadata,
+        )
+        self._topics[name] = TopicInfo(name, type_name, profiles, 0, SERIALIZATION_FORMAT, digest)
+
+    # -- messages
+    def write(
+        self, topic: str, data: bytes, log_time_ns: int, publish_time_ns: int | None = None
+    ) -> None:
+        """Append one serialized message.
+
+        Args:
+            topic: a registered topic.
+            data: the CDR bytes (with their 4-byte encapsulation header).
+            log_time_ns: receive time, ns since the Unix epoch.
+            publish_time_ns: publish time if known (defaults to ``log_time_ns``).
+        """
+        self._check_open()
+        channel = self._channel_ids.get(topic)
+        if channel is None:
+            raise BagError(f"topic {topic} is not registered (call add_topic first)")
+        log_time_ns = int(log_time_ns)
+        info = self._topics[topic]
+        self._mcap.add_message(
+            channel_id=channel,
+            log_time=log_time_ns,
+            data=data,
+            publish_time=log_time_ns if publish_time_ns is None else int(publish_time_ns),
+            sequence=info.message_count,
+        )
+        info.message_count += 1
+        if self.start_time_ns is None or log_time_ns < self.start_time_ns:
+            self.start_time_ns = log_time_ns
+        if self.end_time_ns is None or log_time_ns > self.end_time_ns:
+            self.end_time_ns = log_time_ns
+        self._open_bytes += len(data) + 31  # message record: opcode, length, 22-byte head
+        now = self._clock()
+        if self._open_since is None:
+            self._open_since = now
+        if self._open_bytes >= self.chunk_size or now - self._open_since >= self.flush_interval_s:
+            self.flush()
+
+    def maybe_flush(self) -> bool:
+        """Close the open chunk if it is older than ``flush_interval_s`` (call it from a
+        timer when messages may stop arriving). Returns whether a chunk was closed."""
+        if self._closed or self._open_since is None:
+            return False
+        if self._clock() - self._open_since < self.flush_interval_s:
+            return False
+        self.flush()
+        return True
+
+    def flush(self) -> None:
+        """Close the open chunk (if any messages) and flush the stream to the OS."""
+        self._check_open()
+        if self._open_since is not None:
+            self._finalize_chunk()
+            self.chunk_count += 1
+        self._open_bytes = 0
+        self._open_since = None
+        self._stream.flush()
+
+    def close(self, bag_metadata_yaml: str | None = None) -> None:
+        """Write the summary and footer; close the file if this writer opened it.
+
+        ``bag_metadata_yaml``, if given, is also stored in the MCAP as rosbag2 does (a
+        metadata record ``rosbag2`` holding ``serialized_metadata``). Closing twice is a no-op.
+        """
+        if self._closed:
+            return
+        self.flush()
+        if bag_metadata_yaml is not None:
+            self._mcap.add_metadata(
+                "rosbag2", {"serialized_metadata": bag_metadata_yaml, "ROS_DISTRO": "jazzy"}
+            )
+        self._mcap.finish()
+        self._closed = True
+        self._stream.flush()
+        if self._owns_stream:
+            os.fsync(self._stream.fileno())
+            self._stream.close()
+
+    def _check_open(self) -> None:
+        if self._closed:
+            raise BagError("the writer is closed")
+
+    def __enter__(self) -> "McapWriter":
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+
+class BagWriter:
+    """Writes a rosbag2 bag directory: ``<dir>/<dir name>_0.mcap`` + ``metadata.yaml``.
+
+    ``path`` must not exist or be an empty directory. Keyword arguments go to
+    ``McapWriter``; ``add_topic``, ``write``, ``maybe_flush`` and ``flush`` are its own.
+    ``metadata.yaml`` is written by ``close()`` (also on leaving a ``with`` block).
+    """
+
+    def __init__(self, path: str | os.PathLike, **mcap_options):
+        self.path = Path(path)
+        if self.path.exists() and (not self.path.is_dir() or any(self.path.iterdir())):
+            raise BagError(f"{self.path} exists and is not an empty directory")
+        self.path.mkdir(parents=True, exist_ok=True)
+        self.mcap_path = self.path / f"{self.path.name}_0.mcap"
+        self._writer = McapWriter(self.mcap_path, **mcap_options)
+        self.add_topic = self._writer.add_topic
+        self.has_topic = self._writer.has_topic
+        self.write = self._writer.write
+        self.maybe_flush = self._writer.maybe_flush
+        self.flush = self._writer.flush
+        self._closed = False
+
+    @property
+    def topics(self) -> list[TopicInfo]:
+        return self._writer.topics
+
+    @property
+    def message_count(self) -> int:
+        return self._writer.message_count
+
+    @property
+    def chunk_count(self) -> int:
+        return self._writer.chunk_count
+
+    def close(self) -> BagInfo:
+        """Finish the MCAP file and write ``metadata.yaml``; returns the bag's info."""
+        w = self._writer
+        doc = metadata_document(
+            self.mcap_path.name, w.topics, w.start_time_ns or 0, w.end_time_ns or 0
+        )
+        if not self._closed:
+            text = yaml.safe_dump(doc, default_flow_style=False, sort_keys=False)
+            w.close(yaml.safe_dump(doc["rosbag2_bagfile_information"], sort_keys=False))
+            _write_text_atomic(self.path / METADATA_FILE, text)
+            self._closed = True
+        return _info_from_document(self.path, doc)
+
+    def __enter__(self) -> "BagWriter":
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
