@@ -94,6 +94,9 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
 
     if args.episodes < 1:
         raise UserError(f"--episodes must be >= 1, got {args.episodes}")
+    import torch
+
+    torch.set_num_threads(1)  # small nets: more threads only fight other processes
     model, cfg = load_for_evaluation(Path(args.model))
     env = make_env(cfg, args.stage)
     try:

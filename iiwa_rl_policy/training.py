@@ -170,6 +170,7 @@ class RunState:
 
     history: list[dict] = field(default_factory=list)
     best_success: float = -1.0
+    best_return: float = float("-inf")  # tie-break between equal success rates
     best_step: int | None = None
     scheduler: dict | None = None
     wall_time: float = 0.0
@@ -304,7 +305,8 @@ class Trainer:
             raise TrainingError(f"checkpoint {ckpt}: model step {model.num_timesteps} != state "
                                 f"{state['num_timesteps']}")
         self.state = RunState(
-            history=state["history"], best_success=state["best_success"], best_step=state["best_step"],
+            history=state["history"], best_success=state["best_success"],
+            best_return=state.get("best_return", float("-inf")), best_step=state["best_step"],
             scheduler=state["scheduler"], wall_time=state["wall_time"],
         )
         if self.scheduler is not None and state["scheduler"] is not None:
@@ -335,8 +337,10 @@ class Trainer:
         entry["rolling_success"] = self.scheduler.rolling_success if self.scheduler else None
         entry["eval_seconds"] = round(time.perf_counter() - t0, 2)
         self.state.history.append(entry)
-        if res.success_rate > self.state.best_success:
-            self.state.best_success, self.state.best_step = res.success_rate, step
+        # best = highest success, ties broken by mean return (faster reaching)
+        if (res.success_rate, res.mean_return) > (self.state.best_success, self.state.best_return):
+            self.state.best_success, self.state.best_return = res.success_rate, res.mean_return
+            self.state.best_step = step
             self.model.save(self.run_dir / "best_model.zip")
             self._write_bundle_config()
         self._write_evaluations()
