@@ -43,6 +43,9 @@ class TrainingCallback(BaseCallback):
                 self._recent.append(bool(info.get("is_success", False)))
         n = self.num_timesteps
         sched = self.trainer.scheduler
+        steps = self.trainer.state.stage_steps
+        if sched is not None and (not steps or steps[-1]["stage"] != sched.stage):
+            steps.append({"step": int(n), "stage": int(sched.stage)})  # the wrapper just advanced
         if n % 1000 == 0:
             now = time.perf_counter()
             self._fps = (n - self._steps_last) / max(now - self._t_last, 1e-9)

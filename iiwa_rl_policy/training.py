@@ -174,6 +174,7 @@ class RunState:
     best_step: int | None = None
     scheduler: dict | None = None
     wall_time: float = 0.0
+    stage_steps: list[dict] = field(default_factory=list)  # [{"step": n, "stage": k}], exact env steps
 
 
 def summary(cfg: TrainConfig, state: RunState, scheduler: CurriculumScheduler | None) -> dict[str, Any]:
@@ -188,6 +189,7 @@ def summary(cfg: TrainConfig, state: RunState, scheduler: CurriculumScheduler | 
         "best_success": state.best_success if state.history else None,
         "best_step": state.best_step,
         "stage_changes": changes,
+        "stage_steps": state.stage_steps,
         "evaluations": state.history,
         "wall_time_s": round(state.wall_time, 1),
     }
@@ -308,6 +310,7 @@ class Trainer:
             history=state["history"], best_success=state["best_success"],
             best_return=state.get("best_return", float("-inf")), best_step=state["best_step"],
             scheduler=state["scheduler"], wall_time=state["wall_time"],
+            stage_steps=state.get("stage_steps", []),
         )
         if self.scheduler is not None and state["scheduler"] is not None:
             restored = CurriculumScheduler.from_state_dict(state["scheduler"])

@@ -68,6 +68,10 @@ def test_curriculum_run_records_stage_changes(tmp_path):
     out = train(cfg, tmp_path / "r", progress=False)
     assert [c["to_stage"] for c in out["stage_changes"]] == [2, 3]
     assert all(c["reason"] == "threshold" for c in out["stage_changes"])
+    # the env step of each stage: stage 1 from the first step, then strictly later
+    steps = out["stage_steps"]
+    assert [s["stage"] for s in steps] == [1, 2, 3] and steps[0]["step"] == 1
+    assert steps[0]["step"] < steps[1]["step"] < steps[2]["step"] <= cfg.steps
 
 
 def test_bad_config_values_are_clear_errors(tmp_path):

@@ -1,0 +1,84 @@
+"""Summarize every run under runs/ (or the given run dirs) from its evaluations.json.
+
+Prints one line per run — steps done, the env step at which each stage began, the
+convergence step, the final success (mean of the last 5 evaluations), the best
+evaluation and the last evaluation's control-quality figures — and, with --out, writes
+the same as JSON and a Markdown table.
+
+Usage: .venv/bin/python scripts/summarize_runs.py [RUN_DIR ...] [--out results/training_summary]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+
+
+def stage_starts(ev: dict) -> dict[int, int | None]:
+    """Env step at which stages 2 and 3 began: exact (stage_steps) when recorded, else the
+    first evaluation that saw the stage (an upper bound, 10k resolution)."""
+    out: dict[int, int | None] = {2: None, 3: None}
+    for s in ev.get("stage_steps") or []:
+        if s["stage"] in out and out[s["stage"]] is None:
+            out[s["stage"]] = s["step"]
+    for k in out:
+        if out[k] is None:
+            seen = [e["step"] for e in ev["evaluations"] if e["stage"] >= k]
+            out[k] = f"<={seen[0]}" if seen else None
+    return out
+
+
+def summarize(run: Path) -> dict:
+    ev = json.loads((run / "evaluations.json").read_text())
+    evals = ev["evaluations"]
+    last = evals[-1] if evals else {}
+    starts = stage_starts(ev) if ev["algo"] == "curriculum-sac-her" else {2: None, 3: 0}
+    return {
+        "run": str(run),
+        "algo": ev["algo"],
+        "profile": ev["profile"],
+        "seed": ev["seed"],
+        "steps_done": last.get("step", 0),
+        "budget": ev["steps"],
+        "stage2_step": starts[2],
+        "stage3_step": starts[3],
+        "convergence_step": ev["convergence_step"],
+        "final_success": ev["final_success"],
+        "best_success": ev["best_success"],
+        "best_step": ev["best_step"],
+        "curve": [(e["step"], round(e["success_rate"], 3)) for e in evals],
+        "last_eval": {k: last.get(k) for k in ("success_rate", "mean_return", "mean_steps_to_reach",
+                                               "mean_ee_speed_at_reach", "hold_fraction", "action_rate",
+                                               "chatter_max", "frac_at_velocity_cap")},
+    }
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("runs", nargs="*", type=Path)
+    ap.add_argument("--out", type=Path, help="write <out>.json and <out>.md")
+    args = ap.parse_args()
+    runs = args.runs or sorted(p.parent for p in Path("runs").glob("*/*/seed*/evaluations.json"))
+    rows = [summarize(r) for r in runs]
+    fmt = lambda v: "-" if v is None else (f"{v:.3f}" if isinstance(v, float) else str(v))  # noqa: E731
+    head = ("profile", "algo", "seed", "steps_done", "stage2_step", "stage3_step", "convergence_step",
+            "final_success", "best_success")
+    lines = ["| " + " | ".join(head) + " | EE speed at reach | hold | chatter max |",
+             "|" + "---|" * (len(head) + 3)]
+    for r in rows:
+        q = r["last_eval"]
+        lines.append("| " + " | ".join(fmt(r[h]) for h in head) + " | "
+                     + " | ".join(fmt(q[k]) for k in ("mean_ee_speed_at_reach", "hold_fraction", "chatter_max"))
+                     + " |")
+    print("\n".join(lines))
+    for r in rows:
+        print(f"{r['profile']}/{r['algo']}/seed{r['seed']} curve: {r['curve']}")
+    if args.out:
+        args.out.parent.mkdir(parents=True, exist_ok=True)
+        args.out.with_suffix(".json").write_text(json.dumps(rows, indent=2))
+        args.out.with_suffix(".md").write_text("\n".join(lines) + "\n")
+
+
+if __name__ == "__main__":
+    main()
