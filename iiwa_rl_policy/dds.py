@@ -90,12 +90,13 @@ def child_env(domain_id: int, base: Mapping[str, str] | None = None) -> dict[str
 def apply_in_process(domain_id: int | None = None) -> int:
     """Set the DDS settings in this process (before ``rclpy.init``); returns the domain id.
 
-    Without ``domain_id`` the one already in ``ROS_DOMAIN_ID`` is kept if set (a node
-    started by ``iiwa-rl up`` or a test inherits its parent's), else a fresh one is drawn.
+    Without ``domain_id`` the one already in ``ROS_DOMAIN_ID`` is kept (a node started
+    by ``iiwa-rl up`` or a test inherits its parent's), else 0, the ROS default, so a
+    node started by hand finds the others started by hand.
     """
     if domain_id is None:
-        current = os.environ.get("ROS_DOMAIN_ID", "")
-        domain_id = int(current) if current.isdigit() else fresh_domain_id()
+        current = os.environ.get("ROS_DOMAIN_ID", "").strip()
+        domain_id = int(current) if current.isdigit() else 0
     for key, value in dds_settings(domain_id).items():
         if key == "ROS_LOCALHOST_ONLY":
             os.environ.pop(key, None)

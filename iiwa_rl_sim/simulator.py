@@ -43,6 +43,23 @@ class DynamicsSample:
     lateral_friction: float
 
 
+def draw_dynamics(config: SimConfig, rng: np.random.Generator | None) -> tuple[np.ndarray, float]:
+    """The domain-randomization draw of one reset: (mass scale (7,), contact friction).
+
+    The one place the draws are made, in a fixed order (mass scale, then friction), so a
+    process that mirrors a simulator's generator (the ROS env does, see
+    :mod:`iiwa_rl_policy.ros_env`) consumes exactly the same random numbers. With
+    ``rng=None`` or ``config.randomize`` off: nominal dynamics, nothing drawn.
+    """
+    if rng is not None and config.randomize:
+        lo, hi = config.mass_scale_range
+        n = NUM_JOINTS if config.mass_scale_per_link else 1
+        scale = np.broadcast_to(rng.uniform(lo, hi, size=n), (NUM_JOINTS,)).copy()
+        friction = float(rng.uniform(*config.lateral_friction_range))
+        return scale, friction
+    return np.ones(NUM_JOINTS), 0.5
+
+
 class IiwaSimulator:
     """One KUKA iiwa, fixed base, torque-controlled, in its own PyBullet client.
 
@@ -155,14 +172,7 @@ class IiwaSimulator:
         """
         q = self._home if q is None else as_vector(q, NUM_JOINTS, "q")
         qd = np.zeros(NUM_JOINTS) if qd is None else as_vector(qd, NUM_JOINTS, "qd")
-        if rng is not None and self.config.randomize:
-            lo, hi = self.config.mass_scale_range
-            n = NUM_JOINTS if self.config.mass_scale_per_link else 1
-            scale = np.broadcast_to(rng.uniform(lo, hi, size=n), (NUM_JOINTS,)).copy()
-            friction = float(rng.uniform(*self.config.lateral_friction_range))
-        else:
-            scale, friction = np.ones(NUM_JOINTS), 0.5
-        self.set_dynamics(scale, friction)
+        self.set_dynamics(*draw_dynamics(self.config, rng))
         for j in self.joint_indices:
             p.resetJointState(
                 self.robot_id, j, float(q[j]), float(qd[j]), physicsClientId=self._cid

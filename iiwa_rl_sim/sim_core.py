@@ -1,0 +1,398 @@
+"""The logic of the ROS sim node, without ROS: parameters, command safety, pacing, lock-step.
+
+:mod:`iiwa_rl_sim.sim_node` only converts messages and owns timers; everything it decides
+is decided here and unit-tested without rclpy (``test/test_sim_core.py``).
+
+* :func:`sim_config_from_params` / :func:`params_from_sim_config`: the node's ROS
+  parameters <-> :class:`~iiwa_rl_sim.config.SimConfig` (one name per field).
+* :class:`CommandGate`: validates effort commands (7 finite values, N·m), clips them to
+  ±max_torque, and replaces a command older than ``command_timeout`` by zero torque.
+* :class:`RealTimePacer`: how many 240 Hz physics steps are due at a given steady time,
+  so a late timer tick catches up instead of slowing the simulation down.
+* :class:`LockstepSim`: the lock-step protocol. Each command advances exactly one policy
+  step; resets take an optional seed and draw domain randomization from the same
+  generator as :class:`~iiwa_rl_sim.env.IiwaReachEnv` does, so a trainer driving the node
+  sees the env's numbers bit for bit. Its replies are flat float64 vectors laid out as
+  :data:`STATE_FIELDS`.
+
+Units: rad, rad/s, N·m, m, s.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any, Mapping, Sequence
+
+import numpy as np
+from gymnasium.utils import seeding
+
+from iiwa_rl_sim.config import NUM_JOINTS, ConfigError, SimConfig
+from iiwa_rl_sim.simulator import IiwaSimulator
+
+# ---------------------------------------------------------------------- parameters
+#: Node parameter name -> SimConfig field, for the physics settings (read-only at run time).
+SIM_PARAM_FIELDS: tuple[str, ...] = (
+    "physics_hz",
+    "policy_hz",
+    "max_torque",
+    "joint_damping",
+    "max_joint_velocity",
+    "joint_limit_force",
+    "joint_friction",
+    "home_pose",
+    "gravity",
+    "load_floor",
+    "randomize",
+    "mass_scale_range",
+    "mass_scale_per_link",
+    "lateral_friction_range",
+)
+
+MODES = ("free_run", "lockstep")
+
+
+def params_from_sim_config(cfg: SimConfig) -> dict[str, Any]:
+    """ROS parameter values for ``cfg`` (``joint_limit_force=None`` becomes 0.0)."""
+    d = cfg.to_dict()
+    out: dict[str, Any] = {}
+    for name in SIM_PARAM_FIELDS:
+        v = d[name]
+        if name == "joint_limit_force":
+            v = 0.0 if v is None else float(v)
+        elif isinstance(v, (tuple, list)):
+            v = [float(x) for x in v]
+        elif isinstance(v, bool):
+            v = bool(v)
+        else:
+            v = float(v)
+        out[name] = v
+    return out
+
+
+def sim_config_from_params(params: Mapping[str, Any]) -> SimConfig:
+    """A validated SimConfig from node parameter values; raises ConfigError with the name.
+
+    ``joint_limit_force <= 0`` means PyBullet's default (the config's ``None``).
+    """
+    kwargs = {}
+    for name in SIM_PARAM_FIELDS:
+        if name not in params:
+            continue
+        v = params[name]
+        if name == "joint_limit_force":
+            v = None if v is None or float(v) <= 0 else float(v)
+        elif name in ("home_pose", "mass_scale_range", "lateral_friction_range"):
+            v = tuple(float(x) for x in v)
+        kwargs[name] = v
+    try:
+        return SimConfig(**kwargs)
+    except (TypeError, ValueError) as exc:
+        raise ConfigError(str(exc)) from exc
+
+
+# ---------------------------------------------------------------------- commands
+class CommandError(ValueError):
+    """An effort command that cannot be applied (the message says why)."""
+
+
+def validate_command(values: Sequence[float], max_torque: float) -> tuple[np.ndarray, bool]:
+    """Check an effort command and clip it.
+
+    Args:
+        values: the command, N·m; must be 7 finite numbers.
+        max_torque: the clip limit, N·m.
+
+    Returns:
+        The clipped torque (7,) float64, and whether clipping changed it.
+
+    Raises:
+        CommandError: wrong length or a NaN/inf value (nothing reaches the physics).
+    """
+    tau = np.asarray(values, dtype=np.float64).reshape(-1)
+    if tau.shape != (NUM_JOINTS,):
+        raise CommandError(f"effort command must have {NUM_JOINTS} values (N·m), got {tau.size}")
+    if not np.all(np.isfinite(tau)):
+        raise CommandError(f"effort command must be finite, got {tau.tolist()}")
+    clipped = np.minimum(np.maximum(tau, -max_torque), max_torque)
+    return clipped, bool(np.any(clipped != tau))
+
+
+class CommandGate:
+    """The torque the free-running simulator applies, from the commands it was sent.
+
+    * a valid command is clipped to ±``max_torque`` and held;
+    * an invalid one (wrong length, NaN/inf) is rejected: the previous command stays in
+      force (and still ages);
+    * a command older than ``timeout`` s is replaced by zero torque (the arm then falls
+      under gravity, damped: a "limp" stop, the safe choice for a torque-controlled arm
+      with no brakes in simulation).
+
+    Times are steady-clock seconds given by the caller.
+    """
+
+    def __init__(self, max_torque: float, timeout: float) -> None:
+        self.max_torque = float(max_torque)
+        self.timeout = timeout
+        self._tau = np.zeros(NUM_JOINTS)
+        self._stamp: float | None = None
+        self.accepted = 0
+        self.rejected = 0
+        self.clipped = 0
+
+    @property
+    def timeout(self) -> float:
+        return self._timeout
+
+    @timeout.setter
+    def timeout(self, value: float) -> None:
+        if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
+            raise ValueError(f"command_timeout must be > 0 s, got {value!r}")
+        self._timeout = float(value)
+
+    def submit(self, values: Sequence[float], now: float) -> bool:
+        """Offer a command received at ``now``; returns True if it was clipped.
+
+        Raises CommandError if it is rejected (the caller logs it)."""
+        try:
+            tau, clipped = validate_command(values, self.max_torque)
+        except CommandError:
+            self.rejected += 1
+            raise
+        self._tau, self._stamp = tau, now
+        self.accepted += 1
+        self.clipped += clipped
+        return clipped
+
+    def torque(self, now: float) -> np.ndarray:
+        """The torque to apply at ``now``, N·m (7,): the last command, or zero if stale."""
+        if self.is_stale(now):
+            return np.zeros(NUM_JOINTS)
+        return self._tau
+
+    def is_stale(self, now: float) -> bool:
+        return self._stamp is None or now - self._stamp > self._timeout
+
+    def age(self, now: float) -> float:
+        """Seconds since the last valid command (inf if none)."""
+        return math.inf if self._stamp is None else now - self._stamp
+
+    def clear(self) -> None:
+        """Forget the held command (after a reset)."""
+        self._tau, self._stamp = np.zeros(NUM_JOINTS), None
+
+
+# ---------------------------------------------------------------------- pacing
+class RealTimePacer:
+    """Physics steps due at a steady time, for a simulation that keeps up with the wall.
+
+    The simulation owes ``floor((now - start) · rate)`` steps at ``now``. A late timer
+    tick therefore does the missed steps at once (at most ``max_catch_up`` per tick);
+    a lag beyond that is dropped (the simulation then runs behind the wall clock) and
+    counted in :attr:`dropped`.
+    """
+
+    def __init__(self, rate: float, start: float, max_catch_up: int = 8) -> None:
+        if not rate > 0:
+            raise ValueError(f"rate must be > 0 Hz, got {rate}")
+        if int(max_catch_up) < 1:
+            raise ValueError(f"max_catch_up must be >= 1, got {max_catch_up}")
+        self.rate = float(rate)
+        self.max_catch_up = int(max_catch_up)
+        self.restart(start)
+
+    def restart(self, start: float) -> None:
+        self._start = float(start)
+        self._done = 0
+        self.dropped = 0
+
+    def due(self, now: float) -> int:
+        """How many steps to do now (0..max_catch_up); they count as done."""
+        owed = int(math.floor((now - self._start) * self.rate + 1e-9)) - self._done
+        if owed <= 0:
+            return 0
+        if owed > self.max_catch_up:
+            self.dropped += owed - self.max_catch_up
+            self._done += owed - self.max_catch_up
+            owed = self.max_catch_up
+        self._done += owed
+        return owed
+
+
+# ---------------------------------------------------------------------- lock-step
+#: Layout of a lock-step state message (std_msgs/Float64MultiArray on
+#: ``/sim/lockstep/state``); ``layout.dim`` carries these labels and sizes.
+STATE_FIELDS: tuple[tuple[str, int], ...] = (
+    ("status", 1),            # STATUS_STEPPED / STATUS_RESET / STATUS_REJECTED
+    ("step", 1),              # policy steps done since the node started
+    ("episode", 1),           # resets done since the node started
+    ("episode_step", 1),      # policy steps since the last reset
+    ("sim_time", 1),          # s, physics_steps / physics_hz
+    ("lateral_friction", 1),  # contact friction in force
+    ("mass_scale", NUM_JOINTS),
+    ("position", NUM_JOINTS),  # rad
+    ("velocity", NUM_JOINTS),  # rad/s
+    ("ee_position", 3),        # m, base frame
+    ("effort", NUM_JOINTS),    # N·m, applied (clipped)
+)
+STATUS_STEPPED, STATUS_RESET, STATUS_REJECTED = 0.0, 1.0, -1.0
+
+
+def _offsets() -> dict[str, slice]:
+    out, i = {}, 0
+    for name, n in STATE_FIELDS:
+        out[name] = slice(i, i + n)
+        i += n
+    return out
+
+
+STATE_SLICES: dict[str, slice] = _offsets()
+STATE_SIZE: int = sum(n for _, n in STATE_FIELDS)
+
+#: Seeds travel as float64: integers in [0, 2**53) are exact.
+MAX_SEED = 2**53
+
+
+@dataclass(frozen=True)
+class LockstepState:
+    """A decoded lock-step state message (see :data:`STATE_FIELDS`)."""
+
+    status: float
+    step: int
+    episode: int
+    episode_step: int
+    sim_time: float
+    lateral_friction: float
+    mass_scale: np.ndarray
+    position: np.ndarray
+    velocity: np.ndarray
+    ee_position: np.ndarray
+    effort: np.ndarray
+
+    @classmethod
+    def decode(cls, data: Sequence[float]) -> "LockstepState":
+        arr = np.asarray(data, dtype=np.float64)
+        if arr.shape != (STATE_SIZE,):
+            raise ValueError(f"lock-step state must have {STATE_SIZE} values, got {arr.size}")
+        s = STATE_SLICES
+        return cls(
+            status=float(arr[s["status"]][0]),
+            step=int(arr[s["step"]][0]),
+            episode=int(arr[s["episode"]][0]),
+            episode_step=int(arr[s["episode_step"]][0]),
+            sim_time=float(arr[s["sim_time"]][0]),
+            lateral_friction=float(arr[s["lateral_friction"]][0]),
+            mass_scale=arr[s["mass_scale"]].copy(),
+            position=arr[s["position"]].copy(),
+            velocity=arr[s["velocity"]].copy(),
+            ee_position=arr[s["ee_position"]].copy(),
+            effort=arr[s["effort"]].copy(),
+        )
+
+
+def parse_reset_request(data: Sequence[float]) -> int | None:
+    """A lock-step reset request: ``[]`` (continue the generator) or ``[seed]``.
+
+    Raises ValueError for anything else (more values, a non-integer or negative seed)."""
+    vals = list(data)
+    if not vals:
+        return None
+    if len(vals) != 1:
+        raise ValueError(f"reset request must be [] or [seed], got {len(vals)} values")
+    seed = vals[0]
+    if not math.isfinite(seed) or seed != int(seed) or not 0 <= seed < MAX_SEED:
+        raise ValueError(f"reset seed must be an integer in [0, 2**53), got {seed!r}")
+    return int(seed)
+
+
+class LockstepSim:
+    """The simulator as a trainer drives it: nothing moves without a command.
+
+    Resets follow :meth:`IiwaReachEnv.reset <iiwa_rl_sim.env.IiwaReachEnv.reset>`
+    exactly: a seed makes a fresh generator (Gymnasium's ``np_random(seed)``) and
+    rebuilds the world; without a seed the generator continues (one is made from OS
+    entropy if there is none yet); the domain-randomization draw comes from that
+    generator. The trainer mirrors the generator to draw its goals after the same draws.
+
+    Args:
+        sim: the simulator (owned by the caller).
+    """
+
+    def __init__(self, sim: IiwaSimulator) -> None:
+        self.sim = sim
+        self.rng: np.random.Generator | None = None
+        self.step_count = 0
+        self.episode = 0
+        self.episode_step = 0
+
+    def reset(self, seed: int | None = None) -> np.ndarray:
+        """Reset (optionally seeded); returns the state vector with STATUS_RESET."""
+        if seed is not None:
+            self.rng, _ = seeding.np_random(seed)
+            self.sim.rebuild()
+        elif self.rng is None:
+            self.rng, _ = seeding.np_random(None)
+        self.sim.reset(self.rng)
+        self.episode += 1
+        self.episode_step = 0
+        return self.state(STATUS_RESET)
+
+    def step(self, values: Sequence[float]) -> np.ndarray:
+        """One policy step with the command ``values`` (N·m); STATUS_REJECTED (and no
+        motion) for an invalid command."""
+        try:
+            tau, _ = validate_command(values, self.sim.config.max_torque)
+        except CommandError:
+            return self.state(STATUS_REJECTED)
+        self.sim.step(tau)
+        self.step_count += 1
+        self.episode_step += 1
+        return self.state(STATUS_STEPPED)
+
+    def state(self, status: float) -> np.ndarray:
+        """The state vector (:data:`STATE_FIELDS`, float64)."""
+        sim = self.sim
+        q, qd = sim.joint_state()
+        ee = sim.ee_position()
+        out = np.empty(STATE_SIZE)
+        s = STATE_SLICES
+        out[s["status"]] = status
+        out[s["step"]] = self.step_count
+        out[s["episode"]] = self.episode
+        out[s["episode_step"]] = self.episode_step
+        out[s["sim_time"]] = sim.sim_time
+        out[s["lateral_friction"]] = sim.dynamics.lateral_friction
+        out[s["mass_scale"]] = sim.dynamics.mass_scale
+        out[s["position"]] = q
+        out[s["velocity"]] = qd
+        out[s["ee_position"]] = ee
+        out[s["effort"]] = sim.applied_torque
+        return out
+
+
+def split_stamp(t: float) -> tuple[int, int]:
+    """Seconds -> (sec, nanosec) for a ROS time stamp."""
+    ns = int(round(t * 1e9))
+    return ns // 1_000_000_000, ns % 1_000_000_000
+
+
+__all__ = [
+    "CommandError",
+    "CommandGate",
+    "LockstepSim",
+    "LockstepState",
+    "MODES",
+    "RealTimePacer",
+    "SIM_PARAM_FIELDS",
+    "STATE_FIELDS",
+    "STATE_SIZE",
+    "STATE_SLICES",
+    "STATUS_REJECTED",
+    "STATUS_RESET",
+    "STATUS_STEPPED",
+    "params_from_sim_config",
+    "parse_reset_request",
+    "sim_config_from_params",
+    "split_stamp",
+    "validate_command",
+]

@@ -1,0 +1,339 @@
+"""``sim_node``: the PyBullet KUKA iiwa as a ROS 2 node (``ros2 run iiwa_rl_sim sim_node``).
+
+A thin wrapper: the physics is :class:`~iiwa_rl_sim.simulator.IiwaSimulator`, command
+safety, pacing and the lock-step protocol are in :mod:`iiwa_rl_sim.sim_core`; this node
+declares and validates parameters, converts messages and owns the timer.
+
+Modes (parameter ``mode``):
+
+``free_run``
+    A steady 240 Hz timer does one physics substep per tick (late ticks catch up, see
+    :class:`~iiwa_rl_sim.sim_core.RealTimePacer`) and publishes ``/joint_states``,
+    ``/ee_position`` and ``/clock`` after each one, stamped with sim time. The torque is
+    the latest ``/effort_controller/commands`` (7 values, N·m, clipped to ±max_torque);
+    NaN/inf or wrong-length commands are rejected and logged (the previous command stays
+    in force), and a command older than ``command_timeout`` is replaced by zero torque
+    with a throttled warning.
+``lockstep``
+    Nothing moves without a command: each ``/effort_controller/commands`` message
+    advances exactly one policy step (4 substeps) and is answered on
+    ``/sim/lockstep/state`` (std_msgs/Float64MultiArray laid out as
+    :data:`~iiwa_rl_sim.sim_core.STATE_FIELDS`: status, step counter, episode, sim time,
+    dynamics, joint state, EE position, applied effort), besides ``/joint_states``,
+    ``/ee_position`` and ``/clock``. ``/sim/lockstep/reset`` (Float64MultiArray,
+    ``[]`` or ``[seed]``) resets exactly as ``IiwaReachEnv.reset(seed=...)`` does.
+
+Services: ``/sim/reset`` (std_srvs/Trigger; home pose at rest, next domain-randomization
+draw) and ``/sim/pause`` (std_srvs/SetBool).
+"""
+
+from __future__ import annotations
+
+import sys
+import time
+
+import numpy as np
+
+from iiwa_rl_policy import dds
+from iiwa_rl_sim.config import JOINT_NAMES, ConfigError, SimConfig
+from iiwa_rl_sim.sim_core import (
+    MODES,
+    SIM_PARAM_FIELDS,
+    STATE_FIELDS,
+    CommandError,
+    CommandGate,
+    LockstepSim,
+    RealTimePacer,
+    params_from_sim_config,
+    parse_reset_request,
+    sim_config_from_params,
+    split_stamp,
+)
+from iiwa_rl_sim.simulator import IiwaSimulator
+
+import rclpy  # noqa: E402  (after the core imports: the core never needs it)
+from geometry_msgs.msg import PointStamped
+from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
+from rclpy.clock import Clock, ClockType
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+from rclpy.qos import QoSProfile
+from rosgraph_msgs.msg import Clock as ClockMsg
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64MultiArray, MultiArrayDimension
+from std_srvs.srv import SetBool, Trigger
+
+#: Parameters that may change while the node runs; all others are read-only.
+RUNTIME_PARAMS = ("command_timeout", "seed")
+
+
+class SimNode(Node):
+    """The simulator node; see the module docstring for topics and services."""
+
+    def __init__(self) -> None:
+        super().__init__("sim")
+        ro = ParameterDescriptor(read_only=True)
+        defaults = params_from_sim_config(SimConfig())
+        for name in SIM_PARAM_FIELDS:
+            self.declare_parameter(name, defaults[name], ro)
+        self.declare_parameter("mode", "free_run", ro)
+        self.declare_parameter("command_timeout", 0.05)
+        self.declare_parameter("seed", -1)
+        self.declare_parameter("max_catch_up", 8, ro)
+        self.declare_parameter("frame_id", "world", ro)
+        self.declare_parameter("gui", False, ro)
+        self.declare_parameter("executor", "events", ro)
+
+        params = {n: self.get_parameter(n).value for n in SIM_PARAM_FIELDS}
+        self.config = sim_config_from_params(params)  # ConfigError -> main() exits 2
+        self.mode = self.get_parameter("mode").value
+        if self.mode not in MODES:
+            raise ConfigError(f"mode must be one of {MODES}, got {self.mode!r}")
+        timeout = self.get_parameter("command_timeout").value
+        self.gate = CommandGate(self.config.max_torque, _check_timeout(timeout))
+        self.frame_id = self.get_parameter("frame_id").value
+        self.add_on_set_parameters_callback(self.parameters_callback)
+
+        self.sim = IiwaSimulator(self.config, gui=self.get_parameter("gui").value)
+        self.rng = _rng(self.get_parameter("seed").value)
+        self.paused = False
+
+        self.joint_pub = self.create_publisher(JointState, "joint_states", 10)
+        self.ee_pub = self.create_publisher(PointStamped, "ee_position", 10)
+        self.clock_pub = self.create_publisher(ClockMsg, "/clock", 10)
+        self.create_service(Trigger, "~/reset", self.reset_callback)
+        self.create_service(SetBool, "~/pause", self.pause_callback)
+        self._joint_msg = JointState()
+        self._joint_msg.name = list(JOINT_NAMES)
+
+        if self.mode == "lockstep":
+            self.lockstep = LockstepSim(self.sim)
+            qos = QoSProfile(depth=10)
+            self.state_pub = self.create_publisher(Float64MultiArray, "~/lockstep/state", qos)
+            self.create_subscription(Float64MultiArray, "effort_controller/commands", self.lockstep_command_callback, qos)
+            self.create_subscription(Float64MultiArray, "~/lockstep/reset", self.lockstep_reset_callback, qos)
+            self._state_msg = Float64MultiArray()
+            self._state_msg.layout.dim = [
+                MultiArrayDimension(label=name, size=n, stride=n) for name, n in STATE_FIELDS
+            ]
+        else:
+            self.lockstep = None
+            self.sim.reset(self.rng)
+            self.create_subscription(Float64MultiArray, "effort_controller/commands", self.command_callback, 10)
+            self.pacer = RealTimePacer(
+                self.config.physics_hz, time.monotonic(), self.get_parameter("max_catch_up").value
+            )
+            self.timer = self.create_timer(
+                1.0 / self.config.physics_hz, self.timer_callback, clock=Clock(clock_type=ClockType.STEADY_TIME)
+            )
+        self.get_logger().info(
+            f"ready: mode {self.mode}, {self.config.physics_hz:g} Hz physics, {self.config.substeps} substeps "
+            f"per policy step, torque clip ±{self.config.max_torque:g} N·m, command_timeout {timeout:g} s"
+        )
+
+    # ------------------------------------------------------------------ parameters
+    def parameters_callback(self, params) -> SetParametersResult:
+        for p in params:
+            if p.name == "command_timeout":
+                try:
+                    _check_timeout(p.value)
+                except ValueError as exc:
+                    return SetParametersResult(successful=False, reason=str(exc))
+            elif p.name == "seed":
+                if not isinstance(p.value, int) or p.value < -1:
+                    return SetParametersResult(successful=False, reason="seed must be an integer >= 0, or -1 for random")
+            elif p.name not in RUNTIME_PARAMS:
+                return SetParametersResult(successful=False, reason=f"{p.name} is read-only; restart the node to change it")
+        for p in params:
+            if p.name == "command_timeout":
+                self.gate.timeout = float(p.value)
+            elif p.name == "seed":
+                self.rng = _rng(p.value)  # takes effect at the next reset
+        return SetParametersResult(successful=True)
+
+    # ------------------------------------------------------------------ free-running
+    def command_callback(self, msg: Float64MultiArray) -> None:
+        try:
+            clipped = self.gate.submit(msg.data, time.monotonic())
+        except CommandError as exc:
+            self.get_logger().error(f"command rejected: {exc}; keeping the previous command", throttle_duration_sec=1.0)
+            return
+        if clipped:
+            self.get_logger().warning(
+                f"command clipped to ±{self.config.max_torque:g} N·m", throttle_duration_sec=1.0
+            )
+
+    def timer_callback(self) -> None:
+        if self.paused:
+            return
+        now = time.monotonic()
+        n = self.pacer.due(now)
+        if n == 0:
+            return
+        if self.gate.is_stale(now):
+            age = self.gate.age(now)
+            if self.gate.accepted:
+                self.get_logger().warning(
+                    f"no command for {age * 1e3:.0f} ms (> command_timeout {self.gate.timeout * 1e3:.0f} ms): "
+                    "applying zero torque", throttle_duration_sec=1.0,
+                )
+        tau = self.gate.torque(now)
+        for _ in range(n):
+            self.sim.substep(tau)
+            self.publish_state()
+
+    # ------------------------------------------------------------------ lock-step
+    def lockstep_command_callback(self, msg: Float64MultiArray) -> None:
+        if self.paused:
+            self.get_logger().warning("paused: lock-step command ignored", throttle_duration_sec=1.0)
+            state = self.lockstep.state(-1.0)
+        else:
+            state = self.lockstep.step(msg.data)
+            if state[0] < 0:
+                self.get_logger().error(
+                    f"lock-step command rejected (need {len(JOINT_NAMES)} finite values in N·m, got "
+                    f"{list(msg.data)[:8]}); the simulator did not move", throttle_duration_sec=1.0,
+                )
+            else:
+                self.publish_state()
+        self.publish_lockstep(state)
+
+    def lockstep_reset_callback(self, msg: Float64MultiArray) -> None:
+        try:
+            seed = parse_reset_request(msg.data)
+        except ValueError as exc:
+            self.get_logger().error(f"lock-step reset rejected: {exc}")
+            self.publish_lockstep(self.lockstep.state(-1.0))
+            return
+        state = self.lockstep.reset(seed)
+        self.publish_state()
+        self.publish_lockstep(state)
+
+    def publish_lockstep(self, state: np.ndarray) -> None:
+        self._state_msg.data = state.tolist()
+        self.state_pub.publish(self._state_msg)
+
+    # ------------------------------------------------------------------ services
+    def reset_callback(self, request, response):
+        if self.lockstep is not None:
+            state = self.lockstep.reset(None)
+            self.publish_state()
+            self.publish_lockstep(state)
+            episode = self.lockstep.episode
+        else:
+            self.sim.reset(self.rng)
+            self.gate.clear()
+            episode = None
+        d = self.sim.dynamics
+        response.success = True
+        response.message = (
+            f"reset to the home pose at sim time {self.sim.sim_time:.4f} s"
+            + (f" (episode {episode})" if episode is not None else "")
+            + f"; mass scale {d.mass_scale[0]:.4f}, contact friction {d.lateral_friction:.4f}"
+        )
+        self.get_logger().info(response.message)
+        return response
+
+    def pause_callback(self, request, response):
+        was = self.paused
+        self.paused = bool(request.data)
+        if was and not self.paused and self.lockstep is None:
+            self.pacer.restart(time.monotonic())
+            self.gate.clear()
+        response.success = True
+        response.message = ("paused" if self.paused else "running") + f" at sim time {self.sim.sim_time:.4f} s"
+        return response
+
+    # ------------------------------------------------------------------ output
+    def publish_state(self) -> None:
+        sim = self.sim
+        q, qd = sim.joint_state()
+        ee = sim.ee_position()
+        sec, nsec = split_stamp(sim.sim_time)
+        js = self._joint_msg
+        js.header.stamp.sec, js.header.stamp.nanosec = sec, nsec
+        js.position = q.tolist()
+        js.velocity = qd.tolist()
+        js.effort = sim.applied_torque.tolist()
+        self.joint_pub.publish(js)
+        pt = PointStamped()
+        pt.header.stamp.sec, pt.header.stamp.nanosec = sec, nsec
+        pt.header.frame_id = self.frame_id
+        pt.point.x, pt.point.y, pt.point.z = (float(v) for v in ee)
+        self.ee_pub.publish(pt)
+        clk = ClockMsg()
+        clk.clock.sec, clk.clock.nanosec = sec, nsec
+        self.clock_pub.publish(clk)
+
+    def destroy_node(self) -> None:
+        self.sim.close()
+        super().destroy_node()
+
+
+def _check_timeout(value) -> float:
+    if not isinstance(value, (int, float)) or not value > 0 or value != value:
+        raise ValueError(f"command_timeout must be > 0 s, got {value!r}")
+    return float(value)
+
+
+def _rng(seed: int) -> np.random.Generator:
+    from gymnasium.utils import seeding
+
+    return seeding.np_random(None if seed is None or seed < 0 else int(seed))[0]
+
+
+def make_executor(kind: str, context=None):
+    """``events`` (rclpy.experimental.EventsExecutor, default) or ``single``
+    (SingleThreadedExecutor); never MultiThreadedExecutor (it starves here, SPEC §4)."""
+    if kind == "events":
+        from rclpy.experimental import EventsExecutor
+
+        return EventsExecutor(context=context)
+    if kind == "single":
+        from rclpy.executors import SingleThreadedExecutor
+
+        return SingleThreadedExecutor(context=context)
+    raise ConfigError(f"executor must be 'events' or 'single', got {kind!r}")
+
+
+def spin_node(node: Node, kind: str) -> None:
+    """Spin ``node`` with a ``spin_once`` loop until the context shuts down (SIGINT/SIGTERM)."""
+    executor = make_executor(kind, node.context)
+    executor.add_node(node)
+    try:
+        while rclpy.ok(context=node.context):
+            executor.spin_once(timeout_sec=0.1)
+    finally:
+        executor.shutdown(timeout_sec=1.0)
+
+
+def run_node(factory, name: str, args=None) -> int:
+    """The common ``main()``: DDS setup, init, build, spin, always destroy + try_shutdown.
+
+    A configuration error (bad parameter, bad model) ends the process with one line on
+    stderr and exit status 2.
+    """
+    dds.apply_in_process()
+    rclpy.init(args=args)
+    node = None
+    try:
+        node = factory()
+        spin_node(node, node.get_parameter("executor").value if node.has_parameter("executor") else "events")
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    except (ConfigError, ValueError, FileNotFoundError) as exc:
+        print(f"{name}: error: {exc}", file=sys.stderr, flush=True)
+        return 2
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return 0
+
+
+def main(args=None) -> int:
+    return run_node(SimNode, "sim_node", args)
+
+
+if __name__ == "__main__":
+    sys.exit(main())
