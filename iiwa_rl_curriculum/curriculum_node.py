@@ -1,0 +1,211 @@
+"""``curriculum_node``: goals and stages over ROS 2 (``ros2 run iiwa_rl_curriculum curriculum_node``).
+
+Wraps :class:`~iiwa_rl_curriculum.episodes.EpisodeManager` (scheduler + task + goal
+generator). Publishes ``/curriculum/goal`` (geometry_msgs/PointStamped) and
+``/curriculum/stage`` (std_msgs/Int32), both transient-local so late joiners get the
+current ones, and one ``/curriculum/episode`` (std_msgs/Float64MultiArray, layout
+:attr:`EpisodeResult.FIELDS`) per finished episode.
+
+With ``judge: true`` it judges episodes from ``/ee_position`` (sim-time stamps) and, with
+``reset_sim: true``, calls ``/sim/reset`` before each new goal. With ``judge: false`` a
+trainer reports outcomes on ``/curriculum/outcome`` (std_msgs/Bool). Services
+``/curriculum/advance`` and ``/curriculum/reset`` (std_srvs/Trigger).
+"""
+
+from __future__ import annotations
+
+import sys
+
+import numpy as np
+
+from iiwa_rl_curriculum.episodes import EpisodeManager, EpisodeResult
+from iiwa_rl_curriculum.scheduler import CurriculumError, CurriculumScheduler
+from iiwa_rl_sim.config import HOME_POSE_DEFAULT, ConfigError, SimConfig, TaskConfig
+from iiwa_rl_policy.ros_common import run_node
+from iiwa_rl_sim.simulator import IiwaSimulator
+
+from geometry_msgs.msg import PointStamped  # noqa: E402
+from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from std_msgs.msg import Bool, Float64MultiArray, Int32
+from std_srvs.srv import Trigger
+
+LATCHED = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL, reliability=ReliabilityPolicy.RELIABLE)
+RUNTIME_PARAMS = ("threshold", "reset_sim")
+
+
+class CurriculumNode(Node):
+    """See the module docstring."""
+
+    def __init__(self) -> None:
+        super().__init__("curriculum")
+        ro = ParameterDescriptor(read_only=True)
+        task = TaskConfig()
+        self.declare_parameter("goal_center", list(task.goal_center), ro)
+        self.declare_parameter("stage_half_extents", [float(x) for r in task.stage_half_extents for x in r], ro)
+        self.declare_parameter("distance_threshold", task.distance_threshold, ro)
+        self.declare_parameter("min_start_distance", task.min_start_distance, ro)
+        self.declare_parameter("max_episode_steps", task.max_episode_steps, ro)
+        self.declare_parameter("policy_hz", 60.0, ro)
+        self.declare_parameter("home_pose", list(HOME_POSE_DEFAULT), ro)
+        self.declare_parameter("window", 100, ro)
+        self.declare_parameter("threshold", 0.8)
+        self.declare_parameter("stage", 1, ro)
+        self.declare_parameter("seed", -1, ro)
+        self.declare_parameter("judge", True, ro)
+        self.declare_parameter("reset_sim", True)
+        self.declare_parameter("sim_reset_service", "/sim/reset", ro)
+        self.declare_parameter("frame_id", "world", ro)
+        self.declare_parameter("executor", "events", ro)
+
+        g = lambda n: self.get_parameter(n).value  # noqa: E731
+        extents = list(g("stage_half_extents"))
+        if len(extents) == 0 or len(extents) % 3:
+            raise ConfigError(f"stage_half_extents must hold 3 values (m) per stage, got {len(extents)}")
+        task = TaskConfig(
+            goal_center=tuple(g("goal_center")),
+            stage_half_extents=tuple(tuple(extents[i : i + 3]) for i in range(0, len(extents), 3)),
+            distance_threshold=g("distance_threshold"),
+            min_start_distance=g("min_start_distance"),
+            max_episode_steps=g("max_episode_steps"),
+        )
+        try:
+            scheduler = CurriculumScheduler(task.num_stages, g("window"), g("threshold"), g("stage"))
+        except CurriculumError as exc:
+            raise ConfigError(str(exc)) from exc
+        with IiwaSimulator(SimConfig(home_pose=tuple(g("home_pose")), randomize=False)) as sim:
+            home_ee = sim.forward_kinematics(sim.home_pose)
+        seed = g("seed")
+        self.manager = EpisodeManager(task, scheduler, home_ee, g("policy_hz"), None if seed < 0 else seed)
+        self.judge = bool(g("judge"))
+        self.reset_sim = bool(g("reset_sim"))
+        self.frame_id = g("frame_id")
+        self.add_on_set_parameters_callback(self.parameters_callback)
+
+        self.goal_pub = self.create_publisher(PointStamped, "~/goal", LATCHED)
+        self.stage_pub = self.create_publisher(Int32, "~/stage", LATCHED)
+        self.episode_pub = self.create_publisher(Float64MultiArray, "~/episode", 10)
+        self.create_subscription(PointStamped, "ee_position", self.ee_callback, 10)
+        self.create_subscription(Bool, "~/outcome", self.outcome_callback, 10)
+        self.create_service(Trigger, "~/advance", self.advance_callback)
+        self.create_service(Trigger, "~/reset", self.reset_callback)
+        self.sim_reset = self.create_client(Trigger, g("sim_reset_service"))
+        self._resetting = False
+
+        self.publish_stage()
+        self.publish_goal()
+        self.get_logger().info(
+            f"ready: stage {self.manager.stage}/{scheduler.num_stages}, window {scheduler.window}, "
+            f"threshold {scheduler.threshold:g}, judge {'on' if self.judge else 'off (outcomes from a trainer)'}, "
+            f"goal {np.round(self.manager.goal, 4).tolist()} m"
+        )
+
+    # ------------------------------------------------------------------ parameters
+    def parameters_callback(self, params) -> SetParametersResult:
+        for p in params:
+            if p.name == "threshold":
+                if not isinstance(p.value, float) or not 0.0 < p.value <= 1.0:
+                    return SetParametersResult(successful=False, reason=f"threshold must be in (0, 1], got {p.value!r}")
+            elif p.name == "reset_sim":
+                if not isinstance(p.value, bool):
+                    return SetParametersResult(successful=False, reason="reset_sim must be true or false")
+            else:
+                return SetParametersResult(successful=False, reason=f"{p.name} is read-only; restart the node to change it")
+        for p in params:
+            if p.name == "threshold":
+                self.manager.scheduler.threshold = float(p.value)
+            else:
+                self.reset_sim = bool(p.value)
+        return SetParametersResult(successful=True)
+
+    # ------------------------------------------------------------------ inputs
+    def ee_callback(self, msg: PointStamped) -> None:
+        if not self.judge or self._resetting:
+            return
+        t = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
+        ee = np.array([msg.point.x, msg.point.y, msg.point.z])
+        if not np.all(np.isfinite(ee)):
+            self.get_logger().error("non-finite /ee_position ignored", throttle_duration_sec=1.0)
+            return
+        result = self.manager.observe(t, ee)
+        if result is not None:
+            self.end_episode(result)
+
+    def outcome_callback(self, msg: Bool) -> None:
+        if self.judge:
+            self.get_logger().warning("outcome ignored: this node judges episodes itself (judge: true)", throttle_duration_sec=5.0)
+            return
+        self.end_episode(self.manager.finish(bool(msg.data)))
+
+    # ------------------------------------------------------------------ services
+    def advance_callback(self, request, response):
+        try:
+            response.message = self.manager.advance()
+            response.success = True
+        except CurriculumError as exc:
+            response.success, response.message = False, f"refused: {exc}"
+            return response
+        self.publish_stage()
+        self.next_episode()
+        self.get_logger().info(response.message)
+        return response
+
+    def reset_callback(self, request, response):
+        response.message = self.manager.reset()
+        response.success = True
+        self.publish_stage()
+        self.next_episode()
+        self.get_logger().info(response.message)
+        return response
+
+    # ------------------------------------------------------------------ episodes
+    def end_episode(self, result: EpisodeResult) -> None:
+        self.episode_pub.publish(Float64MultiArray(data=result.to_vector()))
+        self.get_logger().info(
+            f"episode {result.episode}: {'success' if result.success else 'failure'} at stage {result.stage}"
+            + (f" after {result.duration:.2f} s" if result.duration == result.duration else "")
+            + f", rolling success {result.rolling_success:.2f}"
+        )
+        if result.advanced:
+            self.get_logger().info(f"stage advanced to {self.manager.stage}")
+            self.publish_stage()
+        self.next_episode()
+
+    def next_episode(self) -> None:
+        """New goal; with ``reset_sim`` the goal is published once the sim has reset."""
+        self.manager.new_goal()
+        if not (self.reset_sim and self.judge):
+            self.publish_goal()
+            return
+        if not self.sim_reset.service_is_ready():
+            self.get_logger().warning("sim reset service not available: new goal without a sim reset", throttle_duration_sec=5.0)
+            self.publish_goal()
+            return
+        self._resetting = True
+        self.sim_reset.call_async(Trigger.Request()).add_done_callback(self.sim_reset_done_callback)
+
+    def sim_reset_done_callback(self, future) -> None:
+        self._resetting = False
+        if future.exception() is not None:
+            self.get_logger().error(f"sim reset failed: {future.exception()}")
+        self.publish_goal()
+
+    # ------------------------------------------------------------------ output
+    def publish_goal(self) -> None:
+        msg = PointStamped()
+        msg.header.stamp = self.get_clock().now().to_msg()
+        msg.header.frame_id = self.frame_id
+        msg.point.x, msg.point.y, msg.point.z = (float(v) for v in self.manager.goal)
+        self.goal_pub.publish(msg)
+
+    def publish_stage(self) -> None:
+        self.stage_pub.publish(Int32(data=self.manager.stage))
+
+
+def main(args=None) -> int:
+    return run_node(CurriculumNode, "curriculum_node", args)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,157 @@
+"""Episodes as the curriculum node runs them — pure logic, no rclpy.
+
+:class:`EpisodeManager` joins the :class:`~iiwa_rl_curriculum.scheduler.CurriculumScheduler`
+(stages), the :class:`~iiwa_rl_sim.task.ReachTask` (goal boxes, success radius) and a
+seeded generator (goals), and judges each episode from time-stamped EE positions:
+
+* success: ‖EE − goal‖ ≤ ``distance_threshold`` (m), judged from one policy step of sim
+  time after the episode's first EE sample on (a goal is never drawn within
+  ``min_start_distance`` of the home EE, so no real episode succeeds earlier, and
+  samples still in flight from before a sim reset cannot count);
+* failure: ``max_episode_steps / policy_hz`` s of sim time without success (500 / 60 s).
+
+A trainer that judges episodes itself reports outcomes with :meth:`EpisodeManager.finish`.
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass
+
+import numpy as np
+from gymnasium.utils import seeding
+
+from iiwa_rl_curriculum.scheduler import CurriculumError, CurriculumScheduler
+from iiwa_rl_sim.config import TaskConfig, as_vector
+from iiwa_rl_sim.task import ReachTask, point_distance
+
+
+@dataclass(frozen=True)
+class EpisodeResult:
+    """One finished episode.
+
+    Attributes:
+        episode: 1-based episode number.
+        success: goal reached.
+        stage: stage the episode was played at.
+        duration: sim time from the first EE sample to the outcome, s (nan if reported
+            by a trainer without timing).
+        final_distance: EE-goal distance at the outcome, m (nan if unknown).
+        rolling_success: the scheduler's window mean after recording it.
+        advanced: the stage advanced on this episode.
+    """
+
+    episode: int
+    success: bool
+    stage: int
+    duration: float
+    final_distance: float
+    rolling_success: float
+    advanced: bool
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+    #: Layout of the ``/curriculum/episode`` message (std_msgs/Float64MultiArray).
+    FIELDS = ("episode", "success", "stage", "duration", "final_distance", "rolling_success", "advanced")
+
+    def to_vector(self) -> list[float]:
+        return [float(getattr(self, f)) for f in self.FIELDS]
+
+    @classmethod
+    def from_vector(cls, data) -> "EpisodeResult":
+        v = list(data)
+        if len(v) != len(cls.FIELDS):
+            raise ValueError(f"episode result must have {len(cls.FIELDS)} values, got {len(v)}")
+        return cls(int(v[0]), bool(v[1]), int(v[2]), float(v[3]), float(v[4]), float(v[5]), bool(v[6]))
+
+
+class EpisodeManager:
+    """Goals, stages and episode outcomes.
+
+    Args:
+        task_config: goal centre, stage half-extents, δ, start-distance check, 500 steps.
+        scheduler: the curriculum (its stage is used for every new goal).
+        home_ee: EE position at the home pose, m (3,) (goals are kept away from it).
+        policy_hz: policy rate, Hz (sets the time limit, max_episode_steps / policy_hz).
+        seed: goal generator seed; None draws one from the OS.
+    """
+
+    def __init__(
+        self,
+        task_config: TaskConfig,
+        scheduler: CurriculumScheduler,
+        home_ee: np.ndarray,
+        policy_hz: float = 60.0,
+        seed: int | None = None,
+    ) -> None:
+        if scheduler.num_stages != task_config.num_stages:
+            raise CurriculumError(
+                f"the scheduler has {scheduler.num_stages} stages but the task {task_config.num_stages}"
+            )
+        if not policy_hz > 0:
+            raise ValueError(f"policy_hz must be > 0 Hz, got {policy_hz}")
+        self.task = ReachTask(task_config)
+        self.scheduler = scheduler
+        self.home_ee = as_vector(home_ee, 3, "home_ee")
+        self.step_time = 1.0 / float(policy_hz)
+        self.time_limit = task_config.max_episode_steps * self.step_time
+        self.rng, _ = seeding.np_random(seed)
+        self.goal = self.task.sample_goal(self.scheduler.stage, self.rng, self.home_ee)
+        self._start: float | None = None
+        self.results: list[EpisodeResult] = []
+
+    @property
+    def stage(self) -> int:
+        return self.scheduler.stage
+
+    @property
+    def episode(self) -> int:
+        """Number of the episode being played (1-based)."""
+        return self.scheduler.episodes + 1
+
+    def new_goal(self) -> np.ndarray:
+        """Draw the next goal from the current stage's box and start a new episode."""
+        self.goal = self.task.sample_goal(self.scheduler.stage, self.rng, self.home_ee)
+        self._start = None
+        return self.goal
+
+    def observe(self, t: float, ee: np.ndarray) -> EpisodeResult | None:
+        """Judge an EE sample at sim time ``t`` (s); returns the result if the episode ended."""
+        if self._start is None or t < self._start:
+            self._start = t  # first sample of the episode (or the sim clock went back)
+            return None
+        elapsed = t - self._start
+        if elapsed < self.step_time - 1e-9:
+            return None
+        distance = point_distance(ee, self.goal)
+        if distance <= self.task.config.distance_threshold:
+            return self.finish(True, elapsed, distance)
+        if elapsed >= self.time_limit - 1e-9:
+            return self.finish(False, elapsed, distance)
+        return None
+
+    def finish(self, success: bool, duration: float = float("nan"), distance: float = float("nan")) -> EpisodeResult:
+        """Record an outcome (judged here or reported by a trainer)."""
+        stage = self.scheduler.stage
+        advanced = self.scheduler.record(bool(success))
+        result = EpisodeResult(
+            self.scheduler.episodes, bool(success), stage, float(duration), float(distance),
+            self.scheduler.rolling_success, advanced,
+        )
+        self.results.append(result)
+        self._start = None
+        return result
+
+    def advance(self) -> str:
+        """Advance one stage by hand; raises CurriculumError (with the reason) at the last."""
+        before = self.scheduler.stage
+        self.scheduler.advance()
+        return f"advanced from stage {before} to stage {self.scheduler.stage} (window cleared)"
+
+    def reset(self) -> str:
+        before = self.scheduler.stage
+        self.scheduler.reset()
+        return (
+            f"curriculum reset from stage {before} to stage 1 (window cleared; "
+            f"{self.scheduler.episodes} episodes recorded so far)"
+        )

@@ -1,0 +1,219 @@
+"""The SAC actor from an SB3 ``.zip``, loaded without unpickling anything — pure torch.
+
+An SB3 model zip holds ``data`` (JSON; some entries carry base64 pickles, never touched
+here), ``policy.pth`` (a ``state_dict``), optimizer states and versions. We read **only**
+``policy.pth``, with ``torch.load(weights_only=True)`` (tensors and plain containers,
+no code), plus, for checks, the plain-JSON fields of ``data``; then rebuild the one
+architecture we train, SAC ``MultiInputPolicy``:
+
+* features: SB3's ``CombinedExtractor`` flattens the Dict observation in **sorted key
+  order** — ``achieved_goal`` (3), ``desired_goal`` (3), ``observation`` (17) = 23 inputs;
+* ``actor.latent_pi``: Linear/ReLU pairs (``latent_pi.0``, ``latent_pi.2``, ...; sizes
+  read from the tensors, e.g. [256, 256]);
+* ``actor.mu``: Linear to the 7 action means; the deterministic action is ``tanh(mu)``
+  (the mode of SB3's squashed Gaussian), in [-1, 1]^7.
+
+Anything else — a missing file, no ``policy.pth``, other key names, shapes that do not
+chain, gSDE, a non-ReLU activation, NaN weights — raises :class:`ModelFormatError` with
+one line that says what is wrong.
+"""
+
+from __future__ import annotations
+
+import io
+import json
+import math
+import re
+import zipfile
+from pathlib import Path
+from typing import Any, Mapping
+
+import numpy as np
+import torch
+
+from iiwa_rl_sim.config import NUM_JOINTS
+from iiwa_rl_sim.observation import GOAL_DIM, OBS_DIM
+
+#: CombinedExtractor order (gymnasium.spaces.Dict sorts its keys) and sizes.
+OBS_KEYS: tuple[tuple[str, int], ...] = (("achieved_goal", GOAL_DIM), ("desired_goal", GOAL_DIM), ("observation", OBS_DIM))
+INPUT_DIM = sum(n for _, n in OBS_KEYS)
+
+
+class ModelFormatError(ValueError):
+    """The file is not an SB3 SAC model of the expected architecture."""
+
+
+class SafeActor:
+    """Deterministic SAC actor ``a = tanh(mu(MLP(obs)))`` rebuilt from tensors.
+
+    Args:
+        hidden: list of (weight (out, in), bias (out,)) of the ReLU layers.
+        mu: (weight (7, h), bias (7,)) of the action-mean layer.
+        source: where the tensors came from (for messages).
+    """
+
+    def __init__(self, hidden: list[tuple[torch.Tensor, torch.Tensor]], mu: tuple[torch.Tensor, torch.Tensor], source: str = "") -> None:
+        layers: list[torch.nn.Module] = []
+        for w, b in hidden:
+            lin = torch.nn.Linear(w.shape[1], w.shape[0])
+            lin.weight.data.copy_(w)
+            lin.bias.data.copy_(b)
+            layers += [lin, torch.nn.ReLU()]
+        out = torch.nn.Linear(mu[0].shape[1], mu[0].shape[0])
+        out.weight.data.copy_(mu[0])
+        out.bias.data.copy_(mu[1])
+        self.latent_pi = torch.nn.Sequential(*layers).eval()
+        self.mu = out.eval()
+        self.hidden_sizes = [int(w.shape[0]) for w, _ in hidden]
+        self.source = source
+        for p in list(self.latent_pi.parameters()) + list(self.mu.parameters()):
+            p.requires_grad_(False)
+
+    @staticmethod
+    def flatten(obs: Mapping[str, np.ndarray]) -> np.ndarray:
+        """The 23 network inputs, float32, in CombinedExtractor order."""
+        parts = []
+        for key, n in OBS_KEYS:
+            v = np.asarray(obs[key], dtype=np.float32).reshape(-1)
+            if v.size != n:
+                raise ValueError(f"observation[{key!r}] must have {n} values, got {v.size}")
+            parts.append(v)
+        return np.concatenate(parts)
+
+    @torch.no_grad()
+    def act(self, obs: Mapping[str, np.ndarray]) -> np.ndarray:
+        """Deterministic action in [-1, 1], shape (7,), float32, for one observation dict."""
+        x = torch.from_numpy(self.flatten(obs)).unsqueeze(0)
+        return torch.tanh(self.mu(self.latent_pi(x)))[0].numpy()
+
+    @torch.no_grad()
+    def act_batch(self, flat: np.ndarray) -> np.ndarray:
+        """Actions (N, 7) for flattened inputs (N, 23)."""
+        x = torch.as_tensor(np.asarray(flat, dtype=np.float32))
+        return torch.tanh(self.mu(self.latent_pi(x))).numpy()
+
+    __call__ = act
+
+    def describe(self) -> str:
+        return f"SAC actor {INPUT_DIM} -> {self.hidden_sizes} -> {NUM_JOINTS} (ReLU, tanh) from {self.source}"
+
+
+def load_actor(path: str | Path) -> SafeActor:
+    """Load the deterministic actor from an SB3 SAC ``.zip`` without unpickling."""
+    path = Path(path)
+    if not path.is_file():
+        raise ModelFormatError(f"model file not found: {path}")
+    try:
+        with zipfile.ZipFile(path) as zf:
+            names = set(zf.namelist())
+            if "policy.pth" not in names:
+                raise ModelFormatError(f"{path}: no policy.pth inside; not a Stable-Baselines3 model zip")
+            raw = zf.read("policy.pth")
+            data = _read_data_json(zf) if "data" in names else {}
+    except zipfile.BadZipFile as exc:
+        raise ModelFormatError(f"{path}: not a zip file ({exc}); expected a Stable-Baselines3 .zip") from exc
+    try:
+        state = torch.load(io.BytesIO(raw), map_location="cpu", weights_only=True)
+    except Exception as exc:  # any unpickling refusal or corruption
+        first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
+        raise ModelFormatError(f"{path}: policy.pth is not a plain tensor state_dict ({first})") from exc
+    _check_data(path, data)
+    hidden, mu = actor_tensors(state, str(path))
+    return SafeActor(hidden, mu, str(path))
+
+
+def actor_tensors(state: Any, source: str = "model") -> tuple[list[tuple[torch.Tensor, torch.Tensor]], tuple[torch.Tensor, torch.Tensor]]:
+    """Pick and validate the actor tensors of a SAC policy ``state_dict``."""
+    if not isinstance(state, Mapping):
+        raise ModelFormatError(f"{source}: policy.pth holds {type(state).__name__}, not a state_dict")
+    if any(k.startswith("actor.latent_sde") or k == "log_std" for k in state):
+        raise ModelFormatError(f"{source}: gSDE actors are not supported (train with use_sde=False)")
+    layer_ids = sorted({int(m.group(1)) for k in state if (m := re.fullmatch(r"actor\.latent_pi\.(\d+)\.weight", k))})
+    if not layer_ids:
+        raise ModelFormatError(f"{source}: no actor.latent_pi.* tensors; not an SB3 SAC policy")
+    if layer_ids != list(range(0, 2 * len(layer_ids), 2)):
+        raise ModelFormatError(f"{source}: actor.latent_pi layers {layer_ids} are not Linear/activation pairs 0, 2, 4, ...")
+
+    def tensor(key: str, dims: int) -> torch.Tensor:
+        t = state.get(key)
+        if not isinstance(t, torch.Tensor):
+            raise ModelFormatError(f"{source}: missing tensor {key}")
+        if t.dim() != dims or not t.is_floating_point():
+            raise ModelFormatError(f"{source}: {key} has shape {tuple(t.shape)} ({t.dtype}); expected a {dims}-d float tensor")
+        if not torch.isfinite(t).all():
+            raise ModelFormatError(f"{source}: {key} holds NaN or inf")
+        return t.detach().to(torch.float32)
+
+    hidden, width = [], INPUT_DIM
+    for i in layer_ids:
+        w, b = tensor(f"actor.latent_pi.{i}.weight", 2), tensor(f"actor.latent_pi.{i}.bias", 1)
+        if w.shape[1] != width or b.shape[0] != w.shape[0]:
+            expected = f"(*, {width})" + (" (23 = achieved_goal 3 + desired_goal 3 + observation 17)" if i == 0 else "")
+            raise ModelFormatError(f"{source}: actor.latent_pi.{i}.weight has shape {tuple(w.shape)}, expected {expected}")
+        hidden.append((w, b))
+        width = w.shape[0]
+    mw, mb = tensor("actor.mu.weight", 2), tensor("actor.mu.bias", 1)
+    if tuple(mw.shape) != (NUM_JOINTS, width) or tuple(mb.shape) != (NUM_JOINTS,):
+        raise ModelFormatError(f"{source}: actor.mu.weight has shape {tuple(mw.shape)}, expected ({NUM_JOINTS}, {width})")
+    return hidden, (mw, mb)
+
+
+def _read_data_json(zf: zipfile.ZipFile) -> dict:
+    try:
+        data = json.loads(zf.read("data").decode("utf-8"))
+    except (ValueError, UnicodeDecodeError):
+        return {}
+    return data if isinstance(data, dict) else {}
+
+
+def _check_data(path: Path, data: Mapping[str, Any]) -> None:
+    """Checks on the plain-JSON fields of ``data`` (SB3 writes readable copies of the
+    pickled entries' fields; we only read those strings)."""
+    if data.get("use_sde") is True:
+        raise ModelFormatError(f"{path}: gSDE actors are not supported (train with use_sde=False)")
+    kwargs = data.get("policy_kwargs")
+    if isinstance(kwargs, Mapping):
+        act = kwargs.get("activation_fn")
+        if isinstance(act, str) and "ReLU" not in act:
+            raise ModelFormatError(f"{path}: activation {act} is not supported (the actor is rebuilt with ReLU)")
+    space = data.get("action_space")
+    if isinstance(space, Mapping) and isinstance(space.get("_shape"), list) and space["_shape"] != [NUM_JOINTS]:
+        raise ModelFormatError(f"{path}: action space shape {space['_shape']}, expected [{NUM_JOINTS}]")
+
+
+def find_velocity_scale(model_path: str | Path) -> tuple[float, str] | None:
+    """The ``velocity_scale`` the model was trained with, from a YAML/JSON file saved
+    beside it (``config.yaml``, ``train_config.yaml``, ``config.json``, ...), if any.
+
+    Returns (value, file) or None. Files are read with ``yaml.safe_load`` / ``json``.
+    """
+    import yaml
+
+    folder = Path(model_path).resolve().parent
+    for name in ("config.yaml", "train_config.yaml", "config.yml", "config.json", "train_config.json", "run.json"):
+        f = folder / name
+        if not f.is_file():
+            f = folder.parent / name
+            if not f.is_file():
+                continue
+        try:
+            doc = yaml.safe_load(f.read_text()) if f.suffix != ".json" else json.loads(f.read_text())
+        except Exception:
+            continue
+        value = _find_key(doc, "velocity_scale")
+        if isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value) and value > 0:
+            return float(value), str(f)
+    return None
+
+
+def _find_key(doc: Any, key: str, depth: int = 0) -> Any:
+    if depth > 6:
+        return None
+    if isinstance(doc, Mapping):
+        if key in doc:
+            return doc[key]
+        for v in doc.values():
+            found = _find_key(v, key, depth + 1)
+            if found is not None:
+                return found
+    return None

@@ -1,0 +1,66 @@
+"""What every node of the stack shares: DDS setup, the executor, the ``main()`` skeleton.
+
+Executors follow SPEC §4: ``rclpy.experimental.EventsExecutor`` (default) or
+``SingleThreadedExecutor``, driven by a ``spin_once`` loop (an EventsExecutor ``spin()``
+stopped from another thread hung here); never ``MultiThreadedExecutor``.
+"""
+
+from __future__ import annotations
+
+import sys
+
+import rclpy
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+
+from iiwa_rl_policy import dds
+from iiwa_rl_sim.config import ConfigError
+
+
+def make_executor(kind: str, context=None):
+    """``events`` (rclpy.experimental.EventsExecutor, default) or ``single``
+    (SingleThreadedExecutor); never MultiThreadedExecutor (it starves here, SPEC §4)."""
+    if kind == "events":
+        from rclpy.experimental import EventsExecutor
+
+        return EventsExecutor(context=context)
+    if kind == "single":
+        from rclpy.executors import SingleThreadedExecutor
+
+        return SingleThreadedExecutor(context=context)
+    raise ConfigError(f"executor must be 'events' or 'single', got {kind!r}")
+
+
+def spin_node(node: Node, kind: str) -> None:
+    """Spin ``node`` with a ``spin_once`` loop until the context shuts down (SIGINT/SIGTERM)."""
+    executor = make_executor(kind, node.context)
+    executor.add_node(node)
+    try:
+        while rclpy.ok(context=node.context):
+            executor.spin_once(timeout_sec=0.1)
+    finally:
+        executor.shutdown(timeout_sec=1.0)
+
+
+def run_node(factory, name: str, args=None) -> int:
+    """The common ``main()``: DDS setup, init, build, spin, always destroy + try_shutdown.
+
+    A configuration error (bad parameter, bad model) ends the process with one line on
+    stderr and exit status 2.
+    """
+    dds.apply_in_process()
+    rclpy.init(args=args)
+    node = None
+    try:
+        node = factory()
+        spin_node(node, node.get_parameter("executor").value if node.has_parameter("executor") else "events")
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    except (ConfigError, ValueError, FileNotFoundError) as exc:
+        print(f"{name}: error: {exc}", file=sys.stderr, flush=True)
+        return 2
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return 0
