@@ -7,11 +7,13 @@ stopped from another thread hung here); never ``MultiThreadedExecutor``.
 
 from __future__ import annotations
 
+import signal
 import sys
 
 import rclpy
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
+from rclpy.signals import SignalHandlerOptions
 
 from iiwa_rl_policy import dds
 from iiwa_rl_sim.config import ConfigError
@@ -31,12 +33,31 @@ def make_executor(kind: str, context=None):
     raise ConfigError(f"executor must be 'events' or 'single', got {kind!r}")
 
 
-def spin_node(node: Node, kind: str) -> None:
-    """Spin ``node`` with a ``spin_once`` loop until the context shuts down (SIGINT/SIGTERM)."""
+class StopFlag:
+    """Set by SIGINT/SIGTERM; the spin loop checks it between ``spin_once`` calls, so a
+    callback is never cut off half-way by a context shutting down under it."""
+
+    def __init__(self) -> None:
+        self.signal: int | None = None
+
+    def install(self) -> "StopFlag":
+        for sig in (signal.SIGINT, signal.SIGTERM):
+            signal.signal(sig, self._handler)
+        return self
+
+    def _handler(self, signum, frame) -> None:
+        self.signal = signum
+
+    def __bool__(self) -> bool:
+        return self.signal is not None
+
+
+def spin_node(node: Node, kind: str, stop: StopFlag | None = None) -> None:
+    """Spin ``node`` with a ``spin_once`` loop until ``stop`` is set or the context ends."""
     executor = make_executor(kind, node.context)
     executor.add_node(node)
     try:
-        while rclpy.ok(context=node.context):
+        while rclpy.ok(context=node.context) and not stop:
             executor.spin_once(timeout_sec=0.1)
     finally:
         executor.shutdown(timeout_sec=1.0)
@@ -45,15 +66,18 @@ def spin_node(node: Node, kind: str) -> None:
 def run_node(factory, name: str, args=None) -> int:
     """The common ``main()``: DDS setup, init, build, spin, always destroy + try_shutdown.
 
-    A configuration error (bad parameter, bad model) ends the process with one line on
+    SIGINT and SIGTERM end the spin loop between callbacks (exit status 0). A
+    configuration error (bad parameter, bad model) ends the process with one line on
     stderr and exit status 2.
     """
     dds.apply_in_process()
-    rclpy.init(args=args)
+    stop = StopFlag()
+    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    stop.install()
     node = None
     try:
         node = factory()
-        spin_node(node, node.get_parameter("executor").value if node.has_parameter("executor") else "events")
+        spin_node(node, node.get_parameter("executor").value if node.has_parameter("executor") else "events", stop)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except (ConfigError, ValueError, FileNotFoundError) as exc:

@@ -1,0 +1,14 @@
+# policy_node parameters (ros2 run iiwa_rl_policy policy_node --model M --ros-args --params-file config/policy.yaml)
+policy:
+  ros__parameters:
+    model: ""                     # SB3 SAC .zip; "" = models/curriculum_sac_her/best_model.zip (--model overrides)
+    policy: sac                   # sac (the trained actor) | scripted (IK + computed-torque stand-in)
+    velocity_scale: -1.0          # joint-velocity factor of the observation; -1 = from the model's config, else 0.1
+    max_torque: 300.0             # N·m; command = max_torque · action
+    decimation: 4                 # physics samples per action (240 Hz / 60 Hz)
+    trigger: samples              # samples (every `decimation` matched /joint_states + /ee_position) | timer
+    rate: 60.0                    # Hz, only with trigger: timer
+    input_timeout: 0.1            # s; older joint state / EE position -> stop commanding
+    diagnostics_period: 1.0       # s between /diagnostics messages
+    torch_threads: 1              # torch intra-op threads (1 = lowest latency here)
+    executor: events              # events | single

@@ -1,0 +1,216 @@
+"""``iiwa-rl up``: bring the ROS 2 stack up without ``ros2 launch`` and report on it.
+
+Starts ``sim_node``, ``curriculum_node`` and ``policy_node`` as separate processes (the
+installed executables, each with its ``config/*.yaml``) on a fresh DDS domain with the
+loopback-only profile, prints each episode's outcome as the curriculum node judges it,
+and at the end the success rate, mean time to goal, the sim's publishing rate and the
+policy's control-loop latency percentiles. On completion, Ctrl-C or SIGTERM every child
+is stopped (SIGINT, then SIGTERM, then SIGKILL); children also get SIGTERM from the
+kernel if this process dies (PR_SET_PDEATHSIG).
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import importlib.util
+import os
+import time
+from pathlib import Path
+
+from iiwa_rl_policy.cli import UserError
+
+DEFAULT_MODEL = Path("models/curriculum_sac_her/best_model.zip")
+
+
+def register(subparsers) -> None:
+    p = subparsers.add_parser("up", help="start the sim, curriculum and policy nodes and report on the episodes")
+    p.add_argument("--model", help=f"SB3 SAC .zip (default: {DEFAULT_MODEL} if it exists, else the scripted controller)")
+    p.add_argument("--scripted", action="store_true", help="run the scripted IK + computed-torque controller")
+    p.add_argument("--episodes", type=int, default=10, help="episodes to run (default 10)")
+    p.add_argument("--stage", type=int, choices=[1, 2, 3], default=3, help="curriculum stage of the goals (default 3)")
+    p.add_argument("--seed", type=int, default=0, help="seed of the goals and the domain randomization")
+    p.add_argument("--record", metavar="DIR", help="record every topic to an MCAP bag in DIR (needs iiwa-rl record)")
+    p.add_argument("--log-dir", metavar="DIR", help="write each node's output to DIR/<node>.log (default: a temp folder)")
+    p.add_argument("--domain-id", type=int, help="DDS domain id (default: a fresh random one)")
+    p.add_argument("--timeout", type=float, default=60.0, help="give up if an episode takes longer than this, s of wall time")
+    p.set_defaults(func=cmd_up)
+
+
+def _policy_args(args) -> tuple[dict, list[str], str]:
+    if args.scripted:
+        return {"policy": "scripted"}, [], "the SCRIPTED controller (--scripted; not a learned policy)"
+    if args.model:
+        if not Path(args.model).is_file():
+            raise UserError(f"--model {args.model}: no such file")
+        return {"policy": "sac"}, ["--model", str(Path(args.model).resolve())], f"the SAC actor from {args.model}"
+    if DEFAULT_MODEL.is_file():
+        return {"policy": "sac"}, ["--model", str(DEFAULT_MODEL.resolve())], f"the SAC actor from {DEFAULT_MODEL}"
+    return (
+        {"policy": "scripted"}, [],
+        f"the SCRIPTED controller: no trained model at {DEFAULT_MODEL} yet (pass --model to use one)",
+    )
+
+
+def _recorder_argv(directory: str) -> list[str] | None:
+    """argv of the MCAP recorder, if :mod:`iiwa_rl_policy.bag` provides one."""
+    if importlib.util.find_spec("iiwa_rl_policy.bag") is None:
+        return None
+    bag = importlib.import_module("iiwa_rl_policy.bag")
+    hook = getattr(bag, "recorder_command", None)
+    return list(hook(directory)) if callable(hook) else None
+
+
+def cmd_up(args: argparse.Namespace) -> int:
+    import tempfile
+
+    from iiwa_rl_policy import dds, launcher
+
+    if args.episodes < 1:
+        raise UserError(f"--episodes must be >= 1, got {args.episodes}")
+    policy_params, policy_extra, policy_text = _policy_args(args)
+    domain = args.domain_id if args.domain_id is not None else dds.fresh_domain_id()
+    log_dir = Path(args.log_dir or tempfile.mkdtemp(prefix="iiwa-rl-up-"))
+    log_dir.mkdir(parents=True, exist_ok=True)
+    print(f"iiwa-rl up: DDS domain {domain}, loopback only ({dds.profile_path()}); logs in {log_dir}")
+    print(f"iiwa-rl up: policy = {policy_text}")
+
+    commands = {
+        "sim": launcher.node_command("sim", {"seed": args.seed}),
+        "curriculum": launcher.node_command("curriculum", {"seed": args.seed, "stage": args.stage}),
+        "policy": launcher.node_command("policy", policy_params, extra=policy_extra),
+    }
+    recorder = None
+    if args.record:
+        recorder = _recorder_argv(args.record)
+        if recorder is None:
+            print("iiwa-rl up: --record: MCAP recording is not available yet (no iiwa_rl_policy.bag recorder); not recording")
+        else:
+            commands["recorder"] = recorder
+
+    from iiwa_rl_policy.ros_common import StopFlag
+
+    stop = StopFlag().install()  # before any child exists: a signal now still stops them all
+    procs: dict[str, object] = {}
+    try:
+        for name, argv in commands.items():
+            procs[name] = launcher.start(argv, domain, log_dir / f"{name}.log")
+            print(f"iiwa-rl up: started {name} (pid {procs[name].pid})")
+        report = _monitor(domain, args, procs, stop)
+    finally:
+        codes = launcher.stop(procs.values())
+        left = [p.pid for p in procs.values() if launcher.pid_alive(p.pid)]
+        print(f"iiwa-rl up: stopped {len(procs)} processes (exit codes {codes})" + (f"; STILL ALIVE: {left}" if left else ""))
+    _print_report(report)
+    if report["interrupted"]:
+        return 130
+    return 0 if report["episodes"] >= args.episodes else 1
+
+
+def _monitor(domain: int, args, procs: dict, stop) -> dict:
+    """Watch the stack from a node of our own until enough episodes are done."""
+    import numpy as np
+    import rclpy
+    from diagnostic_msgs.msg import DiagnosticArray
+    from rclpy.signals import SignalHandlerOptions
+    from sensor_msgs.msg import JointState
+    from std_msgs.msg import Float64MultiArray
+
+    from iiwa_rl_curriculum.episodes import EpisodeResult
+    from iiwa_rl_policy import dds
+    from iiwa_rl_policy.ros_common import make_executor
+
+    dds.apply_in_process(domain)
+    context = rclpy.Context()
+    rclpy.init(context=context, signal_handler_options=SignalHandlerOptions.NO)
+    node = rclpy.create_node("iiwa_rl_up", context=context)
+    results: list = []
+    arrivals: list[float] = []
+    diag: dict[str, str] = {}
+
+    def episode_callback(msg):
+        try:
+            r = EpisodeResult.from_vector(msg.data)
+        except ValueError:
+            return
+        results.append(r)
+        took = f"{r.duration:.2f} s" if r.duration == r.duration else "?"
+        print(
+            f"episode {len(results):3d}: {'SUCCESS' if r.success else 'failure'} after {took} of sim time "
+            f"(stage {r.stage}, final distance {r.final_distance * 100:.1f} cm, rolling success {r.rolling_success:.2f})",
+            flush=True,
+        )
+
+    def diagnostics_callback(msg):
+        for s in msg.status:
+            if s.name.startswith("policy_node"):
+                diag.update({kv.key: kv.value for kv in s.values})
+
+    node.create_subscription(Float64MultiArray, "curriculum/episode", episode_callback, 100)
+    node.create_subscription(JointState, "joint_states", lambda m: arrivals.append(time.monotonic()), 1000)
+    node.create_subscription(DiagnosticArray, "/diagnostics", diagnostics_callback, 10)
+    executor = make_executor("events", context)
+    executor.add_node(node)
+    start = time.monotonic()
+    last_progress, last_count, failed = start, 0, None
+    try:
+        while len(results) < args.episodes and not stop:
+            executor.spin_once(timeout_sec=0.1)
+            dead = [n for n, p in procs.items() if p.poll() is not None]
+            if dead:
+                failed = f"{', '.join(dead)} exited early (see the logs)"
+                break
+            now = time.monotonic()
+            if len(results) != last_count:
+                last_progress, last_count = now, len(results)
+            # the first episode also waits for start-up and discovery
+            limit = args.timeout + (30.0 if last_count == 0 else 0.0)
+            if now - last_progress > limit:
+                failed = f"no episode ended in {limit:g} s"
+                break
+    finally:
+        executor.shutdown(timeout_sec=1.0)
+        node.destroy_node()
+        rclpy.try_shutdown(context=context)
+    a = np.array(arrivals)
+    a = a[a > a[0] + 1.0] if a.size else a  # skip the first second (discovery, start-up)
+    sim_rate = (a.size - 1) / (a[-1] - a[0]) if a.size > 10 else float("nan")
+    jitter = np.percentile(np.diff(a) * 1e3, [50, 99]) if a.size > 10 else [float("nan")] * 2
+    if failed:
+        print(f"iiwa-rl up: {failed}")
+    return {
+        "episodes": len(results),
+        "results": results,
+        "interrupted": bool(stop),
+        "wall_s": time.monotonic() - start,
+        "sim_rate_hz": sim_rate,
+        "interarrival_ms": list(jitter),
+        "diag": diag,
+        "failed": failed,
+    }
+
+
+def _print_report(r: dict) -> None:
+    import math
+
+    res = r["results"]
+    n = len(res)
+    print("\n== iiwa-rl up: summary" + (" (interrupted)" if r["interrupted"] else ""))
+    if n == 0:
+        print("no episode finished")
+    else:
+        succ = [x for x in res if x.success]
+        mean_t = sum(x.duration for x in succ) / len(succ) if succ else math.nan
+        print(f"episodes          {n}")
+        print(f"success rate      {len(succ) / n:.3f} ({len(succ)}/{n})")
+        print(f"mean time to goal {mean_t:.3f} s of sim time (successful episodes)")
+    print(f"sim rate          {r['sim_rate_hz']:.1f} Hz (/joint_states as received here; target 240)")
+    print(f"  inter-arrival   p50 {r['interarrival_ms'][0]:.2f} ms, p99 {r['interarrival_ms'][1]:.2f} ms")
+    d = r["diag"]
+    if d:
+        print(f"control loop      p50 {d.get('loop_p50_ms', '?')} ms, p99 {d.get('loop_p99_ms', '?')} ms "
+              f"(sample arrival -> command published, in the policy node)")
+        print(f"inference         p50 {d.get('inference_p50_ms', '?')} ms, p99 {d.get('inference_p99_ms', '?')} ms; "
+              f"command rate {d.get('command_rate_hz', '?')} Hz; policy {d.get('policy', '?')}")
+    else:
+        print("control loop      no /diagnostics received from the policy node")

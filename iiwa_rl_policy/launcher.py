@@ -1,0 +1,114 @@
+"""Start and stop the stack's node processes — pure Python, no rclpy.
+
+Used by ``iiwa-rl up``, the ROS env, the benchmarks and the tests, so all of them start
+the *installed* executables (``<prefix>/lib/<pkg>/<exe>``, what ``ros2 run`` runs) with
+their ``config/*.yaml``, the loopback-only DDS environment of :mod:`iiwa_rl_policy.dds`,
+and a parent-death signal, so no child outlives its parent even if the parent is killed.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+from typing import Iterable, Mapping, Sequence
+
+from iiwa_rl_policy import dds
+
+#: node name -> (ROS package, executable, config file)
+NODES: dict[str, tuple[str, str, str]] = {
+    "sim": ("iiwa_rl_sim", "sim_node", "sim.yaml"),
+    "policy": ("iiwa_rl_policy", "policy_node", "policy.yaml"),
+    "curriculum": ("iiwa_rl_curriculum", "curriculum_node", "curriculum.yaml"),
+}
+
+_PR_SET_PDEATHSIG = 1
+
+
+def executable(node: str, prefix: str | None = None) -> Path:
+    """The installed executable of ``node`` (``sim``, ``policy``, ``curriculum``)."""
+    pkg, exe, _ = NODES[node]
+    path = Path(prefix or sys.prefix) / "lib" / pkg / exe
+    if not path.is_file():
+        raise FileNotFoundError(f"{path} is not installed; run scripts/setup.sh")
+    return path
+
+
+def node_command(node: str, params: Mapping[str, object] | None = None, params_file: str | Path | None = None,
+                 extra: Sequence[str] = (), prefix: str | None = None) -> list[str]:
+    """argv for ``node`` with its config YAML (or ``params_file``), ``-p`` overrides and
+    ``extra`` program arguments (e.g. ``--model``)."""
+    cfg = Path(params_file) if params_file else dds.config_dir() / NODES[node][2]
+    argv = [sys.executable, str(executable(node, prefix)), *extra, "--ros-args", "--params-file", str(cfg)]
+    for key, value in (params or {}).items():
+        argv += ["-p", f"{key}:={_param_text(value)}"]
+    return argv
+
+
+def _param_text(value: object) -> str:
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, (list, tuple)):
+        return "[" + ",".join(_param_text(v) for v in value) + "]"
+    if isinstance(value, float):
+        return repr(value)
+    return str(value)
+
+
+def _die_with_parent() -> None:  # pragma: no cover - runs in the child
+    try:
+        ctypes.CDLL("libc.so.6", use_errno=True).prctl(_PR_SET_PDEATHSIG, signal.SIGTERM)
+    except OSError:
+        pass
+
+
+def start(argv: Sequence[str], domain_id: int, log: str | Path | None = None, env: Mapping[str, str] | None = None) -> subprocess.Popen:
+    """Start ``argv`` on DDS domain ``domain_id`` (loopback only), in its own session, with
+    stdout+stderr to ``log`` (a file) or piped; it gets SIGTERM if this process dies."""
+    child_env = dds.child_env(domain_id, env)
+    out = open(log, "w") if log else subprocess.PIPE
+    try:
+        return subprocess.Popen(
+            list(argv), env=child_env, stdout=out, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL,
+            start_new_session=True, preexec_fn=_die_with_parent, text=True,
+        )
+    finally:
+        if log:
+            out.close()
+
+
+def stop(procs: Iterable[subprocess.Popen], timeout: float = 5.0) -> list[int | None]:
+    """Stop processes: SIGINT (clean shutdown), then SIGTERM, then SIGKILL; returns codes."""
+    procs = list(procs)
+    for sig, wait in ((signal.SIGINT, timeout), (signal.SIGTERM, 2.0), (signal.SIGKILL, 2.0)):
+        alive = [p for p in procs if p.poll() is None]
+        if not alive:
+            break
+        for p in alive:
+            try:
+                p.send_signal(sig)
+            except ProcessLookupError:
+                pass
+        deadline = time.monotonic() + wait
+        for p in alive:
+            try:
+                p.wait(max(0.0, deadline - time.monotonic()))
+            except subprocess.TimeoutExpired:
+                pass
+    return [p.poll() for p in procs]
+
+
+def pid_alive(pid: int) -> bool:
+    """True if ``pid`` exists and is not a zombie."""
+    try:
+        with open(f"/proc/{pid}/stat") as f:
+            return f.read().rsplit(")", 1)[1].split()[0] != "Z"
+    except (FileNotFoundError, ProcessLookupError, IndexError):
+        return False
+
+
+__all__ = ["NODES", "executable", "node_command", "pid_alive", "start", "stop"]

@@ -1,0 +1,274 @@
+"""``policy_node``: the SAC actor (or the scripted stand-in) as a ROS 2 node.
+
+``ros2 run iiwa_rl_policy policy_node --model best_model.zip`` (or the ROS parameter
+``model``). The actor is loaded by :func:`iiwa_rl_policy.actor.load_actor` — only the
+weights, ``torch.load(weights_only=True)``, nothing unpickled; a file that does not match
+ends the node with one line on stderr and exit status 2.
+
+Every ``decimation`` (240 / 60 = 4) physics samples — a ``/joint_states`` and an
+``/ee_position`` message with the same stamp — the node builds the observation with the
+**same** :class:`~iiwa_rl_sim.observation.ObservationBuilder` as the training env (on the
+latest ``/curriculum/goal``), runs the actor and publishes ``/effort_controller/commands``
+(std_msgs/Float64MultiArray, 7 values, N·m = max_torque · a). With ``trigger: timer`` a
+``rate`` Hz timer runs it on the latest inputs instead. It stops commanding (and says so)
+when the joint state or EE position is older than ``input_timeout`` or no goal arrived;
+the sim's ``command_timeout`` then zeroes the torque. Latency statistics go to
+``/diagnostics`` (diagnostic_msgs/DiagnosticArray) every ``diagnostics_period`` s.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from collections import deque
+from pathlib import Path
+
+import numpy as np
+
+from iiwa_rl_policy.actor import ModelFormatError, find_velocity_scale, load_actor
+from iiwa_rl_policy.ros_common import run_node
+from iiwa_rl_sim.config import NUM_JOINTS, ConfigError, TaskConfig
+from iiwa_rl_sim.observation import ObservationBuilder
+
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue  # noqa: E402
+from geometry_msgs.msg import PointStamped
+from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64MultiArray
+
+LATCHED = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL, reliability=ReliabilityPolicy.RELIABLE)
+DEFAULT_MODEL = "models/curriculum_sac_her/best_model.zip"
+
+
+class LatencyStats:
+    """Rolling latency samples (s) -> percentiles in ms."""
+
+    def __init__(self, size: int = 2000) -> None:
+        self.samples: deque[float] = deque(maxlen=size)
+
+    def add(self, seconds: float) -> None:
+        self.samples.append(seconds)
+
+    def percentiles(self, qs=(50, 99)) -> list[float]:
+        if not self.samples:
+            return [float("nan")] * len(qs)
+        return [float(v) * 1e3 for v in np.percentile(np.fromiter(self.samples, float), qs)]
+
+
+class PolicyNode(Node):
+    """See the module docstring."""
+
+    def __init__(self, model_override: str | None = None) -> None:
+        overrides = [Parameter("model", value=model_override)] if model_override else []
+        super().__init__("policy", parameter_overrides=overrides)
+        ro = ParameterDescriptor(read_only=True)
+        self.declare_parameter("model", "", ro)
+        self.declare_parameter("policy", "sac", ro)
+        self.declare_parameter("velocity_scale", -1.0, ro)
+        self.declare_parameter("max_torque", 300.0, ro)
+        self.declare_parameter("decimation", 4, ro)
+        self.declare_parameter("trigger", "samples", ro)
+        self.declare_parameter("rate", 60.0, ro)
+        self.declare_parameter("input_timeout", 0.1)
+        self.declare_parameter("diagnostics_period", 1.0, ro)
+        self.declare_parameter("torch_threads", 1, ro)
+        self.declare_parameter("executor", "events", ro)
+        g = lambda n: self.get_parameter(n).value  # noqa: E731
+
+        kind = g("policy")
+        vs = float(g("velocity_scale"))
+        source = "parameter velocity_scale"
+        if kind == "sac":
+            model = g("model") or DEFAULT_MODEL
+            if not Path(model).is_file():
+                raise ModelFormatError(f"model file not found: {model} (pass --model PATH, or -p policy:=scripted)")
+            import torch
+
+            torch.set_num_threads(int(g("torch_threads")))
+            self.policy = load_actor(model)
+            if vs <= 0:
+                found = find_velocity_scale(model)
+                vs, source = found if found else (TaskConfig().velocity_scale, "the TaskConfig default")
+            self.description = self.policy.describe()
+        elif kind == "scripted":
+            from iiwa_rl_policy.scripted import ScriptedReacher
+
+            vs = vs if vs > 0 else TaskConfig().velocity_scale
+            self.policy = ScriptedReacher(velocity_scale=vs)
+            self.description = self.policy.describe()
+        else:
+            raise ConfigError(f"policy must be 'sac' or 'scripted', got {kind!r}")
+        self.kind = kind
+        self.builder = ObservationBuilder(vs)
+        self.max_torque = float(g("max_torque"))
+        self.decimation = int(g("decimation"))
+        self.input_timeout = float(g("input_timeout"))
+        if self.max_torque <= 0 or self.decimation < 1 or self.input_timeout <= 0:
+            raise ConfigError("max_torque (N·m) and input_timeout (s) must be > 0 and decimation >= 1")
+        self.add_on_set_parameters_callback(self.parameters_callback)
+
+        self._js: JointState | None = None
+        self._js_time = -np.inf
+        self._ee: PointStamped | None = None
+        self._ee_time = -np.inf
+        self._goal: np.ndarray | None = None
+        self._last_stamp: tuple[int, int] | None = None
+        self._samples = 0
+        self.commands = 0
+        self.stale_skips = 0
+        self.inference = LatencyStats()
+        self.loop = LatencyStats()
+        self._window_start, self._window_commands = time.monotonic(), 0
+
+        self.cmd_pub = self.create_publisher(Float64MultiArray, "effort_controller/commands", 10)
+        self.diag_pub = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
+        self.create_subscription(JointState, "joint_states", self.joint_state_callback, 10)
+        self.create_subscription(PointStamped, "ee_position", self.ee_callback, 10)
+        self.create_subscription(PointStamped, "curriculum/goal", self.goal_callback, LATCHED)
+        self.trigger = g("trigger")
+        if self.trigger == "timer":
+            self.create_timer(1.0 / float(g("rate")), self.timer_callback)
+        elif self.trigger != "samples":
+            raise ConfigError(f"trigger must be 'samples' or 'timer', got {self.trigger!r}")
+        self.create_timer(float(g("diagnostics_period")), self.diagnostics_callback)
+        self._cmd = Float64MultiArray()
+        self.get_logger().info(f"ready: {self.description}; velocity_scale {vs:g} (from {source}); trigger {self.trigger}")
+        if kind == "scripted":
+            self.get_logger().warning("running the SCRIPTED controller, not a trained policy")
+
+    # ------------------------------------------------------------------ parameters
+    def parameters_callback(self, params) -> SetParametersResult:
+        for p in params:
+            if p.name != "input_timeout":
+                return SetParametersResult(successful=False, reason=f"{p.name} is read-only; restart the node to change it")
+            if not isinstance(p.value, float) or not p.value > 0:
+                return SetParametersResult(successful=False, reason=f"input_timeout must be > 0 s, got {p.value!r}")
+        for p in params:
+            self.input_timeout = float(p.value)
+        return SetParametersResult(successful=True)
+
+    # ------------------------------------------------------------------ inputs
+    def joint_state_callback(self, msg: JointState) -> None:
+        now = time.perf_counter()
+        if len(msg.position) != NUM_JOINTS or len(msg.velocity) != NUM_JOINTS:
+            self.get_logger().error(f"/joint_states needs {NUM_JOINTS} positions and velocities; ignored", throttle_duration_sec=5.0)
+            return
+        self._js, self._js_time = msg, now
+        if self.trigger == "samples":
+            self._on_sample(now)
+
+    def ee_callback(self, msg: PointStamped) -> None:
+        now = time.perf_counter()
+        self._ee, self._ee_time = msg, now
+        if self.trigger == "samples":
+            self._on_sample(now)
+
+    def goal_callback(self, msg: PointStamped) -> None:
+        goal = np.array([msg.point.x, msg.point.y, msg.point.z])
+        if not np.all(np.isfinite(goal)):
+            self.get_logger().error("non-finite goal ignored")
+            return
+        self._goal = goal
+
+    # ------------------------------------------------------------------ control
+    def _on_sample(self, arrival: float) -> None:
+        """Act once per ``decimation`` physics samples whose joint state and EE match."""
+        js, ee = self._js, self._ee
+        if js is None or ee is None:
+            return
+        stamp = (js.header.stamp.sec, js.header.stamp.nanosec)
+        if stamp != (ee.header.stamp.sec, ee.header.stamp.nanosec) or stamp == self._last_stamp:
+            return
+        self._last_stamp = stamp
+        self._samples += 1
+        if self._samples % self.decimation == 1 or self.decimation == 1:
+            self.act(arrival)
+
+    def timer_callback(self) -> None:
+        self.act(time.perf_counter())
+
+    def act(self, t0: float) -> None:
+        now = time.perf_counter()
+        if (
+            self._goal is None
+            or now - self._js_time > self.input_timeout
+            or now - self._ee_time > self.input_timeout
+        ):
+            self.stale_skips += 1
+            self.get_logger().warning(
+                "inputs stale or missing (joint state, EE position or goal): not commanding", throttle_duration_sec=2.0
+            )
+            return
+        js, ee = self._js, self._ee
+        obs = self.builder.build(
+            np.asarray(js.position), np.asarray(js.velocity),
+            np.array([ee.point.x, ee.point.y, ee.point.z]), self._goal,
+        )
+        t1 = time.perf_counter()
+        a = self.policy.act(obs)
+        t2 = time.perf_counter()
+        if not np.all(np.isfinite(a)):
+            self.get_logger().error("policy produced a non-finite action: not commanding", throttle_duration_sec=1.0)
+            return
+        self._cmd.data = (np.clip(np.asarray(a, dtype=np.float64), -1.0, 1.0) * self.max_torque).tolist()
+        self.cmd_pub.publish(self._cmd)
+        t3 = time.perf_counter()
+        self.inference.add(t2 - t1)
+        self.loop.add(t3 - t0)
+        self.commands += 1
+        self._window_commands += 1
+
+    def diagnostics_callback(self) -> None:
+        now = time.monotonic()
+        rate = self._window_commands / max(now - self._window_start, 1e-9)
+        self._window_start, self._window_commands = now, 0
+        inf50, inf99 = self.inference.percentiles()
+        loop50, loop99 = self.loop.percentiles()
+        stale = self.commands == 0 or rate == 0.0
+        status = DiagnosticStatus(
+            level=DiagnosticStatus.WARN if stale else DiagnosticStatus.OK,
+            name="policy_node: control loop",
+            hardware_id="iiwa_rl",
+            message="not commanding (inputs stale or missing)" if stale else f"commanding at {rate:.1f} Hz",
+            values=[
+                KeyValue(key=k, value=v)
+                for k, v in (
+                    ("policy", self.kind),
+                    ("description", self.description),
+                    ("command_rate_hz", f"{rate:.2f}"),
+                    ("commands", str(self.commands)),
+                    ("stale_skips", str(self.stale_skips)),
+                    ("inference_p50_ms", f"{inf50:.4f}"),
+                    ("inference_p99_ms", f"{inf99:.4f}"),
+                    ("loop_p50_ms", f"{loop50:.4f}"),
+                    ("loop_p99_ms", f"{loop99:.4f}"),
+                )
+            ],
+        )
+        msg = DiagnosticArray(status=[status])
+        msg.header.stamp = self.get_clock().now().to_msg()
+        self.diag_pub.publish(msg)
+
+
+def parse_cli(argv: list[str]) -> str | None:
+    """``--model PATH`` from the non-ROS command-line arguments."""
+    parser = argparse.ArgumentParser(prog="policy_node", description="Run the SAC actor as a ROS 2 node.")
+    parser.add_argument("--model", help="SB3 SAC .zip (also the ROS parameter 'model')")
+    args, _ = parser.parse_known_args(argv)
+    return args.model
+
+
+def main(args=None) -> int:
+    from rclpy.utilities import remove_ros_args
+
+    argv = sys.argv if args is None else args
+    model = parse_cli(remove_ros_args(argv)[1:])
+    return run_node(lambda: PolicyNode(model), "policy_node", argv)
+
+
+if __name__ == "__main__":
+    sys.exit(main())
