@@ -10,10 +10,10 @@ is decided here and unit-tested without rclpy (``test/test_sim_core.py``).
 * :class:`RealTimePacer`: how many 240 Hz physics steps are due at a given steady time,
   so a late timer tick catches up instead of slowing the simulation down.
 * :class:`LockstepSim`: the lock-step protocol. Each command advances exactly one policy
-  step; resets take an optional seed and draw domain randomization from the same
-  generator as :class:`~iiwa_rl_sim.env.IiwaReachEnv` does, so a trainer driving the node
-  sees the env's numbers bit for bit. Its replies are flat float64 vectors laid out as
-  :data:`STATE_FIELDS`.
+  step; a reset takes an optional seed, stage and goal and draws domain randomization
+  and the goal from one generator in the order :class:`~iiwa_rl_sim.env.IiwaReachEnv`
+  does, so a trainer driving the node sees the env's numbers bit for bit. Requests and
+  replies are flat float64 vectors laid out as :data:`RESET_FIELDS` / :data:`STATE_FIELDS`.
 
 Units: rad, rad/s, N·m, m, s.
 """
@@ -29,6 +29,7 @@ from gymnasium.utils import seeding
 
 from iiwa_rl_sim.config import NUM_JOINTS, ConfigError, SimConfig
 from iiwa_rl_sim.simulator import IiwaSimulator
+from iiwa_rl_sim.task import ReachTask
 
 # ---------------------------------------------------------------------- parameters
 #: Node parameter name -> SimConfig field, for the physics settings (read-only at run time).
@@ -234,6 +235,8 @@ STATE_FIELDS: tuple[tuple[str, int], ...] = (
     ("velocity", NUM_JOINTS),  # rad/s
     ("ee_position", 3),        # m, base frame
     ("effort", NUM_JOINTS),    # N·m, applied (clipped)
+    ("goal", 3),               # m, the episode's goal (drawn at reset, or given)
+    ("stage", 1),              # curriculum stage the goal was drawn from
 )
 STATUS_STEPPED, STATUS_RESET, STATUS_REJECTED = 0.0, 1.0, -1.0
 
@@ -268,6 +271,8 @@ class LockstepState:
     velocity: np.ndarray
     ee_position: np.ndarray
     effort: np.ndarray
+    goal: np.ndarray
+    stage: int
 
     @classmethod
     def decode(cls, data: Sequence[float]) -> "LockstepState":
@@ -287,52 +292,110 @@ class LockstepState:
             velocity=arr[s["velocity"]].copy(),
             ee_position=arr[s["ee_position"]].copy(),
             effort=arr[s["effort"]].copy(),
+            goal=arr[s["goal"]].copy(),
+            stage=int(arr[s["stage"]][0]),
         )
 
 
-def parse_reset_request(data: Sequence[float]) -> int | None:
-    """A lock-step reset request: ``[]`` (continue the generator) or ``[seed]``.
+#: Layout of a lock-step reset request (std_msgs/Float64MultiArray on
+#: ``/sim/lockstep/reset``); trailing fields may be left out.
+RESET_FIELDS: tuple[str, ...] = ("seed", "stage", "goal_x", "goal_y", "goal_z")
 
-    Raises ValueError for anything else (more values, a non-integer or negative seed)."""
-    vals = list(data)
-    if not vals:
-        return None
-    if len(vals) != 1:
-        raise ValueError(f"reset request must be [] or [seed], got {len(vals)} values")
-    seed = vals[0]
-    if not math.isfinite(seed) or seed != int(seed) or not 0 <= seed < MAX_SEED:
-        raise ValueError(f"reset seed must be an integer in [0, 2**53), got {seed!r}")
-    return int(seed)
+
+@dataclass(frozen=True)
+class ResetRequest:
+    """A decoded reset request.
+
+    Attributes:
+        seed: None (or -1 on the wire) = continue the generator; else a fresh one.
+        stage: stage to draw the goal from; None = the previous reset's (1 at first).
+        goal: the goal to use, m (3,); None (or NaN on the wire) = draw one.
+    """
+
+    seed: int | None = None
+    stage: int | None = None
+    goal: np.ndarray | None = None
+
+    def encode(self) -> list[float]:
+        out = [-1.0 if self.seed is None else float(self.seed), -1.0 if self.stage is None else float(self.stage)]
+        out += [math.nan] * 3 if self.goal is None else [float(v) for v in self.goal]
+        return out
+
+
+def parse_reset_request(data: Sequence[float]) -> ResetRequest:
+    """Decode ``[seed, stage, goal_x, goal_y, goal_z]`` (any trailing part may be left out).
+
+    Raises ValueError for a non-integer seed (other than -1), a bad stage, or a goal that
+    is partly NaN or not finite."""
+    vals = [float(v) for v in data]
+    if len(vals) not in (0, 1, 2, 5):
+        raise ValueError(f"reset request must be [], [seed], [seed, stage] or [seed, stage, gx, gy, gz], got {len(vals)} values")
+    seed = stage = goal = None
+    if vals:
+        v = vals[0]
+        if v != -1.0:
+            if not math.isfinite(v) or v != int(v) or not 0 <= v < MAX_SEED:
+                raise ValueError(f"reset seed must be -1 or an integer in [0, 2**53), got {v!r}")
+            seed = int(v)
+    if len(vals) >= 2 and vals[1] != -1.0:
+        if not math.isfinite(vals[1]) or vals[1] != int(vals[1]) or vals[1] < 1:
+            raise ValueError(f"reset stage must be -1 or an integer >= 1, got {vals[1]!r}")
+        stage = int(vals[1])
+    if len(vals) == 5:
+        g = np.array(vals[2:5])
+        if np.all(np.isnan(g)):
+            goal = None
+        elif np.all(np.isfinite(g)):
+            goal = g
+        else:
+            raise ValueError(f"reset goal must be 3 finite values in m (or all NaN to draw one), got {g.tolist()}")
+    return ResetRequest(seed, stage, goal)
 
 
 class LockstepSim:
     """The simulator as a trainer drives it: nothing moves without a command.
 
-    Resets follow :meth:`IiwaReachEnv.reset <iiwa_rl_sim.env.IiwaReachEnv.reset>`
-    exactly: a seed makes a fresh generator (Gymnasium's ``np_random(seed)``) and
-    rebuilds the world; without a seed the generator continues (one is made from OS
-    entropy if there is none yet); the domain-randomization draw comes from that
-    generator. The trainer mirrors the generator to draw its goals after the same draws.
+    A reset does what :meth:`IiwaReachEnv.reset <iiwa_rl_sim.env.IiwaReachEnv.reset>`
+    does, in the same order and from the same generator: a seed makes a fresh generator
+    (Gymnasium's ``np_random(seed)``) and rebuilds the world; without a seed the
+    generator continues (one is made from OS entropy if there is none yet); then the
+    domain randomization is drawn, then the goal (unless one is given) with the same
+    :class:`~iiwa_rl_sim.task.ReachTask`. So for the same seeds, stages and actions the
+    states equal the in-process env's bit for bit.
 
     Args:
         sim: the simulator (owned by the caller).
+        task: goal sampling (goal centre, stage boxes, start-distance check).
     """
 
-    def __init__(self, sim: IiwaSimulator) -> None:
+    def __init__(self, sim: IiwaSimulator, task: ReachTask) -> None:
         self.sim = sim
+        self.task = task
+        # as IiwaReachEnv.__init__ does, right after building its simulator
+        self.home_ee = sim.forward_kinematics(sim.home_pose)
         self.rng: np.random.Generator | None = None
+        self.stage = 1
+        self.goal = np.asarray(task.config.goal_center, dtype=np.float64)
         self.step_count = 0
         self.episode = 0
         self.episode_step = 0
 
-    def reset(self, seed: int | None = None) -> np.ndarray:
-        """Reset (optionally seeded); returns the state vector with STATUS_RESET."""
-        if seed is not None:
-            self.rng, _ = seeding.np_random(seed)
+    def reset(self, request: ResetRequest | None = None) -> np.ndarray:
+        """Reset; returns the state vector with STATUS_RESET. Raises ValueError for a
+        stage outside the task's (nothing changes then)."""
+        request = request or ResetRequest()
+        stage = self.stage if request.stage is None else self.task.check_stage(request.stage)
+        if request.seed is not None:
+            self.rng, _ = seeding.np_random(request.seed)
             self.sim.rebuild()
         elif self.rng is None:
             self.rng, _ = seeding.np_random(None)
         self.sim.reset(self.rng)
+        self.stage = stage
+        if request.goal is not None:
+            self.goal = np.asarray(request.goal, dtype=np.float64)
+        else:
+            self.goal = self.task.sample_goal(stage, self.rng, self.home_ee)
         self.episode += 1
         self.episode_step = 0
         return self.state(STATUS_RESET)
@@ -367,6 +430,8 @@ class LockstepSim:
         out[s["velocity"]] = qd
         out[s["ee_position"]] = ee
         out[s["effort"]] = sim.applied_torque
+        out[s["goal"]] = self.goal
+        out[s["stage"]] = self.stage
         return out
 
 
@@ -382,7 +447,9 @@ __all__ = [
     "LockstepSim",
     "LockstepState",
     "MODES",
+    "RESET_FIELDS",
     "RealTimePacer",
+    "ResetRequest",
     "SIM_PARAM_FIELDS",
     "STATE_FIELDS",
     "STATE_SIZE",

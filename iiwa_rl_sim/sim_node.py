@@ -20,8 +20,11 @@ Modes (parameter ``mode``):
     ``/sim/lockstep/state`` (std_msgs/Float64MultiArray laid out as
     :data:`~iiwa_rl_sim.sim_core.STATE_FIELDS`: status, step counter, episode, sim time,
     dynamics, joint state, EE position, applied effort), besides ``/joint_states``,
-    ``/ee_position`` and ``/clock``. ``/sim/lockstep/reset`` (Float64MultiArray,
-    ``[]`` or ``[seed]``) resets exactly as ``IiwaReachEnv.reset(seed=...)`` does.
+    ``/ee_position`` and ``/clock``. ``/sim/lockstep/reset`` (Float64MultiArray laid out
+    as :data:`~iiwa_rl_sim.sim_core.RESET_FIELDS`: seed or -1, stage or -1, goal or NaN)
+    resets exactly as ``IiwaReachEnv.reset(seed=..., options={"stage", "goal"})`` does,
+    goal draw included (parameters ``goal_center``, ``stage_half_extents``,
+    ``min_start_distance``), and answers with the state, goal included.
 
 Services: ``/sim/reset`` (std_srvs/Trigger; home pose at rest, next domain-randomization
 draw) and ``/sim/pause`` (std_srvs/SetBool).
@@ -35,7 +38,7 @@ import time
 import numpy as np
 
 from iiwa_rl_policy.ros_common import run_node
-from iiwa_rl_sim.config import JOINT_NAMES, ConfigError, SimConfig
+from iiwa_rl_sim.config import JOINT_NAMES, ConfigError, SimConfig, TaskConfig
 from iiwa_rl_sim.sim_core import (
     MODES,
     SIM_PARAM_FIELDS,
@@ -50,6 +53,7 @@ from iiwa_rl_sim.sim_core import (
     split_stamp,
 )
 from iiwa_rl_sim.simulator import IiwaSimulator
+from iiwa_rl_sim.task import ReachTask
 
 from geometry_msgs.msg import PointStamped
 from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
@@ -81,6 +85,11 @@ class SimNode(Node):
         self.declare_parameter("frame_id", "world", ro)
         self.declare_parameter("gui", False, ro)
         self.declare_parameter("executor", "events", ro)
+        task = TaskConfig()
+        # lock-step mode draws the goals (as IiwaReachEnv does); the curriculum node has the same settings
+        self.declare_parameter("goal_center", list(task.goal_center), ro)
+        self.declare_parameter("stage_half_extents", [float(x) for r in task.stage_half_extents for x in r], ro)
+        self.declare_parameter("min_start_distance", task.min_start_distance, ro)
 
         params = {n: self.get_parameter(n).value for n in SIM_PARAM_FIELDS}
         self.config = sim_config_from_params(params)  # ConfigError -> main() exits 2
@@ -105,7 +114,7 @@ class SimNode(Node):
         self._joint_msg.name = list(JOINT_NAMES)
 
         if self.mode == "lockstep":
-            self.lockstep = LockstepSim(self.sim)
+            self.lockstep = LockstepSim(self.sim, ReachTask(self._task_config()))
             qos = QoSProfile(depth=10)
             self.state_pub = self.create_publisher(Float64MultiArray, "~/lockstep/state", qos)
             self.create_subscription(Float64MultiArray, "effort_controller/commands", self.lockstep_command_callback, qos)
@@ -127,6 +136,17 @@ class SimNode(Node):
         self.get_logger().info(
             f"ready: mode {self.mode}, {self.config.physics_hz:g} Hz physics, {self.config.substeps} substeps "
             f"per policy step, torque clip ±{self.config.max_torque:g} N·m, command_timeout {timeout:g} s"
+        )
+
+    def _task_config(self) -> TaskConfig:
+        g = lambda n: self.get_parameter(n).value  # noqa: E731
+        extents = list(g("stage_half_extents"))
+        if len(extents) == 0 or len(extents) % 3:
+            raise ConfigError(f"stage_half_extents must hold 3 values (m) per stage, got {len(extents)}")
+        return TaskConfig(
+            goal_center=tuple(g("goal_center")),
+            stage_half_extents=tuple(tuple(extents[i : i + 3]) for i in range(0, len(extents), 3)),
+            min_start_distance=g("min_start_distance"),
         )
 
     # ------------------------------------------------------------------ parameters
@@ -198,12 +218,11 @@ class SimNode(Node):
 
     def lockstep_reset_callback(self, msg: Float64MultiArray) -> None:
         try:
-            seed = parse_reset_request(msg.data)
+            state = self.lockstep.reset(parse_reset_request(msg.data))
         except ValueError as exc:
             self.get_logger().error(f"lock-step reset rejected: {exc}")
             self.publish_lockstep(self.lockstep.state(-1.0))
             return
-        state = self.lockstep.reset(seed)
         self.publish_state()
         self.publish_lockstep(state)
 
@@ -214,7 +233,7 @@ class SimNode(Node):
     # ------------------------------------------------------------------ services
     def reset_callback(self, request, response):
         if self.lockstep is not None:
-            state = self.lockstep.reset(None)
+            state = self.lockstep.reset()
             self.publish_state()
             self.publish_lockstep(state)
             episode = self.lockstep.episode

@@ -1,0 +1,333 @@
+"""``RosReachEnv``: the reaching task as a Gymnasium env that drives ``sim_node`` over ROS 2.
+
+Same spaces, reward, ``compute_reward``, ``set_stage``, ``terminate_on_success`` and
+``reset(seed=, options={"goal", "stage"})`` as :class:`~iiwa_rl_sim.env.IiwaReachEnv`; the
+physics runs in a separate ``sim_node`` process in **lock-step** mode:
+
+* ``reset`` publishes ``/sim/lockstep/reset`` (``[seed or -1, stage, goal or NaN]``) and
+  waits for the ``/sim/lockstep/state`` reply. The node does what ``IiwaReachEnv.reset``
+  does, in the same order, from one generator: a seed makes Gymnasium's
+  ``np_random(seed)`` and rebuilds the world, then the domain randomization is drawn,
+  then the goal from the stage's box (:class:`~iiwa_rl_sim.sim_core.LockstepSim`); the
+  reply carries the goal. The node is the one owner of the episode generator, exactly
+  as the in-process env is of its own.
+* ``step`` publishes 300 N·m · clip(a, −1, 1) on ``/effort_controller/commands``; the node
+  does exactly one policy step (4 substeps) and replies with the new state; the
+  observation is built by the same :class:`~iiwa_rl_sim.observation.ObservationBuilder`.
+
+Same seed + same actions ⇒ identical observations (``test/test_ros_env.py`` checks
+≥ 1,000 steps across resets, randomization on).
+
+Construction (the trainer's ``--transport ros``)::
+
+    env = RosReachEnv(sim_config, task_config, stage=1, terminate_on_success=True)
+
+starts its own ``sim_node`` (installed executable, lock-step mode, the physics of
+``sim_config`` as parameters) on a fresh DDS domain and stops it on :meth:`close`. With
+``start_sim=False`` it connects to a lock-step ``sim_node`` already running on
+``domain_id``, which must have been started with the same physics parameters.
+With ``curriculum_node=True`` the stage of each reset is taken from ``/curriculum/stage``
+and each finished episode's success is reported on ``/curriculum/outcome`` (run
+``curriculum_node`` with ``judge:=false``); by default the stage is the env's own
+(``set_stage``, as with ``IiwaReachEnv``, so the trainer's curriculum callback works
+unchanged).
+"""
+
+from __future__ import annotations
+
+import tempfile
+from pathlib import Path
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+from gymnasium import spaces
+
+from iiwa_rl_policy import dds, launcher
+from iiwa_rl_sim.config import NUM_JOINTS, SimConfig, TaskConfig
+from iiwa_rl_sim.observation import ObservationBuilder
+from iiwa_rl_sim.sim_core import (
+    MAX_SEED,
+    STATUS_REJECTED,
+    STATUS_RESET,
+    STATUS_STEPPED,
+    LockstepState,
+    ResetRequest,
+    params_from_sim_config,
+)
+from iiwa_rl_sim.simulator import IiwaSimulator
+from iiwa_rl_sim.task import ReachTask, point_distance
+
+
+class RosTransportError(RuntimeError):
+    """The sim node did not answer, answered out of order, or is out of sync."""
+
+
+class RosReachEnv(gym.Env):
+    """``IiwaReach`` over ROS 2 in lock-step (see the module docstring).
+
+    Args:
+        sim_config: physics settings, sent to the sim node as parameters.
+        task_config: task settings (goals, δ, time limit, velocity scale).
+        stage: initial curriculum stage, 1..3.
+        terminate_on_success: end the episode when the goal is reached.
+        domain_id: DDS domain; default a fresh one (``start_sim``) or ``ROS_DOMAIN_ID``.
+        start_sim: start a lock-step ``sim_node`` child process (and stop it on close).
+        timeout: seconds to wait for any reply of the sim node.
+        startup_timeout: seconds to wait for the node to start and be discovered.
+        curriculum_node: follow ``/curriculum/stage`` and report ``/curriculum/outcome``.
+        log: file for the sim node's output (default: a temporary file).
+    """
+
+    metadata = {"render_modes": [], "render_fps": 60}
+
+    def __init__(
+        self,
+        sim_config: SimConfig | dict | None = None,
+        task_config: TaskConfig | dict | None = None,
+        stage: int = 1,
+        terminate_on_success: bool = True,
+        domain_id: int | None = None,
+        start_sim: bool = True,
+        timeout: float = 10.0,
+        startup_timeout: float = 60.0,
+        curriculum_node: bool = False,
+        log: str | Path | None = None,
+    ) -> None:
+        super().__init__()
+        if isinstance(sim_config, dict):
+            sim_config = SimConfig.from_dict(sim_config)
+        if isinstance(task_config, dict):
+            task_config = TaskConfig.from_dict(task_config)
+        self.sim_config = sim_config if sim_config is not None else SimConfig()
+        self.task_config = task_config if task_config is not None else TaskConfig()
+        self.task = ReachTask(self.task_config)
+        self.stage = self.task.check_stage(stage)
+        self.terminate_on_success = bool(terminate_on_success)
+        self.max_episode_steps = int(self.task_config.max_episode_steps)
+        self.obs_builder = ObservationBuilder(self.task_config.velocity_scale)
+        self.observation_space = self.obs_builder.space
+        self.action_space = spaces.Box(-1.0, 1.0, shape=(NUM_JOINTS,), dtype=np.float32)
+        self.timeout = float(timeout)
+        self.use_curriculum_node = bool(curriculum_node)
+        with IiwaSimulator(self.sim_config) as sim:
+            self.home_ee = sim.forward_kinematics(sim.home_pose)
+        self.goal = self.task.sample_goal(self.stage, np.random.default_rng(0), self.home_ee)
+        self._elapsed = 0
+        self._closed = False
+        self._proc = None
+        self._ctx = None
+        self._node = None
+        self._executor = None
+        self._replies: list[LockstepState] = []
+
+        if domain_id is None:
+            env_id = dds.os.environ.get("ROS_DOMAIN_ID", "")
+            domain_id = dds.fresh_domain_id() if start_sim or not env_id.isdigit() else int(env_id)
+        self.domain_id = int(domain_id)
+        try:
+            if start_sim:
+                self._tmp = tempfile.TemporaryDirectory(prefix="iiwa-rl-rosenv-")
+                params = Path(self._tmp.name) / "sim_lockstep.yaml"
+                params.write_text(_params_yaml(self.sim_config, self.task_config))
+                log = log or Path(self._tmp.name) / "sim_node.log"
+                self.log_path = Path(log)
+                self._proc = launcher.start(launcher.node_command("sim", params_file=params), self.domain_id, log)
+            self._connect(startup_timeout)
+        except BaseException:
+            self.close()
+            raise
+
+    # ------------------------------------------------------------------ ROS plumbing
+    def _connect(self, startup_timeout: float) -> None:
+        import time
+
+        import rclpy
+        from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+        from rclpy.signals import SignalHandlerOptions
+        from std_msgs.msg import Bool, Float64MultiArray, Int32
+
+        from iiwa_rl_policy.ros_common import make_executor
+
+        dds.apply_in_process(self.domain_id)
+        self._Float64MultiArray, self._Bool = Float64MultiArray, Bool
+        self._ctx = rclpy.Context()
+        rclpy.init(context=self._ctx, domain_id=self.domain_id, signal_handler_options=SignalHandlerOptions.NO)
+        self._node = rclpy.create_node("ros_reach_env", context=self._ctx)
+        qos = QoSProfile(depth=10)
+        self._cmd_pub = self._node.create_publisher(Float64MultiArray, "effort_controller/commands", qos)
+        self._reset_pub = self._node.create_publisher(Float64MultiArray, "/sim/lockstep/reset", qos)
+        self._state_sub = self._node.create_subscription(Float64MultiArray, "/sim/lockstep/state", self._state_callback, qos)
+        if self.use_curriculum_node:
+            latched = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL, reliability=ReliabilityPolicy.RELIABLE)
+            self._outcome_pub = self._node.create_publisher(Bool, "/curriculum/outcome", 10)
+            self._node.create_subscription(Int32, "/curriculum/stage", self._stage_callback, latched)
+        self._executor = make_executor("events", self._ctx)
+        self._executor.add_node(self._node)
+        deadline = time.monotonic() + startup_timeout
+        while not (
+            self._cmd_pub.get_subscription_count() and self._reset_pub.get_subscription_count()
+            and self._state_sub.get_publisher_count()
+        ):
+            if self._proc is not None and self._proc.poll() is not None:
+                raise RosTransportError(f"sim_node exited with status {self._proc.returncode}; see {self.log_path}")
+            if time.monotonic() > deadline:
+                raise RosTransportError(
+                    f"no lock-step sim_node found on DDS domain {self.domain_id} within {startup_timeout:g} s"
+                )
+            self._executor.spin_once(timeout_sec=0.05)
+
+    def _state_callback(self, msg) -> None:
+        try:
+            self._replies.append(LockstepState.decode(msg.data))
+        except ValueError:
+            pass
+
+    def _stage_callback(self, msg) -> None:
+        try:
+            self.stage = self.task.check_stage(int(msg.data))
+        except ValueError:
+            pass
+
+    def _request(self, pub, data: list[float], accept, retry: bool = False) -> LockstepState:
+        """Publish ``data`` and wait for the first reply ``accept`` takes."""
+        import time
+
+        msg = self._Float64MultiArray()
+        msg.data = data
+        self._replies.clear()
+        pub.publish(msg)
+        start = time.monotonic()
+        resend = start + 1.0
+        while True:
+            while self._replies:
+                reply = self._replies.pop(0)
+                verdict = accept(reply)
+                if verdict:
+                    self._replies.clear()
+                    return reply
+            now = time.monotonic()
+            if now - start > self.timeout:
+                alive = self._proc is None or self._proc.poll() is None
+                raise RosTransportError(
+                    f"sim_node did not answer within {self.timeout:g} s on DDS domain {self.domain_id}"
+                    + ("" if alive else f" (it exited with status {self._proc.returncode})")
+                )
+            if retry and now > resend:  # a seeded reset is idempotent: safe to repeat
+                pub.publish(msg)
+                resend = now + 1.0
+            self._executor.spin_once(timeout_sec=0.01)
+
+    # ------------------------------------------------------------------ API
+    def set_stage(self, stage: int) -> None:
+        """Set the curriculum stage (1-based); takes effect at the next reset."""
+        self.stage = self.task.check_stage(stage)
+
+    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
+        options = options or {}
+        if seed is not None and not 0 <= int(seed) < MAX_SEED:
+            raise ValueError(f"seed must be an integer in [0, 2**53), got {seed!r}")
+        super().reset(seed=seed)
+        if "stage" in options:
+            self.set_stage(options["stage"])
+        goal = None
+        if "goal" in options:
+            goal = np.asarray(options["goal"], dtype=np.float64)
+            if goal.shape != (3,) or not np.all(np.isfinite(goal)):
+                raise ValueError(f"options['goal'] must be 3 finite values in m, got {options['goal']!r}")
+        if self.use_curriculum_node:
+            self._executor.spin_once(timeout_sec=0.0)  # pick up a stage change
+        request = ResetRequest(None if seed is None else int(seed), self.stage, goal)
+        state = self._request(
+            self._reset_pub, request.encode(),
+            lambda r: r.status == STATUS_RESET or _raise_rejected(r, "reset"), retry=seed is not None,
+        )
+        self.goal = state.goal
+        self._elapsed = 0
+        self._step_count = state.step
+        obs = self._observe(state)
+        info = {
+            "is_success": bool(self.task.is_success(obs["achieved_goal"], obs["desired_goal"])),
+            "stage": self.stage,
+            "mass_scale": state.mass_scale.copy(),
+            "lateral_friction": state.lateral_friction,
+        }
+        return obs, info
+
+    def step(self, action: np.ndarray):
+        a = np.asarray(action, dtype=np.float64)
+        if a.shape != (NUM_JOINTS,):
+            raise ValueError(f"action must have shape ({NUM_JOINTS},), got {a.shape}")
+        if not np.isfinite(a).all():
+            raise ValueError(f"action must be finite, got {a.tolist()}")
+        # the same arithmetic as IiwaSimulator.step_normalized, so the torques are equal bit for bit
+        tau = np.minimum(np.maximum(a, -1.0), 1.0) * self.sim_config.max_torque
+        expected = self._step_count + 1
+        state = self._request(
+            self._cmd_pub, tau.tolist(),
+            lambda r: (r.status == STATUS_STEPPED and r.step == expected) or _raise_rejected(r, "command"),
+        )
+        self._step_count = state.step
+        self._elapsed += 1
+        obs = self._observe(state)
+        distance = point_distance(obs["achieved_goal"], obs["desired_goal"])
+        success = distance <= self.task_config.distance_threshold
+        reward = 0.0 if success else -1.0
+        terminated = success and self.terminate_on_success
+        truncated = self._elapsed >= self.max_episode_steps and not terminated
+        if self.use_curriculum_node and (terminated or truncated):
+            self._outcome_pub.publish(self._Bool(data=bool(success)))
+        info = {"is_success": success, "distance": distance, "stage": self.stage, "sim_time": state.sim_time}
+        return obs, reward, terminated, truncated, info
+
+    def compute_reward(self, achieved_goal: np.ndarray, desired_goal: np.ndarray, info: Any = None) -> np.ndarray:
+        """Vectorized sparse reward, as HER calls it; shape ``(...)`` for ``(..., 3)`` inputs."""
+        return self.task.compute_reward(achieved_goal, desired_goal)
+
+    def _observe(self, state: LockstepState) -> dict[str, np.ndarray]:
+        return self.obs_builder.build(state.position, state.velocity, state.ee_position, self.goal)
+
+    @property
+    def elapsed_steps(self) -> int:
+        return self._elapsed
+
+    def close(self) -> None:
+        """Stop the sim node (if started here) and the ROS context; safe to call twice."""
+        if self._closed:
+            return
+        self._closed = True
+        try:
+            if self._executor is not None:
+                self._executor.shutdown(timeout_sec=1.0)
+            if self._node is not None:
+                self._node.destroy_node()
+            if self._ctx is not None:
+                import rclpy
+
+                rclpy.try_shutdown(context=self._ctx)
+        finally:
+            if self._proc is not None:
+                launcher.stop([self._proc])
+
+    def __del__(self) -> None:  # pragma: no cover
+        try:
+            self.close()
+        except Exception:
+            pass
+
+
+def _raise_rejected(reply: LockstepState, what: str) -> bool:
+    if reply.status == STATUS_REJECTED:
+        raise RosTransportError(f"the sim node rejected the {what} (paused, or invalid); see its log")
+    return False
+
+
+def _params_yaml(cfg: SimConfig, task: TaskConfig) -> str:
+    import yaml
+
+    params = params_from_sim_config(cfg)
+    params["mode"] = "lockstep"
+    params["goal_center"] = [float(x) for x in task.goal_center]
+    params["stage_half_extents"] = [float(x) for r in task.stage_half_extents for x in r]
+    params["min_start_distance"] = float(task.min_start_distance)
+    return yaml.safe_dump({"sim": {"ros__parameters": params}}, sort_keys=False)
