@@ -34,3 +34,45 @@ def subprocess_env() -> dict:
     env = dict(os.environ)
     env["PYTHONPATH"] = str(REPO) + os.pathsep + env.get("PYTHONPATH", "")
     return env
+
+
+@pytest.fixture
+def domain_id() -> int:
+    """A fresh DDS domain per test (loopback-only profile, see iiwa_rl_policy.dds)."""
+    from iiwa_rl_policy import dds
+
+    return dds.fresh_domain_id()
+
+
+@pytest.fixture
+def stack(domain_id, tmp_path):
+    """Start node processes with ``stack.start(...)``; all are stopped after the test."""
+    from rosutil import Stack
+
+    s = Stack(domain_id, tmp_path)
+    yield s
+    s.stop_all()
+
+
+@pytest.fixture
+def probe(domain_id):
+    from rosutil import Probe
+
+    p = Probe(domain_id)
+    yield p
+    p.close()
+
+
+@pytest.fixture(scope="session")
+def tiny_model(tmp_path_factory) -> Path:
+    """A small SB3 SAC ("MultiInputPolicy", IiwaReachEnv, [64, 64], 200 steps) saved to a zip."""
+    from stable_baselines3 import SAC
+
+    path = tmp_path_factory.mktemp("model") / "tiny_sac.zip"
+    env = IiwaReachEnv()
+    model = SAC("MultiInputPolicy", env, learning_starts=50, buffer_size=1000, batch_size=32,
+                policy_kwargs=dict(net_arch=[64, 64]), seed=0, device="cpu")
+    model.learn(200)
+    model.save(path)
+    env.close()
+    return path
