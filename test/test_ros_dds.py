@@ -1,0 +1,84 @@
+"""DDS stays on this host: the profile, the environment, and what running nodes bind."""
+
+import os
+import xml.etree.ElementTree as ET
+
+import pytest
+
+from iiwa_rl_policy import dds
+
+NS = {"f": "http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles"}
+
+
+def test_profile_is_loopback_and_shm_only():
+    root = ET.parse(dds.profile_path()).getroot()
+    types = [t.text for t in root.iterfind(".//f:transport_descriptor/f:type", NS)]
+    assert sorted(types) == ["SHM", "UDPv4"]
+    assert [a.text for a in root.iterfind(".//f:interfaceWhiteList/f:address", NS)] == ["127.0.0.1"]
+    assert root.find(".//f:participant/f:rtps/f:useBuiltinTransports", NS).text == "false"
+    addresses = {a.text for a in root.iterfind(".//f:locator/f:udpv4/f:address", NS)}
+    assert addresses == {"127.0.0.1"}
+    assert root.find(".//f:participant", NS).get("is_default_profile") == "true"
+    assert root.find(".//f:multicastLocatorList", NS) is None
+
+
+def test_child_env_sets_everything():
+    env = dds.child_env(42, {"ROS_LOCALHOST_ONLY": "1", "PATH": "/bin"})
+    assert env["ROS_DOMAIN_ID"] == "42" and env["PATH"] == "/bin"
+    assert env["FASTRTPS_DEFAULT_PROFILES_FILE"] == str(dds.profile_path())
+    assert env["ROS_AUTOMATIC_DISCOVERY_RANGE"] == dds.DISCOVERY_RANGE
+    assert "ROS_LOCALHOST_ONLY" not in env
+    with pytest.raises(ValueError):
+        dds.child_env(300)
+
+
+def _bound_sockets(pid: int) -> list[tuple[str, str]]:
+    """(protocol, local address:port) of every inet socket open in process ``pid``."""
+    inodes = set()
+    for fd in os.listdir(f"/proc/{pid}/fd"):
+        try:
+            link = os.readlink(f"/proc/{pid}/fd/{fd}")
+        except OSError:
+            continue
+        if link.startswith("socket:["):
+            inodes.add(link[8:-1])
+    out = []
+    for proto in ("udp", "udp6", "tcp", "tcp6", "raw", "raw6"):
+        with open(f"/proc/{pid}/net/{proto}") as f:
+            for line in f.read().splitlines()[1:]:
+                fields = line.split()
+                if fields[9] in inodes:
+                    out.append((proto, fields[1]))
+    return out
+
+
+def _is_loopback(proto: str, local: str) -> bool:
+    addr = local.split(":")[0]
+    if proto.endswith("6"):
+        return addr == "00000000000000000000000001000000"  # ::1
+    return bytes.fromhex(addr)[::-1][0] == 127  # little-endian IPv4: 127.x.x.x
+
+
+def test_running_nodes_and_this_process_bind_only_loopback(stack, probe):
+    from sensor_msgs.msg import JointState
+
+    got = []
+    probe.node.create_subscription(JointState, "joint_states", got.append, 10)
+    sim = stack.start("sim")
+    cur = stack.start("curriculum")
+    probe.wait_for(lambda: len(got) > 5, 60, "/joint_states from the sim node")
+    for proc in (sim, cur, None):
+        pid = os.getpid() if proc is None else proc.pid
+        socks = _bound_sockets(pid)
+        assert socks, f"pid {pid} has no inet socket: not a DDS participant?"
+        bad = [s for s in socks if not _is_loopback(*s)]
+        assert not bad, f"pid {pid} bound non-loopback sockets {bad}"
+    # the participants also use shared memory (Fast DDS SHM segments in /dev/shm)
+    maps = open(f"/proc/{sim.pid}/maps").read()
+    assert "/dev/shm/fastrtps_" in maps, "no Fast DDS shared-memory segment mapped"
+
+
+def test_the_check_would_catch_a_wildcard_bind():
+    assert not _is_loopback("udp", "00000000:1B58")  # 0.0.0.0
+    assert not _is_loopback("udp", "020200C0:1B58")  # 192.0.2.2
+    assert _is_loopback("udp", "0100007F:1B58")

@@ -1,0 +1,163 @@
+"""sim_node over real DDS: rate, command safety, services, lock-step."""
+
+import time
+
+import numpy as np
+import pytest
+
+from iiwa_rl_sim.config import HOME_POSE_DEFAULT, JOINT_NAMES, SimConfig
+from iiwa_rl_sim.sim_core import STATUS_REJECTED, STATUS_RESET, STATUS_STEPPED, LockstepState, ResetRequest
+
+
+def _stamp(msg) -> float:
+    return msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
+
+
+class Recorder:
+    def __init__(self, probe, msg_type, topic, depth=5000):
+        self.msgs, self.arrivals = [], []
+        probe.node.create_subscription(msg_type, topic, self._cb, depth)
+
+    def _cb(self, msg):
+        self.msgs.append(msg)
+        self.arrivals.append(time.monotonic())
+
+
+def _joint_states(probe):
+    from sensor_msgs.msg import JointState
+
+    return Recorder(probe, JointState, "joint_states")
+
+
+def test_free_run_publishes_240hz_for_5s(stack, probe):
+    from geometry_msgs.msg import PointStamped
+
+    js = _joint_states(probe)
+    ee = Recorder(probe, PointStamped, "ee_position")
+    stack.start("sim")
+    probe.wait_for(lambda: len(js.msgs) > 0, 60, "first /joint_states")
+    probe.spin_for(0.5)  # past discovery and start-up
+    n0, t0 = len(js.msgs), time.monotonic()
+    probe.spin_for(5.0)
+    n1, t1 = len(js.msgs), time.monotonic()
+    probe.spin_for(0.2)
+    # rate from arrivals over >= 5 s of wall time, and from the stamps over the same messages
+    window = js.msgs[n0:n1]
+    wall_rate = (n1 - n0) / (t1 - t0)
+    stamp_rate = (len(window) - 1) / (_stamp(window[-1]) - _stamp(window[0]))
+    arrival_span = js.arrivals[n1 - 1] - js.arrivals[n0]
+    print(f"sim rate {wall_rate:.2f} Hz from arrivals, {stamp_rate:.3f} Hz from stamps, sim/wall {(_stamp(window[-1]) - _stamp(window[0])) / arrival_span:.4f}")
+    assert 238.0 <= wall_rate <= 242.0, f"{wall_rate:.2f} Hz"
+    assert stamp_rate == pytest.approx(240.0, abs=1e-6)  # one substep (1/240 s) per message, none skipped
+    m = window[-1]
+    assert list(m.name) == list(JOINT_NAMES) and len(m.position) == len(m.velocity) == len(m.effort) == 7
+    assert not any(m.effort)  # nobody commands: zero torque
+    assert ee.msgs and ee.msgs[-1].header.frame_id == "world"
+
+
+def test_bad_commands_leave_the_sim_alive_and_torque_clipped(stack, probe):
+    from std_msgs.msg import Float64MultiArray
+
+    js = _joint_states(probe)
+    sim = stack.start("sim", {"command_timeout": 0.2})
+    pub = probe.node.create_publisher(Float64MultiArray, "effort_controller/commands", 10)
+    probe.wait_for(lambda: js.msgs and pub.get_subscription_count() > 0, 60, "sim up")
+
+    def send_for(values, seconds):
+        end = time.monotonic() + seconds
+        while time.monotonic() < end:
+            pub.publish(Float64MultiArray(data=values))
+            probe.spin_for(1 / 60)
+
+    for bad in ([float("nan")] * 7, [10.0] * 6, [float("inf")] + [0.0] * 6, []):
+        send_for(bad, 0.3)
+        assert sim.poll() is None, f"sim died on {bad}"
+        assert not any(js.msgs[-1].effort), f"{bad} reached the physics"
+    n = len(js.msgs)
+    send_for([1e6, -1e6, 1e6, -1e6, 1e6, -1e6, 1e6], 1.0)
+    assert sim.poll() is None
+    pushed = js.msgs[n:]
+    efforts = np.array([m.effort for m in pushed])
+    assert np.abs(efforts).max() == 300.0  # clipped to ±300 N·m ...
+    assert (np.abs(efforts[-50:]) == 300.0).all()  # ... and applied
+    vel = np.array([m.velocity for m in pushed])
+    pos = np.array([m.position for m in pushed])
+    assert np.isfinite(pos).all() and np.abs(vel).max() <= SimConfig().max_joint_velocity + 1e-6
+    # a valid command after the bad ones still works, and goes stale to zero torque
+    send_for([5.0] * 7, 0.3)
+    assert list(js.msgs[-1].effort) == [5.0] * 7
+    log = stack.log("sim")
+    assert "command rejected" in log and "clipped" in log
+    t_last = time.monotonic()
+    probe.wait_for(lambda: not any(js.msgs[-1].effort), 2.0, "zero torque after the commands stop")
+    assert "applying zero torque" in stack.log("sim") or time.monotonic() - t_last < 1.5
+
+
+def test_reset_and_pause_services(stack, probe):
+    from std_msgs.msg import Float64MultiArray
+    from std_srvs.srv import SetBool, Trigger
+
+    js = _joint_states(probe)
+    stack.start("sim", {"seed": 3})
+    pub = probe.node.create_publisher(Float64MultiArray, "effort_controller/commands", 10)
+    probe.wait_for(lambda: js.msgs and pub.get_subscription_count() > 0, 60, "sim up")
+    for _ in range(20):
+        pub.publish(Float64MultiArray(data=[50.0] * 7))
+        probe.spin_for(1 / 60)
+    assert np.abs(np.array(js.msgs[-1].position) - HOME_POSE_DEFAULT).max() > 0.05  # it moved
+    res = probe.call(Trigger, "/sim/reset", Trigger.Request())
+    assert res.success and "home pose" in res.message and "mass scale" in res.message
+    n = len(js.msgs)
+    probe.wait_for(lambda: len(js.msgs) > n + 2, 5, "state after reset")
+    first = js.msgs[n + 1]
+    np.testing.assert_allclose(first.position, HOME_POSE_DEFAULT, atol=0.01)  # one substep from home
+    res = probe.call(SetBool, "/sim/pause", SetBool.Request(data=True))
+    assert res.success and res.message.startswith("paused")
+    probe.spin_for(0.2)
+    n = len(js.msgs)
+    probe.spin_for(0.5)
+    assert len(js.msgs) == n, "paused sim kept stepping"
+    res = probe.call(SetBool, "/sim/pause", SetBool.Request(data=False))
+    assert res.success and res.message.startswith("running")
+    probe.wait_for(lambda: len(js.msgs) > n + 24, 5, "state after unpause")
+
+
+def test_lockstep_moves_only_on_commands(stack, probe):
+    from std_msgs.msg import Float64MultiArray
+    from std_srvs.srv import Trigger
+
+    js = _joint_states(probe)
+    replies = []
+    probe.node.create_subscription(Float64MultiArray, "/sim/lockstep/state", lambda m: replies.append(LockstepState.decode(m.data)), 100)
+    cmd = probe.node.create_publisher(Float64MultiArray, "effort_controller/commands", 10)
+    reset = probe.node.create_publisher(Float64MultiArray, "/sim/lockstep/reset", 10)
+    stack.start("sim", {"mode": "lockstep"})
+    probe.wait_for(lambda: cmd.get_subscription_count() and reset.get_subscription_count(), 60, "lock-step sim up")
+    probe.spin_for(0.5)
+    assert not js.msgs and not replies, "the lock-step sim moved without a command"
+
+    def request(pub, data):
+        n = len(replies)
+        pub.publish(Float64MultiArray(data=data))
+        probe.wait_for(lambda: len(replies) > n, 10, "lock-step reply")
+        return replies[-1]
+
+    r0 = request(reset, ResetRequest(seed=5, stage=2).encode())
+    assert r0.status == STATUS_RESET and r0.episode == 1 and r0.stage == 2
+    np.testing.assert_allclose(r0.position, HOME_POSE_DEFAULT, atol=1e-12)
+    r1 = request(cmd, [10.0] * 7)
+    assert r1.status == STATUS_STEPPED and r1.step == r0.step + 1 and r1.episode_step == 1
+    assert r1.sim_time == pytest.approx(r0.sim_time + 4 / 240, abs=1e-12)
+    assert list(r1.effort) == [10.0] * 7
+    probe.wait_for(lambda: js.msgs and _stamp(js.msgs[-1]) == pytest.approx(r1.sim_time, abs=1e-9), 5, "/joint_states of the step")
+    np.testing.assert_array_equal(js.msgs[-1].position, r1.position)
+    bad = request(cmd, [float("nan")] * 7)
+    assert bad.status == STATUS_REJECTED and bad.sim_time == r1.sim_time and bad.step == r1.step
+    r2 = request(cmd, [1e6] * 7)
+    assert r2.status == STATUS_STEPPED and list(r2.effort) == [300.0] * 7
+    res = probe.call(Trigger, "/sim/reset", Trigger.Request())
+    assert res.success and "episode 2" in res.message
+    probe.spin_for(0.3)
+    assert replies[-1].status == STATUS_RESET and replies[-1].episode == 2
+    bad_reset = request(reset, [0.5])
+    assert bad_reset.status == STATUS_REJECTED
