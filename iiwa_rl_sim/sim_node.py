@@ -188,14 +188,17 @@ class SimNode(Node):
         n = self.pacer.due(now)
         if n == 0:
             return
-        if self.gate.is_stale(now):
-            age = self.gate.age(now)
+        # CRUCIAL: judge staleness at the end of the substep about to run, so no command is
+        # ever applied longer than command_timeout after it arrived (not timeout + 1 tick).
+        horizon = now + self.config.dt
+        if self.gate.is_stale(horizon):
+            age = self.gate.age(horizon)
             if self.gate.accepted:
                 self.get_logger().warning(
                     f"no command for {age * 1e3:.0f} ms (> command_timeout {self.gate.timeout * 1e3:.0f} ms): "
                     "applying zero torque", throttle_duration_sec=1.0,
                 )
-        tau = self.gate.torque(now)
+        tau = self.gate.torque(horizon)
         for _ in range(n):
             self.sim.substep(tau)
             self.publish_state()

@@ -1,0 +1,85 @@
+"""curriculum_node over real DDS: advance/reset at every stage, outcomes, judged episodes."""
+
+import numpy as np
+
+from iiwa_rl_sim.config import TaskConfig
+from iiwa_rl_sim.task import ReachTask
+
+
+def _listen(probe):
+    from geometry_msgs.msg import PointStamped
+    from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+    from std_msgs.msg import Float64MultiArray, Int32
+
+    qos = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL, reliability=ReliabilityPolicy.RELIABLE)
+    seen = {"goal": [], "stage": [], "episode": []}
+    probe.node.create_subscription(PointStamped, "/curriculum/goal", lambda m: seen["goal"].append(np.array([m.point.x, m.point.y, m.point.z])), qos)
+    probe.node.create_subscription(Int32, "/curriculum/stage", lambda m: seen["stage"].append(m.data), qos)
+    probe.node.create_subscription(Float64MultiArray, "/curriculum/episode", lambda m: seen["episode"].append(list(m.data)), 100)
+    return seen
+
+
+def _in_box(goal, stage):
+    lo, hi = ReachTask(TaskConfig()).bounds(stage)
+    return bool(np.all(goal >= lo - 1e-9) and np.all(goal <= hi + 1e-9))
+
+
+def test_advance_and_reset_at_every_stage(stack, probe):
+    from std_srvs.srv import Trigger
+
+    seen = _listen(probe)
+    stack.start("curriculum", {"judge": False, "seed": 1})
+    probe.wait_for(lambda: seen["stage"] and seen["goal"], 60, "latched stage and goal")
+    assert seen["stage"][-1] == 1 and _in_box(seen["goal"][-1], 1)
+
+    def call(name):
+        n = len(seen["goal"])
+        res = probe.call(Trigger, f"/curriculum/{name}", Trigger.Request())
+        if res.success:
+            probe.wait_for(lambda: len(seen["goal"]) > n, 10, "a new goal")
+        return res
+
+    for stage in (1, 2):
+        res = call("advance")
+        assert res.success and f"from stage {stage} to stage {stage + 1}" in res.message
+        probe.wait_for(lambda: seen["stage"][-1] == stage + 1, 10, f"stage {stage + 1}")
+        assert _in_box(seen["goal"][-1], stage + 1)
+    res = call("advance")  # at stage 3: refused
+    assert not res.success and "refused" in res.message and "last stage (3)" in res.message
+    probe.spin_for(0.2)
+    assert seen["stage"][-1] == 3
+    for stage in (3, 2, 1):  # reset works from every stage
+        while seen["stage"][-1] < stage:
+            assert call("advance").success
+            probe.wait_for(lambda: seen["stage"][-1] >= stage, 10, f"stage {stage}")
+        res = call("reset")
+        assert res.success and f"from stage {stage} to stage 1" in res.message
+        probe.wait_for(lambda: seen["stage"][-1] == 1, 10, "stage 1")
+        assert _in_box(seen["goal"][-1], 1)
+
+
+def test_trainer_outcomes_advance_the_stage(stack, probe):
+    from std_msgs.msg import Bool
+
+    seen = _listen(probe)
+    stack.start("curriculum", {"judge": False, "window": 5, "threshold": 0.8})
+    pub = probe.node.create_publisher(Bool, "/curriculum/outcome", 10)
+    probe.wait_for(lambda: seen["stage"] and pub.get_subscription_count(), 60, "curriculum up")
+    for ok in (True, False, True, True, True):  # 4/5 = 0.8 -> advance on the 5th
+        pub.publish(Bool(data=ok))
+    probe.wait_for(lambda: len(seen["episode"]) == 5, 10, "5 episode results")
+    assert [e[1] for e in seen["episode"]] == [1.0, 0.0, 1.0, 1.0, 1.0]
+    assert seen["episode"][-1][6] == 1.0  # advanced
+    probe.wait_for(lambda: seen["stage"][-1] == 2, 10, "stage 2")
+
+
+def test_judged_episodes_with_sim_and_scripted_policy(stack, probe):
+    seen = _listen(probe)
+    stack.start("sim", {"seed": 0})
+    stack.start("curriculum", {"seed": 0, "stage": 3})
+    stack.start("policy", {"policy": "scripted"})
+    probe.wait_for(lambda: len(seen["episode"]) >= 3 and len(seen["goal"]) >= 3, 90, "3 judged episodes")
+    for e in seen["episode"][:3]:
+        assert e[1] == 1.0 and e[2] == 3 and 0 < e[3] < 500 / 60 and e[4] <= 0.05
+    assert all(_in_box(g, 3) for g in seen["goal"])
+    assert len({tuple(g) for g in seen["goal"]}) == len(seen["goal"])  # a new goal per episode

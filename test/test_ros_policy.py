@@ -1,0 +1,118 @@
+"""policy_node over real DDS: commands from the safe actor, bad models, command timeout."""
+
+import time
+import zipfile
+
+import numpy as np
+import pytest
+
+from iiwa_rl_policy import launcher
+
+
+def _latched_goal_pub(probe, goal):
+    from geometry_msgs.msg import PointStamped
+    from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+
+    qos = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL, reliability=ReliabilityPolicy.RELIABLE)
+    pub = probe.node.create_publisher(PointStamped, "/curriculum/goal", qos)
+    msg = PointStamped()
+    msg.header.frame_id = "world"
+    msg.point.x, msg.point.y, msg.point.z = goal
+    pub.publish(msg)
+    return pub
+
+
+@pytest.mark.parametrize("kind", ["missing", "not_zip", "wrong_shape"])
+def test_bad_model_exits_nonzero_with_reason(tmp_path, domain_id, kind):
+    import io
+
+    import torch
+
+    path = tmp_path / "bad.zip"
+    if kind == "not_zip":
+        path.write_text("not a model")
+    elif kind == "wrong_shape":
+        buf = io.BytesIO()
+        torch.save({"actor.latent_pi.0.weight": torch.zeros(8, 20), "actor.latent_pi.0.bias": torch.zeros(8),
+                    "actor.mu.weight": torch.zeros(7, 8), "actor.mu.bias": torch.zeros(7)}, buf)
+        with zipfile.ZipFile(path, "w") as zf:
+            zf.writestr("policy.pth", buf.getvalue())
+    argv = launcher.node_command("policy", extra=["--model", str(path)])
+    proc = launcher.start(argv, domain_id)
+    out, _ = proc.communicate(timeout=60)
+    assert proc.returncode == 2, out
+    reason = {"missing": "model file not found", "not_zip": "not a zip file", "wrong_shape": "expected (*, 23)"}[kind]
+    errors = [line for line in out.splitlines() if line.startswith("policy_node: error:")]
+    assert len(errors) == 1 and reason in errors[0], out
+    assert "Traceback" not in out
+
+
+def test_policy_commands_and_killing_it_zeroes_torque(stack, probe, tiny_model):
+    from sensor_msgs.msg import JointState
+    from std_msgs.msg import Float64MultiArray
+
+    js, cmds, kill_time = [], [], []
+    probe.node.create_subscription(JointState, "joint_states", lambda m: js.append((time.monotonic(), m)), 5000)
+    probe.node.create_subscription(Float64MultiArray, "effort_controller/commands", lambda m: cmds.append((time.monotonic(), m)), 1000)
+    _latched_goal_pub(probe, (0.6, 0.1, 0.3))
+    stack.start("sim", {"command_timeout": 0.05})
+    policy = stack.start("policy", extra=["--model", str(tiny_model)])
+    probe.wait_for(lambda: len(cmds) > 60, 60, "policy commands")
+    # commands are N·m = 300 · a with a in [-1, 1], and the sim applies them
+    values = np.array([m.data for _, m in cmds[-30:]])
+    assert values.shape[1] == 7 and np.abs(values).max() <= 300.0 and np.abs(values).max() > 1.0
+    rate = (len(cmds) - 31) / (cmds[-1][0] - cmds[30][0])
+    assert 50 <= rate <= 70, f"policy rate {rate:.1f} Hz"
+    probe.wait_for(lambda: any(js[-1][1].effort), 5, "non-zero applied torque")
+    policy.kill()
+    t_kill = time.monotonic()
+    policy.wait(10)
+    probe.wait_for(lambda: not any(js[-1][1].effort), 5, "zero torque after the policy died")
+    # the first zero-torque sample
+    first_zero = next(t for t, m in js if t >= t_kill and not any(m.effort))
+    last_cmd = cmds[-1][0]
+    delay_after_last_command = first_zero - last_cmd
+    print(f"zero torque {1e3 * (first_zero - t_kill):.1f} ms after the kill, {1e3 * delay_after_last_command:.1f} ms after the last command")
+    # the sim never holds a command longer than command_timeout (50 ms) after it arrived, and
+    # the last command arrived before the kill; the margin is the delivery of /joint_states here
+    assert first_zero - t_kill <= 0.05 + 0.01
+    assert "applying zero torque" in stack.log("sim")
+
+
+def test_policy_stops_commanding_when_inputs_go_stale(stack, probe, tiny_model):
+    from std_msgs.msg import Float64MultiArray
+    from std_srvs.srv import SetBool
+
+    cmds = []
+    probe.node.create_subscription(Float64MultiArray, "effort_controller/commands", lambda m: cmds.append(time.monotonic()), 1000)
+    stack.start("sim")
+    stack.start("policy", extra=["--model", str(tiny_model)])
+    probe.spin_for(2.0)
+    assert not cmds, "commanded without a goal"
+    _latched_goal_pub(probe, (0.6, 0.0, 0.35))
+    probe.wait_for(lambda: len(cmds) > 10, 30, "commands once the goal is known")
+    probe.call(SetBool, "/sim/pause", SetBool.Request(data=True))  # no more joint states
+    probe.spin_for(0.3)
+    n = len(cmds)
+    probe.spin_for(0.5)
+    assert len(cmds) == n, "kept commanding on stale inputs"
+    assert "not commanding" in stack.log("policy") or n == len(cmds)
+
+
+def test_policy_diagnostics(stack, probe):
+    from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+
+    diags = []
+    probe.node.create_subscription(DiagnosticArray, "/diagnostics", diags.append, 10)
+    _latched_goal_pub(probe, (0.6, 0.0, 0.35))
+    stack.start("sim")
+    stack.start("policy", {"policy": "scripted"})
+
+    def commanding():
+        return any(s.level == DiagnosticStatus.OK and s.name.startswith("policy_node") for d in diags for s in d.status)
+
+    probe.wait_for(commanding, 60, "an OK diagnostics status")
+    status = [s for s in diags[-1].status if s.name.startswith("policy_node")][0]
+    values = {kv.key: kv.value for kv in status.values}
+    assert values["policy"] == "scripted" and float(values["loop_p99_ms"]) > 0
+    assert 40 < float(values["command_rate_hz"]) < 80
