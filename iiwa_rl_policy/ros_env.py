@@ -277,7 +277,7 @@ class RosReachEnv(gym.Env):
         truncated = self._elapsed >= self.max_episode_steps and not terminated
         if self.use_curriculum_node and (terminated or truncated):
             self._outcome_pub.publish(self._Bool(data=bool(success)))
-        info = {"is_success": success, "distance": distance, "stage": self.stage, "sim_time": state.sim_time}
+        info = {"is_success": success, "distance": distance, "stage": self.stage}
         return obs, reward, terminated, truncated, info
 
     def compute_reward(self, achieved_goal: np.ndarray, desired_goal: np.ndarray, info: Any = None) -> np.ndarray:

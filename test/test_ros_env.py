@@ -1,0 +1,99 @@
+"""RosReachEnv (lock-step over ROS 2) reproduces IiwaReachEnv exactly."""
+
+import numpy as np
+import pytest
+
+from iiwa_rl_sim.config import TaskConfig
+from iiwa_rl_sim.env import IiwaReachEnv
+
+
+def _flat(obs):
+    return np.concatenate([obs["observation"], obs["achieved_goal"], obs["desired_goal"]])
+
+
+@pytest.fixture
+def ros_env(domain_id):
+    from iiwa_rl_policy.ros_env import RosReachEnv
+
+    env = RosReachEnv(task_config=TaskConfig(max_episode_steps=120), stage=3, domain_id=domain_id)
+    yield env
+    env.close()
+
+
+def test_same_seed_same_actions_same_observations_across_resets(ros_env):
+    """>= 1,000 steps, 10+ resets (seeded and unseeded, stages and a fixed goal), DR on."""
+    local = IiwaReachEnv(task_config=TaskConfig(max_episode_steps=120), stage=3)
+    rng = np.random.default_rng(2024)
+    worst, steps, resets, masses = 0.0, 0, 0, set()
+    plan = {2: dict(seed=99), 4: dict(options={"stage": 1}), 6: dict(options={"goal": [0.55, 0.1, 0.3]}), 8: dict(seed=5)}
+    try:
+        a, ia = local.reset(seed=7)
+        b, ib = ros_env.reset(seed=7)
+        worst = np.abs(_flat(a) - _flat(b)).max()
+        while steps < 1100:
+            act = rng.uniform(-1.2, 1.2, 7).astype(np.float32)  # a little outside [-1, 1]: clipping too
+            a, ra, ta, tra, inf_a = local.step(act)
+            b, rb, tb, trb, inf_b = ros_env.step(act)
+            steps += 1
+            worst = max(worst, float(np.abs(_flat(a) - _flat(b)).max()))
+            assert (ra, ta, tra, inf_a["is_success"]) == (rb, tb, trb, inf_b["is_success"])
+            if ta or tra:
+                resets += 1
+                kw = plan.get(resets, {})
+                a, ia = local.reset(**kw)
+                b, ib = ros_env.reset(**kw)
+                worst = max(worst, float(np.abs(_flat(a) - _flat(b)).max()))
+                assert ia["stage"] == ib["stage"]
+                np.testing.assert_array_equal(ia["mass_scale"], ib["mass_scale"])
+                assert ia["lateral_friction"] == ib["lateral_friction"]
+                masses.add(float(ia["mass_scale"][0]))
+    finally:
+        local.close()
+    assert steps >= 1000 and resets >= 8
+    assert len(masses) >= 5, "domain randomization was not exercised"
+    assert worst <= 1e-9, worst
+    # and not a tautology: a different seed gives different observations
+    a, _ = local_env_first_obs(8)
+    b, _ = ros_env.reset(seed=7)
+    assert np.abs(_flat(a) - _flat(b)).max() > 1e-3
+
+
+def local_env_first_obs(seed):
+    env = IiwaReachEnv(task_config=TaskConfig(max_episode_steps=120), stage=3)
+    try:
+        return env.reset(seed=seed)
+    finally:
+        env.close()
+
+
+def test_ros_env_api_matches(ros_env):
+    from gymnasium.utils.env_checker import check_env
+
+    local = IiwaReachEnv()
+    try:
+        assert ros_env.observation_space == local.observation_space
+        assert ros_env.action_space == local.action_space
+    finally:
+        local.close()
+    check_env(ros_env, skip_render_check=True)
+    ros_env.reset(seed=0)
+    for bad in (np.full(7, np.nan), np.zeros(6)):
+        with pytest.raises(ValueError, match="action must"):
+            ros_env.step(bad)
+    ag = np.random.default_rng(0).uniform(size=(16, 3))
+    assert ros_env.compute_reward(ag, ag + 0.01, [{}] * 16).tolist() == [0.0] * 16
+    ros_env.set_stage(2)
+    with pytest.raises(ValueError):
+        ros_env.set_stage(4)
+
+
+def test_close_twice_and_child_gone(domain_id):
+    from iiwa_rl_policy.launcher import pid_alive
+    from iiwa_rl_policy.ros_env import RosReachEnv
+
+    env = RosReachEnv(domain_id=domain_id)
+    pid = env._proc.pid
+    env.reset(seed=1)
+    env.close()
+    env.close()
+    assert not pid_alive(pid)
