@@ -1,0 +1,71 @@
+"""``iiwa-rl up`` end to end: three node processes, episodes, figures, no child left behind."""
+
+import os
+import re
+import select
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+from iiwa_rl_policy.launcher import pid_alive
+
+UP = [str(Path(sys.executable).parent / "iiwa-rl"), "up"]
+
+
+def _children(text: str) -> dict[str, int]:
+    return {name: int(pid) for name, pid in re.findall(r"started (\w+) \(pid (\d+)\)", text)}
+
+
+def test_up_runs_episodes_and_leaves_no_child(tmp_path):
+    out = subprocess.run(
+        UP + ["--scripted", "--episodes", "3", "--stage", "3", "--seed", "1", "--log-dir", str(tmp_path),
+              "--record", str(tmp_path / "bag")],
+        capture_output=True, text=True, timeout=180,
+    )
+    text = out.stdout + out.stderr
+    assert out.returncode == 0, text
+    kids = _children(text)
+    assert set(kids) == {"sim", "curriculum", "policy"}, text
+    assert all(not pid_alive(pid) for pid in kids.values()), text
+    assert "SCRIPTED" in text
+    assert "recording is not available yet" in text or "started recorder" in text
+    assert len(re.findall(r"^episode +\d+: (SUCCESS|failure)", text, re.M)) == 3, text
+    rate = float(re.search(r"success rate +([\d.]+)", text).group(1))
+    assert rate >= 2 / 3, text  # the scripted controller reaches stage-3 goals
+    assert re.search(r"mean time to goal +[\d.]+ s", text)
+    sim_rate = float(re.search(r"sim rate +([\d.]+) Hz", text).group(1))
+    assert 200 <= sim_rate <= 260, text
+    assert re.search(r"control loop +p50 [\d.]+ ms, p99 [\d.]+ ms", text), text
+    for node in ("sim", "curriculum", "policy"):
+        assert (tmp_path / f"{node}.log").stat().st_size > 0
+
+
+def test_up_sigterm_stops_every_child(tmp_path):
+    proc = subprocess.Popen(UP + ["--scripted", "--episodes", "1000", "--log-dir", str(tmp_path)],
+                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    seen, deadline = "", time.monotonic() + 120
+    try:
+        while "episode   1:" not in seen:
+            assert time.monotonic() < deadline, f"no episode in 120 s:\n{seen}"
+            ready, _, _ = select.select([proc.stdout], [], [], 1.0)
+            if ready:
+                line = proc.stdout.readline()
+                assert line, f"iiwa-rl up ended early:\n{seen}"
+                seen += line
+        kids = _children(seen)
+        assert len(kids) == 3 and all(pid_alive(p) for p in kids.values())
+        proc.send_signal(signal.SIGTERM)
+        rest, _ = proc.communicate(timeout=60)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    assert proc.returncode == 130, seen + rest
+    assert "summary (interrupted)" in rest
+    assert all(not pid_alive(p) for p in kids.values()), f"left behind: {kids}"
+
+
+def test_up_rejects_a_missing_model():
+    out = subprocess.run(UP + ["--model", "/nonexistent/model.zip"], capture_output=True, text=True, timeout=60)
+    assert out.returncode == 2 and "no such file" in out.stderr and "Traceback" not in out.stderr
