@@ -13,6 +13,13 @@ CORE_MODULES = [
     "iiwa_rl_curriculum.scheduler",
     "iiwa_rl_policy.rollout",
     "iiwa_rl_policy.cli",
+    "iiwa_rl_sim.sim_core",
+    "iiwa_rl_curriculum.episodes",
+    "iiwa_rl_policy.actor",
+    "iiwa_rl_policy.scripted",
+    "iiwa_rl_policy.dds",
+    "iiwa_rl_policy.launcher",
+    "iiwa_rl_policy.cmd_up",
 ]
 
 SCRIPT = """
@@ -39,6 +46,8 @@ env = IiwaReachEnv()
 env.reset(seed=0)
 env.step(np.zeros(7))
 env.close()
+from iiwa_rl_policy.cli import build_parser
+build_parser()  # registers every subcommand module; none may import rclpy at import time
 assert not any(k.split('.')[0] == 'rclpy' for k in sys.modules)
 print('CORE-OK')
 """

@@ -96,3 +96,66 @@ def test_colcon_build_gives_ros2_run_layout(tmp_path):
     assert cli.is_file()
     info = run([sys.executable, str(cli), "env-info", "--json"], env=env, cwd=tmp_path)
     assert info.returncode == 0, info.stderr
+    # the three ros2-run executables of the colcon install start (from the install tree)
+    env["AMENT_PREFIX_PATH"] = str(prefix) + os.pathsep + venv
+    for name in ("sim.yaml", "policy.yaml", "curriculum.yaml", "fastdds_localhost.xml"):
+        assert (prefix / "share" / "iiwa_rl" / "config" / name).is_file()
+    assert (prefix / "share" / "iiwa_rl" / "launch" / "iiwa_rl.launch.py").is_file()
+    _check_executables_start(prefix, env)
+
+
+def _start_until(argv, env, marker: str, timeout: float = 90.0):
+    """Start ``argv`` (loopback DDS, fresh domain) and read its output until ``marker``."""
+    import select
+    import time
+
+    from iiwa_rl_policy import dds, launcher
+
+    proc = launcher.start(argv, dds.fresh_domain_id(), env=env)
+    seen, deadline = "", time.monotonic() + timeout
+    while marker not in seen:
+        if time.monotonic() > deadline:
+            proc.kill()
+            raise AssertionError(f"{argv[1]}: no {marker!r} within {timeout:g} s:\n{seen}")
+        ready, _, _ = select.select([proc.stdout], [], [], 1.0)
+        if ready:
+            line = proc.stdout.readline()
+            if not line:
+                break
+            seen += line
+    return proc, seen
+
+
+def _check_executables_start(prefix: Path, env: dict) -> None:
+    """Each installed executable starts (and stops cleanly on SIGINT); a bad model exits 2."""
+    import signal
+
+    for pkg, exe in ROS_EXECUTABLES.items():
+        path = str(prefix / "lib" / pkg / exe)
+        extra = ["--ros-args", "-p", "policy:=scripted"] if exe == "policy_node" else []
+        proc, seen = _start_until([sys.executable, path, *extra], env, "ready")
+        assert proc.poll() is None, seen
+        proc.send_signal(signal.SIGINT)
+        rest, _ = proc.communicate(timeout=30)
+        assert proc.returncode == 0, seen + rest
+    proc, seen = _start_until([sys.executable, str(prefix / "lib/iiwa_rl_policy/policy_node"), "--model", "/no/such.zip"],
+                              env, "error")
+    rest, _ = proc.communicate(timeout=30)
+    assert proc.returncode == 2 and "model file not found" in seen + rest
+
+
+def test_venv_executables_start():
+    _check_executables_start(Path(sys.prefix), dict(os.environ))
+
+
+def test_launch_file_is_valid_python_with_a_launch_description():
+    import ast
+
+    src = (REPO / "launch" / "iiwa_rl.launch.py").read_text()
+    tree = ast.parse(src)  # no `launch` on PyPI: check syntax and shape without importing it
+    names = {n.name for n in tree.body if isinstance(n, ast.FunctionDef)}
+    assert "generate_launch_description" in names
+    for exe in ROS_EXECUTABLES.values():
+        assert f'executable="{exe}"' in src
+    for cfg in ("sim.yaml", "curriculum.yaml", "policy.yaml", "fastdds_localhost.xml"):
+        assert cfg in src
