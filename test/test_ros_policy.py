@@ -108,11 +108,12 @@ def test_policy_diagnostics(stack, probe):
     stack.start("sim")
     stack.start("policy", {"policy": "scripted"})
 
-    def commanding():
-        return any(s.level == DiagnosticStatus.OK and s.name.startswith("policy_node") for d in diags for s in d.status)
+    def ok(d):
+        return any(s.level == DiagnosticStatus.OK and s.name.startswith("policy_node") for s in d.status)
 
-    probe.wait_for(commanding, 60, "an OK diagnostics status")
+    # two OK reports in a row: the second covers a full period of commanding
+    probe.wait_for(lambda: len(diags) >= 2 and ok(diags[-1]) and ok(diags[-2]), 60, "two OK diagnostics reports")
     status = [s for s in diags[-1].status if s.name.startswith("policy_node")][0]
     values = {kv.key: kv.value for kv in status.values}
     assert values["policy"] == "scripted" and float(values["loop_p99_ms"]) > 0
-    assert 40 < float(values["command_rate_hz"]) < 80
+    assert 40 < float(values["command_rate_hz"]) < 80, values
