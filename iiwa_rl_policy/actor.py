@@ -68,6 +68,8 @@ class SafeActor:
         self.source = source
         for p in list(self.latent_pi.parameters()) + list(self.mu.parameters()):
             p.requires_grad_(False)
+        self._np_hidden = [(w.numpy().astype(np.float32), b.numpy().astype(np.float32)) for w, b in hidden]
+        self._np_mu = (mu[0].numpy().astype(np.float32), mu[1].numpy().astype(np.float32))
 
     @staticmethod
     def flatten(obs: Mapping[str, np.ndarray]) -> np.ndarray:
@@ -80,11 +82,15 @@ class SafeActor:
             parts.append(v)
         return np.concatenate(parts)
 
-    @torch.no_grad()
     def act(self, obs: Mapping[str, np.ndarray]) -> np.ndarray:
-        """Deterministic action in [-1, 1], shape (7,), float32, for one observation dict."""
-        x = torch.from_numpy(self.flatten(obs)).unsqueeze(0)
-        return torch.tanh(self.mu(self.latent_pi(x)))[0].numpy()
+        """Deterministic action in [-1, 1], shape (7,), float32, for one observation dict.
+
+        One observation runs in NumPy float32 (the same arithmetic as the torch layers,
+        ~5x less call overhead: this is the 60 Hz control path); batches use torch."""
+        h = self.flatten(obs)
+        for w, b in self._np_hidden:
+            h = np.maximum(w @ h + b, np.float32(0.0))
+        return np.tanh(self._np_mu[0] @ h + self._np_mu[1])
 
     @torch.no_grad()
     def act_batch(self, flat: np.ndarray) -> np.ndarray:
