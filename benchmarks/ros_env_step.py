@@ -42,7 +42,7 @@ def train_seconds(env, steps: int) -> float:
 
     model = SAC("MultiInputPolicy", env, replay_buffer_class=HerReplayBuffer,
                 replay_buffer_kwargs=dict(n_sampled_goal=4, goal_selection_strategy="future"),
-                learning_starts=min(500, steps // 2), batch_size=256, buffer_size=50_000, seed=0, device="cpu")
+                learning_starts=min(100, steps // 2), batch_size=256, buffer_size=50_000, seed=0, device="cpu")
     start = time.perf_counter()
     model.learn(steps)
     return time.perf_counter() - start
@@ -55,12 +55,19 @@ def main() -> None:
     ap.add_argument("--repeats", type=int, default=2, help="training runs per transport, alternating; the fastest counts")
     args = ap.parse_args()
     local = IiwaReachEnv()
+    quiet = RosReachEnv(publish_topics=False)
+    try:
+        c = steps_per_second(quiet, args.steps)
+    finally:
+        quiet.close()
     ros = RosReachEnv()
     try:
         a = steps_per_second(local, args.steps)
         b = steps_per_second(ros, args.steps)
         print(f"env steps/s   in-process {a:9.0f}   over ROS (lock-step) {b:7.0f}   "
               f"ratio in-process/ROS {a / b:.1f}x   ({1e3 / b:.3f} ms per ROS step)")
+        print(f"              over ROS without /joint_states, /ee_position, /clock per step {c:7.0f} "
+              f"({1e3 / c:.3f} ms per step)")
         if args.train_steps:
             import torch
 

@@ -58,7 +58,12 @@ def spin_node(node: Node, kind: str, stop: StopFlag | None = None) -> None:
     executor.add_node(node)
     try:
         while rclpy.ok(context=node.context) and not stop:
-            executor.spin_once(timeout_sec=0.1)
+            try:
+                executor.spin_once(timeout_sec=0.1)
+            except (KeyboardInterrupt, ExternalShutdownException):
+                raise
+            except Exception as exc:  # a bad message must never take the node down
+                node.get_logger().error(f"callback failed and was skipped: {exc!r}", throttle_duration_sec=1.0)
     finally:
         executor.shutdown(timeout_sec=1.0)
 

@@ -25,7 +25,8 @@ Construction (the trainer's ``--transport ros``)::
 starts its own ``sim_node`` (installed executable, lock-step mode, the physics of
 ``sim_config`` as parameters) on a fresh DDS domain and stops it on :meth:`close`. With
 ``start_sim=False`` it connects to a lock-step ``sim_node`` already running on
-``domain_id``, which must have been started with the same physics parameters.
+``domain_id``; its parameters (physics, goal boxes, ``mode: lockstep``) are read through
+``/sim/get_parameters`` and any difference raises :class:`RosTransportError`.
 With ``curriculum_node=True`` the stage of each reset is taken from ``/curriculum/stage``
 and each finished episode's success is reported on ``/curriculum/outcome`` (run
 ``curriculum_node`` with ``judge:=false``); by default the stage is the env's own
@@ -77,6 +78,9 @@ class RosReachEnv(gym.Env):
         startup_timeout: seconds to wait for the node to start and be discovered.
         curriculum_node: follow ``/curriculum/stage`` and report ``/curriculum/outcome``.
         log: file for the sim node's output (default: a temporary file).
+        publish_topics: the started sim node also publishes ``/joint_states``,
+            ``/ee_position`` and ``/clock`` on every step (for recording and viewing);
+            False saves that work (sim parameter ``lockstep_topics``).
     """
 
     metadata = {"render_modes": [], "render_fps": 60}
@@ -93,6 +97,7 @@ class RosReachEnv(gym.Env):
         startup_timeout: float = 60.0,
         curriculum_node: bool = False,
         log: str | Path | None = None,
+        publish_topics: bool = True,
     ) -> None:
         super().__init__()
         if isinstance(sim_config, dict):
@@ -129,7 +134,7 @@ class RosReachEnv(gym.Env):
             if start_sim:
                 self._tmp = tempfile.TemporaryDirectory(prefix="iiwa-rl-rosenv-")
                 params = Path(self._tmp.name) / "sim_lockstep.yaml"
-                params.write_text(_params_yaml(self.sim_config, self.task_config))
+                params.write_text(_params_yaml(self.sim_config, self.task_config, publish_topics))
                 log = log or Path(self._tmp.name) / "sim_node.log"
                 self.log_path = Path(log)
                 self._proc = launcher.start(launcher.node_command("sim", params_file=params), self.domain_id, log)
@@ -176,6 +181,43 @@ class RosReachEnv(gym.Env):
                     f"no lock-step sim_node found on DDS domain {self.domain_id} within {startup_timeout:g} s"
                 )
             self._executor.spin_once(timeout_sec=0.05)
+        if self._proc is None:
+            self._check_remote_parameters(max(5.0, deadline - time.monotonic()))
+
+    def _check_remote_parameters(self, timeout: float) -> None:
+        """A sim node we did not start must run lock-step with our physics and goal boxes."""
+        import time
+
+        from rcl_interfaces.srv import GetParameters
+
+        expected = yaml_params(self.sim_config, self.task_config)
+        client = self._node.create_client(GetParameters, "/sim/get_parameters")
+        deadline = time.monotonic() + timeout
+        while not client.service_is_ready():
+            if time.monotonic() > deadline:
+                raise RosTransportError("the sim node's parameter service /sim/get_parameters did not appear")
+            self._executor.spin_once(timeout_sec=0.05)
+        names = list(expected)
+        future = client.call_async(GetParameters.Request(names=names))
+        while not future.done():
+            if time.monotonic() > deadline:
+                raise RosTransportError("the sim node did not report its parameters")
+            self._executor.spin_once(timeout_sec=0.05)
+        from rclpy.parameter import parameter_value_to_python
+
+        values = [parameter_value_to_python(v) for v in future.result().values]
+        wrong = []
+        for name, got in zip(names, values):
+            want = expected[name]
+            if isinstance(want, list):
+                same = isinstance(got, (list, tuple)) and len(got) == len(want) and all(float(a) == float(b) for a, b in zip(got, want))
+            else:
+                same = got == want
+            if not same:
+                wrong.append(f"{name}={got!r} (this env: {want!r})")
+        self._node.destroy_client(client)
+        if wrong:
+            raise RosTransportError("the running sim node does not match this env: " + ", ".join(wrong))
 
     def _state_callback(self, msg) -> None:
         try:
@@ -322,12 +364,19 @@ def _raise_rejected(reply: LockstepState, what: str) -> bool:
     return False
 
 
-def _params_yaml(cfg: SimConfig, task: TaskConfig) -> str:
-    import yaml
-
+def yaml_params(cfg: SimConfig, task: TaskConfig) -> dict:
+    """The sim node parameters that make it this env's lock-step server."""
     params = params_from_sim_config(cfg)
     params["mode"] = "lockstep"
     params["goal_center"] = [float(x) for x in task.goal_center]
     params["stage_half_extents"] = [float(x) for r in task.stage_half_extents for x in r]
     params["min_start_distance"] = float(task.min_start_distance)
+    return params
+
+
+def _params_yaml(cfg: SimConfig, task: TaskConfig, publish_topics: bool = True) -> str:
+    import yaml
+
+    params = yaml_params(cfg, task)
+    params["lockstep_topics"] = bool(publish_topics)
     return yaml.safe_dump({"sim": {"ros__parameters": params}}, sort_keys=False)

@@ -85,6 +85,7 @@ class SimNode(Node):
         self.declare_parameter("frame_id", "world", ro)
         self.declare_parameter("gui", False, ro)
         self.declare_parameter("executor", "events", ro)
+        self.declare_parameter("lockstep_topics", True, ro)
         task = TaskConfig()
         # lock-step mode draws the goals (as IiwaReachEnv does); the curriculum node has the same settings
         self.declare_parameter("goal_center", list(task.goal_center), ro)
@@ -115,6 +116,7 @@ class SimNode(Node):
 
         if self.mode == "lockstep":
             self.lockstep = LockstepSim(self.sim, ReachTask(self._task_config()))
+            self.lockstep_topics = bool(self.get_parameter("lockstep_topics").value)
             qos = QoSProfile(depth=10)
             self.state_pub = self.create_publisher(Float64MultiArray, "~/lockstep/state", qos)
             self.create_subscription(Float64MultiArray, "effort_controller/commands", self.lockstep_command_callback, qos)
@@ -215,7 +217,7 @@ class SimNode(Node):
                     f"lock-step command rejected (need {len(JOINT_NAMES)} finite values in N·m, got "
                     f"{list(msg.data)[:8]}); the simulator did not move", throttle_duration_sec=1.0,
                 )
-            else:
+            elif self.lockstep_topics:
                 self.publish_state()
         self.publish_lockstep(state)
 
@@ -226,7 +228,8 @@ class SimNode(Node):
             self.get_logger().error(f"lock-step reset rejected: {exc}")
             self.publish_lockstep(self.lockstep.state(-1.0))
             return
-        self.publish_state()
+        if self.lockstep_topics:
+            self.publish_state()
         self.publish_lockstep(state)
 
     def publish_lockstep(self, state: np.ndarray) -> None:

@@ -97,3 +97,26 @@ def test_close_twice_and_child_gone(domain_id):
     env.close()
     env.close()
     assert not pid_alive(pid)
+
+
+def test_connects_to_a_running_sim_node_and_checks_its_parameters(stack, domain_id):
+    from iiwa_rl_policy.ros_env import RosReachEnv, RosTransportError, _params_yaml
+    from iiwa_rl_sim.config import SimConfig
+
+    params = stack.log_dir / "lockstep.yaml"
+    params.write_text(_params_yaml(SimConfig(), TaskConfig()))
+    stack.start("sim", params_file=params)
+    env = RosReachEnv(start_sim=False, domain_id=domain_id)
+    try:
+        local = IiwaReachEnv()
+        a, _ = local.reset(seed=3)
+        b, _ = env.reset(seed=3)
+        a, *_ = local.step(np.full(7, 0.5))
+        b, *_ = env.step(np.full(7, 0.5))
+        np.testing.assert_array_equal(_flat(a), _flat(b))
+        local.close()
+    finally:
+        env.close()
+    assert stack.procs["sim"].poll() is None  # not ours to stop
+    with pytest.raises(RosTransportError, match="joint_damping"):
+        RosReachEnv(SimConfig(joint_damping=0.5), start_sim=False, domain_id=domain_id)
