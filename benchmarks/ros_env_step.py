@@ -72,10 +72,18 @@ def main() -> None:
             import torch
 
             torch.set_num_threads(1)
+            from iiwa_rl_sim.config import TaskConfig
+
+            # 50-step episodes so HER can sample after learning_starts=100 (updates on 90 % of the steps)
+            short = TaskConfig(max_episode_steps=50)
+            local_t, ros_t = IiwaReachEnv(task_config=short), RosReachEnv(task_config=short)
             ta, tb = float("inf"), float("inf")
-            for _ in range(args.repeats):  # alternate, so a load change hits both
-                ta = min(ta, train_seconds(local, args.train_steps))
-                tb = min(tb, train_seconds(ros, args.train_steps))
+            try:
+                for _ in range(args.repeats):  # alternate, so a load change hits both
+                    ta = min(ta, train_seconds(local_t, args.train_steps))
+                    tb = min(tb, train_seconds(ros_t, args.train_steps))
+            finally:
+                local_t.close(), ros_t.close()
             print(f"SAC+HER {args.train_steps} steps   in-process {ta:.1f} s   over ROS {tb:.1f} s   "
                   f"ratio ROS/in-process {tb / ta:.2f}x (target <= 1.25x)")
     finally:
