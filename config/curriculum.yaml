@@ -17,5 +17,6 @@ curriculum:
     judge: true                   # judge episodes from /ee_position; false = outcomes on /curriculum/outcome
     reset_sim: true               # call sim_reset_service before each new goal
     sim_reset_service: /sim/reset
+    wait_for_commands: true       # judge nothing until the first /effort_controller/commands (then reset the sim)
     frame_id: world               # frame of /curriculum/goal
     executor: events              # events | single

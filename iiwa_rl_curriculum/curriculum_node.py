@@ -7,7 +7,9 @@ current ones, and one ``/curriculum/episode`` (std_msgs/Float64MultiArray, layou
 :attr:`EpisodeResult.FIELDS`) per finished episode.
 
 With ``judge: true`` it judges episodes from ``/ee_position`` (sim-time stamps) and, with
-``reset_sim: true``, calls ``/sim/reset`` before each new goal. With ``judge: false`` a
+``reset_sim: true``, calls ``/sim/reset`` before each new goal; with ``wait_for_commands``
+the first episode starts (from a sim reset) when the first ``/effort_controller/commands``
+arrives, so a policy that is still loading does not lose episodes. With ``judge: false`` a
 trainer reports outcomes on ``/curriculum/outcome`` (std_msgs/Bool). Services
 ``/curriculum/advance`` and ``/curriculum/reset`` (std_srvs/Trigger).
 """
@@ -56,6 +58,7 @@ class CurriculumNode(Node):
         self.declare_parameter("judge", True, ro)
         self.declare_parameter("reset_sim", True)
         self.declare_parameter("sim_reset_service", "/sim/reset", ro)
+        self.declare_parameter("wait_for_commands", True, ro)
         self.declare_parameter("frame_id", "world", ro)
         self.declare_parameter("executor", "events", ro)
 
@@ -92,6 +95,11 @@ class CurriculumNode(Node):
         self.create_service(Trigger, "~/reset", self.reset_callback)
         self.sim_reset = self.create_client(Trigger, g("sim_reset_service"))
         self._resetting = False
+        # judge nothing until a controller commands: the first episode then starts from a
+        # sim reset, not from an arm that fell while the policy was still loading
+        self._armed = not (self.judge and g("wait_for_commands"))
+        if not self._armed:
+            self._cmd_sub = self.create_subscription(Float64MultiArray, "effort_controller/commands", self.command_callback, 10)
 
         self.publish_stage()
         self.publish_goal()
@@ -120,8 +128,16 @@ class CurriculumNode(Node):
         return SetParametersResult(successful=True)
 
     # ------------------------------------------------------------------ inputs
+    def command_callback(self, msg: Float64MultiArray) -> None:
+        if self._armed:
+            return
+        self._armed = True
+        self.destroy_subscription(self._cmd_sub)
+        self.get_logger().info("a controller is commanding: episode 1 starts")
+        self.next_episode(new_goal=False)
+
     def ee_callback(self, msg: PointStamped) -> None:
-        if not self.judge or self._resetting:
+        if not self.judge or self._resetting or not self._armed:
             return
         t = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
         ee = np.array([msg.point.x, msg.point.y, msg.point.z])
@@ -172,9 +188,12 @@ class CurriculumNode(Node):
             self.publish_stage()
         self.next_episode()
 
-    def next_episode(self) -> None:
+    def next_episode(self, new_goal: bool = True) -> None:
         """New goal; with ``reset_sim`` the goal is published once the sim has reset."""
-        self.manager.new_goal()
+        if new_goal:
+            self.manager.new_goal()
+        else:
+            self.manager.restart()
         if not (self.reset_sim and self.judge):
             self.publish_goal()
             return

@@ -115,6 +115,10 @@ class EpisodeManager:
         self._start = None
         return self.goal
 
+    def restart(self) -> None:
+        """Start the current episode again (same goal), e.g. after a sim reset."""
+        self._start = None
+
     def observe(self, t: float, ee: np.ndarray) -> EpisodeResult | None:
         """Judge an EE sample at sim time ``t`` (s); returns the result if the episode ended."""
         if self._start is None or t < self._start:

@@ -23,6 +23,15 @@ from iiwa_rl_policy.cli import UserError
 DEFAULT_MODEL = Path("models/curriculum_sac_her/best_model.zip")
 
 
+def default_model() -> Path | None:
+    """The bundled model: ``models/curriculum_sac_her/best_model.zip`` under the working
+    directory or the source checkout this module runs from, if it exists."""
+    for base in (Path.cwd(), Path(__file__).resolve().parents[1]):
+        if (base / DEFAULT_MODEL).is_file():
+            return base / DEFAULT_MODEL
+    return None
+
+
 def register(subparsers) -> None:
     p = subparsers.add_parser("up", help="start the sim, curriculum and policy nodes and report on the episodes")
     p.add_argument("--model", help=f"SB3 SAC .zip (default: {DEFAULT_MODEL} if it exists, else the scripted controller)")
@@ -44,8 +53,9 @@ def _policy_args(args) -> tuple[dict, list[str], str]:
         if not Path(args.model).is_file():
             raise UserError(f"--model {args.model}: no such file")
         return {"policy": "sac"}, ["--model", str(Path(args.model).resolve())], f"the SAC actor from {args.model}"
-    if DEFAULT_MODEL.is_file():
-        return {"policy": "sac"}, ["--model", str(DEFAULT_MODEL.resolve())], f"the SAC actor from {DEFAULT_MODEL}"
+    bundled = default_model()
+    if bundled is not None:
+        return {"policy": "sac"}, ["--model", str(bundled)], f"the SAC actor from {bundled}"
     return (
         {"policy": "scripted"}, [],
         f"the SCRIPTED controller: no trained model at {DEFAULT_MODEL} yet (pass --model to use one)",
@@ -129,6 +139,8 @@ def _monitor(domain: int, args, procs: dict, stop) -> dict:
     diag: dict[str, str] = {}
 
     def episode_callback(msg):
+        if len(results) >= args.episodes:
+            return
         try:
             r = EpisodeResult.from_vector(msg.data)
         except ValueError:
@@ -141,10 +153,13 @@ def _monitor(domain: int, args, procs: dict, stop) -> dict:
             flush=True,
         )
 
+    reports = [0]
+
     def diagnostics_callback(msg):
         for s in msg.status:
             if s.name.startswith("policy_node"):
                 diag.update({kv.key: kv.value for kv in s.values})
+                reports[0] += 1
 
     node.create_subscription(Float64MultiArray, "curriculum/episode", episode_callback, 100)
     node.create_subscription(JointState, "joint_states", lambda m: arrivals.append(time.monotonic()), 1000)
@@ -168,6 +183,10 @@ def _monitor(domain: int, args, procs: dict, stop) -> dict:
             if now - last_progress > limit:
                 failed = f"no episode ended in {limit:g} s"
                 break
+        if not stop and not failed:  # one more latency report, covering the last episode
+            seen, end = reports[0], time.monotonic() + 1.5
+            while reports[0] == seen and time.monotonic() < end and not stop:
+                executor.spin_once(timeout_sec=0.05)
     finally:
         executor.shutdown(timeout_sec=1.0)
         node.destroy_node()

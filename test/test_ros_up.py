@@ -69,3 +69,15 @@ def test_up_sigterm_stops_every_child(tmp_path):
 def test_up_rejects_a_missing_model():
     out = subprocess.run(UP + ["--model", "/nonexistent/model.zip"], capture_output=True, text=True, timeout=60)
     assert out.returncode == 2 and "no such file" in out.stderr and "Traceback" not in out.stderr
+
+
+def test_up_runs_a_sac_model(tmp_path, tiny_model):
+    """The README's main path, with a model: the safe actor drives the arm through the stack."""
+    out = subprocess.run(UP + ["--model", str(tiny_model), "--episodes", "1", "--stage", "1", "--log-dir", str(tmp_path)],
+                         capture_output=True, text=True, timeout=180)
+    text = out.stdout + out.stderr
+    assert out.returncode == 0, text
+    assert f"the SAC actor from {tiny_model}" in text and "SCRIPTED" not in text
+    assert len(re.findall(r"^episode +1: (SUCCESS|failure)", text, re.M)) == 1, text
+    assert "policy sac" in text and "SAC actor 23 -> [64, 64] -> 7" in (tmp_path / "policy.log").read_text()
+    assert all(not pid_alive(pid) for pid in _children(text).values())
