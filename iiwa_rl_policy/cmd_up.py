@@ -63,12 +63,21 @@ def _policy_args(args) -> tuple[dict, list[str], str]:
 
 
 def _recorder_argv(directory: str) -> list[str] | None:
-    """argv of the MCAP recorder, if :mod:`iiwa_rl_policy.bag` provides one."""
-    if importlib.util.find_spec("iiwa_rl_policy.bag") is None:
-        return None
-    bag = importlib.import_module("iiwa_rl_policy.bag")
-    hook = getattr(bag, "recorder_command", None)
-    return list(hook(directory)) if callable(hook) else None
+    """argv of the MCAP recorder: ``iiwa_rl_policy.bag.recorder_command(DIR)`` if that
+    module provides it, else ``iiwa-rl record DIR`` if a ``record`` subcommand exists."""
+    import sys
+
+    if importlib.util.find_spec("iiwa_rl_policy.bag") is not None:
+        bag = importlib.import_module("iiwa_rl_policy.bag")
+        hook = getattr(bag, "recorder_command", None)
+        if callable(hook):
+            return list(hook(directory))
+    from iiwa_rl_policy.cli import build_parser
+
+    sub = next(a for a in build_parser()._actions if isinstance(a, argparse._SubParsersAction))
+    if "record" in sub.choices:
+        return [sys.executable, "-m", "iiwa_rl_policy.cli", "record", directory]
+    return None
 
 
 def cmd_up(args: argparse.Namespace) -> int:

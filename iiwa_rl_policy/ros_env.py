@@ -278,7 +278,8 @@ class RosReachEnv(gym.Env):
             if goal.shape != (3,) or not np.all(np.isfinite(goal)):
                 raise ValueError(f"options['goal'] must be 3 finite values in m, got {options['goal']!r}")
         if self.use_curriculum_node:
-            self._executor.spin_once(timeout_sec=0.0)  # pick up a stage change
+            for _ in range(10):  # pick up a stage change that has arrived
+                self._executor.spin_once(timeout_sec=0.0)
         request = ResetRequest(None if seed is None else int(seed), self.stage, goal)
         state = self._request(
             self._reset_pub, request.encode(),

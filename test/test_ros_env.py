@@ -120,3 +120,32 @@ def test_connects_to_a_running_sim_node_and_checks_its_parameters(stack, domain_
     assert stack.procs["sim"].poll() is None  # not ours to stop
     with pytest.raises(RosTransportError, match="joint_damping"):
         RosReachEnv(SimConfig(joint_damping=0.5), start_sim=False, domain_id=domain_id)
+
+
+def test_with_the_curriculum_node_outcomes_and_stage(stack, probe, domain_id):
+    from std_msgs.msg import Float64MultiArray
+    from std_srvs.srv import Trigger
+
+    from iiwa_rl_policy.ros_env import RosReachEnv
+
+    results = []
+    probe.node.create_subscription(Float64MultiArray, "/curriculum/episode", lambda m: results.append(list(m.data)), 100)
+    stack.start("curriculum", {"judge": False})
+    env = RosReachEnv(task_config=TaskConfig(max_episode_steps=5), curriculum_node=True, domain_id=domain_id)
+    try:
+        env.reset(seed=0)
+        outcomes = []
+        for _ in range(3):
+            for _ in range(5):
+                _, _, term, trunc, info = env.step(np.zeros(7))
+                if term or trunc:
+                    break
+            outcomes.append(info["is_success"])
+            env.reset()
+        probe.wait_for(lambda: len(results) == 3, 10, "3 outcomes at the curriculum node")
+        assert [bool(r[1]) for r in results] == outcomes
+        assert probe.call(Trigger, "/curriculum/advance", Trigger.Request()).success
+        stages = []
+        probe.wait_for(lambda: stages.append(env.reset()[1]["stage"]) or stages[-1] == 2, 10, "the env at stage 2")
+    finally:
+        env.close()
