@@ -68,7 +68,11 @@ def _die_with_parent() -> None:  # pragma: no cover - runs in the child
 
 def start(argv: Sequence[str], domain_id: int, log: str | Path | None = None, env: Mapping[str, str] | None = None) -> subprocess.Popen:
     """Start ``argv`` on DDS domain ``domain_id`` (loopback only), in its own session, with
-    stdout+stderr to ``log`` (a file) or piped; it gets SIGTERM if this process dies."""
+    stdout+stderr to ``log`` (a file) or piped; it gets SIGTERM if this process dies.
+
+    Call it from a thread that lives as long as the child should: Linux sends the
+    parent-death signal when the *thread* that forked exits.
+    """
     child_env = dds.child_env(domain_id, env)
     out = open(log, "w") if log else subprocess.PIPE
     try:
