@@ -9,7 +9,6 @@ and a parent-death signal, so no child outlives its parent even if the parent is
 from __future__ import annotations
 
 import ctypes
-import os
 import signal
 import subprocess
 import sys

@@ -1,6 +1,5 @@
 """``iiwa-rl up`` end to end: three node processes, episodes, figures, no child left behind."""
 
-import os
 import re
 import select
 import signal
