@@ -231,8 +231,12 @@ class RosReachEnv(gym.Env):
         except ValueError:
             pass
 
-    def _request(self, pub, data: list[float], accept, retry: bool = False) -> LockstepState:
-        """Publish ``data`` and wait for the first reply ``accept`` takes."""
+    def _request(self, pub, data: list[float], accept) -> LockstepState:
+        """Publish ``data`` and wait for the first reply ``accept`` takes.
+
+        Never re-sent: the topics are reliable and our writers have matched the node's
+        readers before the first request (see ``_connect``), so nothing is lost; a resent
+        reset could land after the next step command (another topic) and reset mid-episode."""
         import time
 
         msg = self._Float64MultiArray()
@@ -240,7 +244,6 @@ class RosReachEnv(gym.Env):
         self._replies.clear()
         pub.publish(msg)
         start = time.monotonic()
-        resend = start + 1.0
         while True:
             while self._replies:
                 reply = self._replies.pop(0)
@@ -255,9 +258,6 @@ class RosReachEnv(gym.Env):
                     f"sim_node did not answer within {self.timeout:g} s on DDS domain {self.domain_id}"
                     + ("" if alive else f" (it exited with status {self._proc.returncode})")
                 )
-            if retry and now > resend:  # a seeded reset is idempotent: safe to repeat
-                pub.publish(msg)
-                resend = now + 1.0
             self._executor.spin_once(timeout_sec=0.01)
 
     # ------------------------------------------------------------------ API
@@ -283,7 +283,7 @@ class RosReachEnv(gym.Env):
         request = ResetRequest(None if seed is None else int(seed), self.stage, goal)
         state = self._request(
             self._reset_pub, request.encode(),
-            lambda r: r.status == STATUS_RESET or _raise_rejected(r, "reset"), retry=seed is not None,
+            lambda r: r.status == STATUS_RESET or _raise_rejected(r, "reset"),
         )
         self.goal = state.goal
         self._elapsed = 0
