@@ -42,7 +42,7 @@ def sim_rate(seconds: float, tmp: Path) -> dict:
     from rosutil import Probe, Stack
 
     domain = dds.fresh_domain_id()
-    stack, probe = Stack(domain, tmp), Probe(domain, "bench_rate")
+    stack, probe = Stack(domain, tmp), Probe(domain, "bench_rate", executor="events")
     arrivals = []
     probe.node.create_subscription(JointState, "joint_states", lambda m: arrivals.append(time.perf_counter()), 5000)
     try:
@@ -71,7 +71,7 @@ def policy_latency(seconds: float, tmp: Path, model: str | None) -> dict:
     from rosutil import Probe, Stack
 
     domain = dds.fresh_domain_id()
-    stack, probe = Stack(domain, tmp), Probe(domain, "bench_policy")
+    stack, probe = Stack(domain, tmp), Probe(domain, "bench_policy", executor="events")
     node = probe.node
     latched = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL, reliability=ReliabilityPolicy.RELIABLE)
     goal_pub = node.create_publisher(PointStamped, "/curriculum/goal", latched)

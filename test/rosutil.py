@@ -36,7 +36,7 @@ class Stack:
 class Probe:
     """An rclpy node in its own context on the test's domain."""
 
-    def __init__(self, domain_id: int, name: str = "test_probe") -> None:
+    def __init__(self, domain_id: int, name: str = "test_probe", executor: str = "single") -> None:
         import rclpy
         from rclpy.signals import SignalHandlerOptions
 
@@ -46,7 +46,7 @@ class Probe:
         self.context = rclpy.Context()
         rclpy.init(context=self.context, domain_id=domain_id, signal_handler_options=SignalHandlerOptions.NO)
         self.node = rclpy.create_node(name, context=self.context)
-        self.executor = make_executor("single", self.context)
+        self.executor = make_executor(executor, self.context)
         self.executor.add_node(self.node)
 
     def spin_for(self, seconds: float) -> None:
