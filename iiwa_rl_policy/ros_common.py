@@ -11,6 +11,7 @@ import signal
 import sys
 
 import rclpy
+from rclpy.exceptions import ParameterException
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
@@ -87,6 +88,10 @@ def run_node(factory, name: str, args=None) -> int:
         pass
     except (ConfigError, ValueError, FileNotFoundError) as exc:
         print(f"{name}: error: {exc}", file=sys.stderr, flush=True)
+        return 2
+    except ParameterException as exc:  # e.g. 240 given for a double: say which and how
+        print(f"{name}: error: {exc} (write floating-point parameters with a decimal point, e.g. 240.0)",
+              file=sys.stderr, flush=True)
         return 2
     finally:
         if node is not None:

@@ -161,3 +161,34 @@ def test_lockstep_moves_only_on_commands(stack, probe):
     assert replies[-1].status == STATUS_RESET and replies[-1].episode == 2
     bad_reset = request(reset, [0.5])
     assert bad_reset.status == STATUS_REJECTED
+
+
+def test_bad_parameters_exit_2_with_one_line(domain_id):
+    from iiwa_rl_policy import launcher
+
+    for params, needle in (({"physics_hz": 240}, "physics_hz"), ({"joint_damping": -1.0}, "joint_damping"),
+                           ({"mode": "fast"}, "mode must be one of")):
+        proc = launcher.start(launcher.node_command("sim", params), domain_id)
+        out, _ = proc.communicate(timeout=60)
+        errors = [line for line in out.splitlines() if line.startswith("sim_node: error:")]
+        assert proc.returncode == 2 and len(errors) == 1 and needle in errors[0], out
+        assert "Traceback" not in out
+
+
+def test_runtime_parameter_validation(stack, probe):
+    from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
+    from rcl_interfaces.srv import SetParameters
+
+    stack.start("sim")
+
+    def set_param(name, value):
+        v = ParameterValue(type=ParameterType.PARAMETER_DOUBLE, double_value=value)
+        res = probe.call(SetParameters, "/sim/set_parameters", SetParameters.Request(parameters=[Parameter(name=name, value=v)]), timeout=60)
+        return res.results[0]
+
+    bad = set_param("command_timeout", -1.0)
+    assert not bad.successful and "command_timeout must be > 0" in bad.reason
+    ro = set_param("physics_hz", 120.0)
+    assert not ro.successful and "read-only" in ro.reason.lower()
+    ok = set_param("command_timeout", 0.1)
+    assert ok.successful
