@@ -11,9 +11,9 @@ test therefore runs with
   shared memory + UDPv4 bound to 127.0.0.1 only, builtin transports off, unicast discovery
   to 127.0.0.1.
 
-``ros_environment()`` gives these variables for child processes; ``apply_ros_environment()``
-sets them in this process (call it before ``rclpy.init``). This module does not import
-rclpy.
+``ros_environment()`` gives these variables, ``child_environment()`` a whole environment
+for a child process; ``apply_ros_environment()`` sets them in this process (call it before
+``rclpy.init``). This module does not import rclpy.
 """
 
 from __future__ import annotations
@@ -112,6 +112,8 @@ def ros_environment(
         "FASTDDS_DEFAULT_PROFILES_FILE": profile,
         # No static peers on other hosts, and no discovery server.
         "ROS_STATIC_PEERS": "",
+        # The wheels install an ament index under the venv, but nothing points at it.
+        "AMENT_PREFIX_PATH": _ament_prefix_path(),
     }
 
 
@@ -123,15 +125,17 @@ def apply_ros_environment(
     Args:
         domain_id: ``ROS_DOMAIN_ID``; ``None`` keeps one already set in the environment
             (a run started by ``iiwa-rl up`` or a test passes its id down that way) and
-            otherwise draws a fresh one.
+            otherwise uses 0, ROS's default, so nodes started by hand (``ros2 run`` in
+            several terminals) find each other.
         environ: the mapping to update (default ``os.environ``).
 
     Returns:
         The domain id in effect.
     """
     environ = os.environ if environ is None else environ
-    if domain_id is None and environ.get("ROS_DOMAIN_ID", "").strip():
-        domain_id = int(environ["ROS_DOMAIN_ID"])
+    if domain_id is None:
+        current = environ.get("ROS_DOMAIN_ID", "").strip()
+        domain_id = int(current) if current.isdigit() else 0
     env = ros_environment(domain_id)
     environ.update(env)
     for name in _UNSET:
@@ -148,3 +152,10 @@ def child_environment(
     for name in _UNSET:
         env.pop(name, None)
     return env
+
+
+def _ament_prefix_path() -> str:
+    parts = [p for p in os.environ.get("AMENT_PREFIX_PATH", "").split(os.pathsep) if p]
+    if sys.prefix not in parts:
+        parts.insert(0, sys.prefix)
+    return os.pathsep.join(parts)

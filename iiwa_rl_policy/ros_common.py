@@ -1,0 +1,100 @@
+"""What every node of the stack shares: DDS setup, the executor, the ``main()`` skeleton.
+
+Executors follow SPEC §4: ``rclpy.experimental.EventsExecutor`` (default) or
+``SingleThreadedExecutor``, driven by a ``spin_once`` loop (an EventsExecutor ``spin()``
+stopped from another thread hung here); never ``MultiThreadedExecutor``.
+"""
+
+from __future__ import annotations
+
+import signal
+import sys
+
+import rclpy
+from rclpy.exceptions import ParameterException
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+from rclpy.signals import SignalHandlerOptions
+
+from iiwa_rl_policy import dds
+from iiwa_rl_sim.config import ConfigError
+
+
+def make_executor(kind: str, context=None):
+    """``events`` (rclpy.experimental.EventsExecutor, default) or ``single``
+    (SingleThreadedExecutor); never MultiThreadedExecutor (it starves here, SPEC §4)."""
+    if kind == "events":
+        from rclpy.experimental import EventsExecutor
+
+        return EventsExecutor(context=context)
+    if kind == "single":
+        from rclpy.executors import SingleThreadedExecutor
+
+        return SingleThreadedExecutor(context=context)
+    raise ConfigError(f"executor must be 'events' or 'single', got {kind!r}")
+
+
+class StopFlag:
+    """Set by SIGINT/SIGTERM; the spin loop checks it between ``spin_once`` calls, so a
+    callback is never cut off half-way by a context shutting down under it."""
+
+    def __init__(self) -> None:
+        self.signal: int | None = None
+
+    def install(self) -> "StopFlag":
+        for sig in (signal.SIGINT, signal.SIGTERM):
+            signal.signal(sig, self._handler)
+        return self
+
+    def _handler(self, signum, frame) -> None:
+        self.signal = signum
+
+    def __bool__(self) -> bool:
+        return self.signal is not None
+
+
+def spin_node(node: Node, kind: str, stop: StopFlag | None = None) -> None:
+    """Spin ``node`` with a ``spin_once`` loop until ``stop`` is set or the context ends."""
+    executor = make_executor(kind, node.context)
+    executor.add_node(node)
+    try:
+        while rclpy.ok(context=node.context) and not stop:
+            try:
+                executor.spin_once(timeout_sec=0.1)
+            except (KeyboardInterrupt, ExternalShutdownException):
+                raise
+            except Exception as exc:  # a bad message must never take the node down
+                node.get_logger().error(f"callback failed and was skipped: {exc!r}", throttle_duration_sec=1.0)
+    finally:
+        executor.shutdown(timeout_sec=1.0)
+
+
+def run_node(factory, name: str, args=None) -> int:
+    """The common ``main()``: DDS setup, init, build, spin, always destroy + try_shutdown.
+
+    SIGINT and SIGTERM end the spin loop between callbacks (exit status 0). A
+    configuration error (bad parameter, bad model) ends the process with one line on
+    stderr and exit status 2.
+    """
+    dds.apply_ros_environment()
+    stop = StopFlag()
+    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    stop.install()
+    node = None
+    try:
+        node = factory()
+        spin_node(node, node.get_parameter("executor").value if node.has_parameter("executor") else "events", stop)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    except (ConfigError, ValueError, FileNotFoundError) as exc:
+        print(f"{name}: error: {exc}", file=sys.stderr, flush=True)
+        return 2
+    except ParameterException as exc:  # e.g. 240 given for a double: say which and how
+        print(f"{name}: error: {exc} (write floating-point parameters with a decimal point, e.g. 240.0)",
+              file=sys.stderr, flush=True)
+        return 2
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return 0
