@@ -26,10 +26,16 @@ def test_up_runs_episodes_and_leaves_no_child(tmp_path):
     text = out.stdout + out.stderr
     assert out.returncode == 0, text
     kids = _children(text)
-    assert set(kids) == {"sim", "curriculum", "policy"}, text
+    assert set(kids) == {"sim", "curriculum", "policy", "recorder"}, text
     assert all(not pid_alive(pid) for pid in kids.values()), text
     assert "SCRIPTED" in text
-    assert "recording is not available yet" in text or "started recorder" in text
+    # the recorder closed its bag cleanly; the independent rosbags reader opens it
+    from rosbags.rosbag2 import Reader
+
+    with Reader(tmp_path / "bag") as reader:
+        counts = {c.topic: c.msgcount for c in reader.connections}
+    for topic in ("/joint_states", "/ee_position", "/effort_controller/commands", "/curriculum/goal"):
+        assert counts.get(topic, 0) > 0, counts
     assert len(re.findall(r"^episode +\d+: (SUCCESS|failure)", text, re.M)) == 3, text
     rate = float(re.search(r"success rate +([\d.]+)", text).group(1))
     assert rate >= 2 / 3, text  # the scripted controller reaches stage-3 goals
