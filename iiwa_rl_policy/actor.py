@@ -22,7 +22,6 @@ from __future__ import annotations
 
 import io
 import json
-import math
 import re
 import zipfile
 from pathlib import Path
@@ -187,39 +186,18 @@ def _check_data(path: Path, data: Mapping[str, Any]) -> None:
         raise ModelFormatError(f"{path}: action space shape {space['_shape']}, expected [{NUM_JOINTS}]")
 
 
-def find_velocity_scale(model_path: str | Path) -> tuple[float, str] | None:
-    """The ``velocity_scale`` the model was trained with, from a YAML/JSON file saved
-    beside it (``config.yaml``, ``train_config.yaml``, ``config.json``, ...), if any.
+def model_task_config(model_path: str | Path):
+    """(TaskConfig, source): the task settings a model was trained with — velocity scale,
+    previous action in the observation — from the TrainConfig saved beside it
+    (``<stem>.config.yaml`` or ``config.yaml``; read with ``yaml.safe_load``), else the
+    defaults. The observation must be built exactly as in training."""
+    from iiwa_rl_policy.train_config import config_for_model
+    from iiwa_rl_sim.config import ConfigError, TaskConfig
 
-    Returns (value, file) or None. Files are read with ``yaml.safe_load`` / ``json``.
-    """
-    import yaml
-
-    folder = Path(model_path).resolve().parent
-    for name in ("config.yaml", "train_config.yaml", "config.yml", "config.json", "train_config.json", "run.json"):
-        f = folder / name
-        if not f.is_file():
-            f = folder.parent / name
-            if not f.is_file():
-                continue
-        try:
-            doc = yaml.safe_load(f.read_text()) if f.suffix != ".json" else json.loads(f.read_text())
-        except Exception:
-            continue
-        value = _find_key(doc, "velocity_scale")
-        if isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value) and value > 0:
-            return float(value), str(f)
-    return None
-
-
-def _find_key(doc: Any, key: str, depth: int = 0) -> Any:
-    if depth > 6:
-        return None
-    if isinstance(doc, Mapping):
-        if key in doc:
-            return doc[key]
-        for v in doc.values():
-            found = _find_key(v, key, depth + 1)
-            if found is not None:
-                return found
-    return None
+    try:
+        cfg = config_for_model(model_path)
+    except ConfigError as exc:
+        raise ModelFormatError(f"{model_path}: its training config is unusable: {exc}") from exc
+    if cfg is None:
+        return TaskConfig(), "the TaskConfig defaults (no training config beside the model)"
+    return cfg.task_config(), f"the training config beside {Path(model_path).name}"

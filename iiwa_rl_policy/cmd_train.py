@@ -53,23 +53,15 @@ def cmd_train(args: argparse.Namespace) -> int:
     return 0
 
 
-def _model_config(model_path: Path):
-    """The TrainConfig saved beside a model (``<stem>.config.yaml`` or ``config.yaml``)."""
-    from iiwa_rl_policy.train_config import TrainConfig
-
-    for candidate in (model_path.with_name(model_path.stem + ".config.yaml"), model_path.parent / "config.yaml"):
-        if candidate.is_file():
-            return TrainConfig.load(candidate)
-    return None
-
-
 def load_for_evaluation(model_path: Path):
     """(model, TrainConfig) for a model file, with a one-line error if it is unusable."""
     if not model_path.is_file():
         raise UserError(f"model file not found: {model_path}")
     if not zipfile.is_zipfile(model_path):
         raise UserError(f"{model_path} is not an SB3 model (not a zip file)")
-    cfg = _model_config(model_path)
+    from iiwa_rl_policy.train_config import config_for_model
+
+    cfg = config_for_model(model_path)
     if cfg is None:
         raise UserError(f"no config beside {model_path} ({model_path.stem}.config.yaml or config.yaml): "
                         "cannot know the sim/task settings it was trained with")

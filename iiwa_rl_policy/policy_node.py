@@ -26,7 +26,7 @@ from pathlib import Path
 
 import numpy as np
 
-from iiwa_rl_policy.actor import ModelFormatError, find_velocity_scale, load_actor
+from iiwa_rl_policy.actor import ModelFormatError, load_actor, model_task_config
 from iiwa_rl_policy.ros_common import run_node
 from iiwa_rl_sim.config import NUM_JOINTS, ConfigError, TaskConfig
 from iiwa_rl_sim.observation import ObservationBuilder
@@ -90,9 +90,12 @@ class PolicyNode(Node):
 
             torch.set_num_threads(int(g("torch_threads")))
             self.policy = load_actor(model)
+            task, task_source = model_task_config(model)
+            if task.prev_action_in_obs:
+                raise ModelFormatError(f"{model}: trained with the previous action in the observation, "
+                                       "which this node does not build yet")
             if vs <= 0:
-                found = find_velocity_scale(model)
-                vs, source = found if found else (TaskConfig().velocity_scale, "the TaskConfig default")
+                vs, source = task.velocity_scale, task_source
             self.description = self.policy.describe()
         elif kind == "scripted":
             from iiwa_rl_policy.scripted import ScriptedReacher

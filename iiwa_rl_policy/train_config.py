@@ -214,3 +214,13 @@ def profile_path(profile: str) -> Path:
     if not path.is_file():
         raise ConfigError(f"no training profile {profile!r} ({path} not found)")
     return path
+
+
+def config_for_model(model_path: str | Path) -> "TrainConfig | None":
+    """The TrainConfig a model was trained with: ``<stem>.config.yaml`` beside it (what
+    runs and bundles hold for ``best_model.zip``), else ``config.yaml`` in its folder."""
+    model_path = Path(model_path)
+    for candidate in (model_path.with_name(model_path.stem + ".config.yaml"), model_path.parent / "config.yaml"):
+        if candidate.is_file():
+            return TrainConfig.load(candidate)
+    return None

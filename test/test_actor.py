@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 import torch
 
-from iiwa_rl_policy.actor import INPUT_DIM, ModelFormatError, find_velocity_scale, load_actor
+from iiwa_rl_policy.actor import INPUT_DIM, ModelFormatError, load_actor, model_task_config
 from iiwa_rl_sim.env import IiwaReachEnv
 
 
@@ -112,10 +112,20 @@ def test_a_valid_handmade_state_dict_loads(tmp_path):
     assert a.shape == (7,) and np.all(np.abs(a) <= 1)
 
 
-def test_velocity_scale_found_beside_the_model(tmp_path):
-    (tmp_path / "config.yaml").write_text("task:\n  velocity_scale: 0.25\n")
-    assert find_velocity_scale(tmp_path / "best_model.zip")[0] == 0.25
-    assert find_velocity_scale(tmp_path / "sub" / "nothing" / "m.zip") is None
+def test_task_config_found_beside_the_model(tmp_path):
+    # a run's best_model.config.yaml: the paper profile's raw velocities, resolved
+    (tmp_path / "best_model.config.yaml").write_text("profile: paper\n")
+    task, source = model_task_config(tmp_path / "best_model.zip")
+    assert task.velocity_scale == 1.0 and "best_model.zip" in source
+    (tmp_path / "sub").mkdir()
+    (tmp_path / "sub" / "config.yaml").write_text("task:\n  velocity_scale: 0.25\n")
+    assert model_task_config(tmp_path / "sub" / "m.zip")[0].velocity_scale == 0.25
+    task, source = model_task_config(tmp_path / "nothing" / "m.zip")
+    assert task.velocity_scale == 0.1 and "defaults" in source
+    (tmp_path / "bad").mkdir()
+    (tmp_path / "bad" / "config.yaml").write_text("task:\n  velocity_scale: -3\n")
+    with pytest.raises(ModelFormatError, match="unusable"):
+        model_task_config(tmp_path / "bad" / "m.zip")
 
 
 def test_scripted_reacher_reaches_stage3_goals():
