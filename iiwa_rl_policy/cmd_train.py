@@ -80,19 +80,39 @@ def load_for_evaluation(model_path: Path):
     return model, cfg
 
 
+def evaluation_policy(model_path: Path):
+    """(obs -> action, TrainConfig). SAC models run through the safe actor (the policy
+    node's loader: weights only, nothing unpickled); DDPG models through SB3."""
+    from iiwa_rl_policy.actor import ModelFormatError, load_actor
+    from iiwa_rl_policy.train_config import config_for_model
+
+    if not model_path.is_file():
+        raise UserError(f"model file not found: {model_path}")
+    cfg = config_for_model(model_path)
+    if cfg is not None and not cfg.is_ddpg:
+        try:
+            return load_actor(model_path).act, cfg
+        except ModelFormatError as exc:
+            raise UserError(str(exc)) from exc
+    from iiwa_rl_policy.training import predictor
+
+    model, cfg = load_for_evaluation(model_path)
+    return predictor(model), cfg
+
+
 def cmd_evaluate(args: argparse.Namespace) -> int:
     from iiwa_rl_policy.evaluation import evaluate
-    from iiwa_rl_policy.training import make_env, predictor
+    from iiwa_rl_policy.training import make_env
 
     if args.episodes < 1:
         raise UserError(f"--episodes must be >= 1, got {args.episodes}")
     import torch
 
     torch.set_num_threads(1)  # small nets: more threads only fight other processes
-    model, cfg = load_for_evaluation(Path(args.model))
+    policy, cfg = evaluation_policy(Path(args.model))
     env = make_env(cfg, args.stage)
     try:
-        res = evaluate(env, predictor(model), args.episodes, args.seed)
+        res = evaluate(env, policy, args.episodes, args.seed)
     finally:
         env.close()
     out = {"model": str(args.model), "stage": args.stage, "seed": args.seed, **res.to_dict()}

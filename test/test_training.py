@@ -164,3 +164,17 @@ def test_evaluate_json_on_a_trained_model_and_clear_errors(tmp_path):
     p = _cli("evaluate", str(bad))
     _, err = p.communicate(timeout=60)
     assert p.returncode == 2 and "Traceback" not in err and len(err.strip().splitlines()) == 1
+
+
+BUNDLED = REPO / "models" / "curriculum_sac_her" / "best_model.zip"
+
+
+@pytest.mark.skipif(not BUNDLED.is_file(), reason="no bundled model")
+def test_evaluate_json_on_the_bundled_model():
+    p = _cli("evaluate", str(BUNDLED), "--episodes", "20", "--stage", "3", "--seed", "12345", "--json")
+    out, err = p.communicate(timeout=300)
+    assert p.returncode == 0, err
+    res = json.loads(out)
+    assert res["episodes"] == 20 and res["stage"] == 3
+    assert res["success_rate"] >= 0.9, res
+    assert len(res["chatter_per_joint"]) == 7 and res["mean_ee_speed_at_reach"] > 0
