@@ -15,16 +15,32 @@ import json
 from pathlib import Path
 
 
-def stage_starts(ev: dict) -> dict[int, int | None]:
-    """Env step at which stages 2 and 3 began: exact (stage_steps) when recorded, else the
-    first evaluation that saw the stage (an upper bound, 10k resolution)."""
-    out: dict[int, int | None] = {2: None, 3: None}
+def _tb_stages(run: Path) -> list[tuple[int, float]]:
+    """(step, stage) of the TensorBoard scalar ``curriculum/stage`` (logged every 1,000 steps)."""
+    try:
+        from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
+    except ImportError:
+        return []
+    out = []
+    for events in sorted(run.glob("tb/*/events.out.tfevents.*")):
+        acc = EventAccumulator(str(events), size_guidance={"scalars": 0})
+        acc.Reload()
+        if "curriculum/stage" in acc.Tags().get("scalars", []):
+            out += [(e.step, e.value) for e in acc.Scalars("curriculum/stage")]
+    return sorted(out)
+
+
+def stage_starts(ev: dict, run: Path) -> dict[int, int | str | None]:
+    """Env step at which stages 2 and 3 began: exact (``stage_steps``) when the run recorded
+    it, else "<=N" from TensorBoard (1,000-step resolution) or the evaluations (10,000)."""
+    out: dict[int, int | str | None] = {2: None, 3: None}
     for s in ev.get("stage_steps") or []:
         if s["stage"] in out and out[s["stage"]] is None:
             out[s["stage"]] = s["step"]
+    tb = _tb_stages(run) if None in out.values() else []
     for k in out:
         if out[k] is None:
-            seen = [e["step"] for e in ev["evaluations"] if e["stage"] >= k]
+            seen = [step for step, stage in tb if stage >= k] or [e["step"] for e in ev["evaluations"] if e["stage"] >= k]
             out[k] = f"<={seen[0]}" if seen else None
     return out
 
@@ -33,7 +49,7 @@ def summarize(run: Path) -> dict:
     ev = json.loads((run / "evaluations.json").read_text())
     evals = ev["evaluations"]
     last = evals[-1] if evals else {}
-    starts = stage_starts(ev) if ev["algo"] == "curriculum-sac-her" else {2: None, 3: 0}
+    starts = stage_starts(ev, run) if ev["algo"] == "curriculum-sac-her" else {2: None, 3: 0}
     return {
         "run": str(run),
         "algo": ev["algo"],
