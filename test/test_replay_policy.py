@@ -1,0 +1,67 @@
+"""A recorded bag replayed into a fresh policy node reproduces the recorded commands."""
+
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from conftest import REPO
+from iiwa_rl_policy import dds, launcher
+from rosutil import Probe, Stack
+
+BUNDLED = REPO / "models" / "curriculum_sac_her" / "best_model.zip"
+CLI = [sys.executable, "-m", "iiwa_rl_policy"]
+
+
+def _recorded_commands(bag_dir: Path) -> list[tuple[float, ...]]:
+    from rclpy.serialization import deserialize_message
+    from std_msgs.msg import Float64MultiArray
+
+    from iiwa_rl_policy import bag
+
+    return [tuple(deserialize_message(m.data, Float64MultiArray).data)
+            for m in bag.read_messages(bag_dir, ["/effort_controller/commands"])]
+
+
+@pytest.mark.skipif(not BUNDLED.is_file(), reason="no bundled model")
+def test_replayed_inputs_reproduce_the_recorded_commands(tmp_path, subprocess_env):
+    # 1. the stack with the bundled model, everything recorded
+    bag_dir = tmp_path / "bag"
+    up = subprocess.run(CLI + ["up", "--model", str(BUNDLED), "--episodes", "3", "--stage", "3", "--seed", "2",
+                               "--record", str(bag_dir), "--log-dir", str(tmp_path / "up")],
+                        capture_output=True, text=True, timeout=240, env=subprocess_env)
+    assert up.returncode == 0, up.stdout + up.stderr
+    recorded = _recorded_commands(bag_dir)
+    assert len(recorded) > 20
+
+    # 2. a fresh policy node on a fresh domain, acting on every sample (decimation 1), so
+    #    whatever phase the recorded node's decimation had, its samples are all answered
+    domain = dds.fresh_domain_id()
+    (tmp_path / "replay").mkdir()
+    stack = Stack(domain, tmp_path / "replay")
+    probe = Probe(domain)
+    replayed: list[tuple[float, ...]] = []
+    try:
+        from std_msgs.msg import Float64MultiArray
+
+        probe.node.create_subscription(Float64MultiArray, "/effort_controller/commands",
+                                       lambda m: replayed.append(tuple(m.data)), 1000)
+        stack.start("policy", {"model": str(BUNDLED), "decimation": 1})
+        replay = launcher.start(CLI + ["replay", str(bag_dir), "--topics", "/joint_states", "/ee_position",
+                                       "/curriculum/goal", "--wait-for-subscribers", "30", "--quiet",
+                                       "--domain-id", str(domain)],
+                                domain, tmp_path / "replay" / "replayer.log")
+        probe.wait_for(lambda: replay.poll() is not None, 180, "the replay to finish")
+        assert replay.returncode == 0, (tmp_path / "replay" / "replayer.log").read_text()
+        probe.spin_for(1.0)  # the last commands in flight
+    finally:
+        stack.stop_all()
+        probe.close()
+    # 3. every recorded command was computed again from the replayed inputs, bit for bit
+    #    (a few around goal switches may see the new goal a sample earlier or later)
+    assert replayed, stack.log("policy")
+    replayed_set = set(replayed)
+    hits = sum(c in replayed_set for c in recorded)
+    print(f"{hits}/{len(recorded)} recorded commands reproduced bit for bit")
+    assert hits >= 0.9 * len(recorded), f"{hits}/{len(recorded)} recorded commands reproduced"
