@@ -14,7 +14,8 @@ sac:
   gamma: 0.99
   tau: 0.005
   net_arch: [256, 256]   # ReLU
-  learning_starts: 100   # SB3's default (the paper does not say)
+  learning_starts: 500   # the paper does not say; SB3's HER cannot sample before the first
+                         # episode ends (500 steps), so its default of 100 crashes
   ent_coef: auto
   train_freq: 1
   gradient_steps: 1
