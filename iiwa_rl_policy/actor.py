@@ -51,7 +51,10 @@ class SafeActor:
         source: where the tensors came from (for messages).
     """
 
-    def __init__(self, hidden: list[tuple[torch.Tensor, torch.Tensor]], mu: tuple[torch.Tensor, torch.Tensor], source: str = "") -> None:
+    def __init__(self, hidden: list[tuple[torch.Tensor, torch.Tensor]], mu: tuple[torch.Tensor, torch.Tensor],
+                 source: str = "", obs_dim: int = OBS_DIM) -> None:
+        self.keys = (("achieved_goal", GOAL_DIM), ("desired_goal", GOAL_DIM), ("observation", int(obs_dim)))
+        self.input_dim = sum(n for _, n in self.keys)
         layers: list[torch.nn.Module] = []
         for w, b in hidden:
             lin = torch.nn.Linear(w.shape[1], w.shape[0])
@@ -70,11 +73,11 @@ class SafeActor:
         self._np_hidden = [(w.numpy().astype(np.float32), b.numpy().astype(np.float32)) for w, b in hidden]
         self._np_mu = (mu[0].numpy().astype(np.float32), mu[1].numpy().astype(np.float32))
 
-    @staticmethod
-    def flatten(obs: Mapping[str, np.ndarray]) -> np.ndarray:
-        """The 23 network inputs, float32, in CombinedExtractor order."""
+    def flatten(self, obs: Mapping[str, np.ndarray]) -> np.ndarray:
+        """The network inputs (23, or 30 with the previous action), float32, in
+        CombinedExtractor order."""
         parts = []
-        for key, n in OBS_KEYS:
+        for key, n in self.keys:
             v = np.asarray(obs[key], dtype=np.float32).reshape(-1)
             if v.size != n:
                 raise ValueError(f"observation[{key!r}] must have {n} values, got {v.size}")
@@ -100,11 +103,14 @@ class SafeActor:
     __call__ = act
 
     def describe(self) -> str:
-        return f"SAC actor {INPUT_DIM} -> {self.hidden_sizes} -> {NUM_JOINTS} (ReLU, tanh) from {self.source}"
+        return f"SAC actor {self.input_dim} -> {self.hidden_sizes} -> {NUM_JOINTS} (ReLU, tanh) from {self.source}"
 
 
-def load_actor(path: str | Path) -> SafeActor:
-    """Load the deterministic actor from an SB3 SAC ``.zip`` without unpickling."""
+def load_actor(path: str | Path, obs_dim: int = OBS_DIM) -> SafeActor:
+    """Load the deterministic actor from an SB3 SAC ``.zip`` without unpickling.
+
+    ``obs_dim``: size of the ``observation`` entry the model was trained on (17, or 24
+    with the previous action; see :func:`model_task_config`)."""
     path = Path(path)
     if not path.is_file():
         raise ModelFormatError(f"model file not found: {path}")
@@ -123,11 +129,11 @@ def load_actor(path: str | Path) -> SafeActor:
         first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
         raise ModelFormatError(f"{path}: policy.pth is not a plain tensor state_dict ({first})") from exc
     _check_data(path, data)
-    hidden, mu = actor_tensors(state, str(path))
-    return SafeActor(hidden, mu, str(path))
+    hidden, mu = actor_tensors(state, str(path), GOAL_DIM * 2 + obs_dim)
+    return SafeActor(hidden, mu, str(path), obs_dim)
 
 
-def actor_tensors(state: Any, source: str = "model") -> tuple[list[tuple[torch.Tensor, torch.Tensor]], tuple[torch.Tensor, torch.Tensor]]:
+def actor_tensors(state: Any, source: str = "model", input_dim: int = INPUT_DIM) -> tuple[list[tuple[torch.Tensor, torch.Tensor]], tuple[torch.Tensor, torch.Tensor]]:
     """Pick and validate the actor tensors of a SAC policy ``state_dict``."""
     if not isinstance(state, Mapping):
         raise ModelFormatError(f"{source}: policy.pth holds {type(state).__name__}, not a state_dict")
@@ -149,11 +155,12 @@ def actor_tensors(state: Any, source: str = "model") -> tuple[list[tuple[torch.T
             raise ModelFormatError(f"{source}: {key} holds NaN or inf")
         return t.detach().to(torch.float32)
 
-    hidden, width = [], INPUT_DIM
+    hidden, width = [], input_dim
     for i in layer_ids:
         w, b = tensor(f"actor.latent_pi.{i}.weight", 2), tensor(f"actor.latent_pi.{i}.bias", 1)
         if w.shape[1] != width or b.shape[0] != w.shape[0]:
-            expected = f"(*, {width})" + (" (23 = achieved_goal 3 + desired_goal 3 + observation 17)" if i == 0 else "")
+            expected = f"(*, {width})" + (
+                f" ({input_dim} = achieved_goal 3 + desired_goal 3 + observation {input_dim - 6})" if i == 0 else "")
             raise ModelFormatError(f"{source}: actor.latent_pi.{i}.weight has shape {tuple(w.shape)}, expected {expected}")
         hidden.append((w, b))
         width = w.shape[0]

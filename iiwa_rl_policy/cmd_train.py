@@ -90,8 +90,12 @@ def evaluation_policy(model_path: Path):
         raise UserError(f"model file not found: {model_path}")
     cfg = config_for_model(model_path)
     if cfg is not None and not cfg.is_ddpg:
+        from iiwa_rl_sim.observation import ObservationBuilder
+
+        task = cfg.task_config()
+        obs_dim = ObservationBuilder(task.velocity_scale, task.prev_action_in_obs).obs_dim
         try:
-            return load_actor(model_path).act, cfg
+            return load_actor(model_path, obs_dim).act, cfg
         except ModelFormatError as exc:
             raise UserError(str(exc)) from exc
     from iiwa_rl_policy.training import predictor

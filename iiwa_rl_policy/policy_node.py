@@ -80,6 +80,7 @@ class PolicyNode(Node):
         g = lambda n: self.get_parameter(n).value  # noqa: E731
 
         kind = g("policy")
+        prev_action = False
         vs = float(g("velocity_scale"))
         source = "parameter velocity_scale"
         if kind == "sac":
@@ -89,11 +90,9 @@ class PolicyNode(Node):
             import torch
 
             torch.set_num_threads(int(g("torch_threads")))
-            self.policy = load_actor(model)
             task, task_source = model_task_config(model)
-            if task.prev_action_in_obs:
-                raise ModelFormatError(f"{model}: trained with the previous action in the observation, "
-                                       "which this node does not build yet")
+            prev_action = task.prev_action_in_obs
+            self.policy = load_actor(model, ObservationBuilder(task.velocity_scale, prev_action).obs_dim)
             if vs <= 0:
                 vs, source = task.velocity_scale, task_source
             self.description = self.policy.describe()
@@ -106,7 +105,10 @@ class PolicyNode(Node):
         else:
             raise ConfigError(f"policy must be 'sac' or 'scripted', got {kind!r}")
         self.kind = kind
-        self.builder = ObservationBuilder(vs)
+        # the previous action (normalized, as the env feeds it) when the model was trained
+        # with it; zeroed at every new goal, as the env zeroes it at every reset
+        self.builder = ObservationBuilder(vs, prev_action)
+        self._prev_action = np.zeros(7)
         self.max_torque = float(g("max_torque"))
         self.decimation = int(g("decimation"))
         self.input_timeout = float(g("input_timeout"))
@@ -175,6 +177,8 @@ class PolicyNode(Node):
         if not np.all(np.isfinite(goal)):
             self.get_logger().error("non-finite goal ignored")
             return
+        if self._goal is None or not np.array_equal(goal, self._goal):
+            self._prev_action = np.zeros(7)  # a new episode: the env starts from a_{-1} = 0
         self._goal = goal
 
     # ------------------------------------------------------------------ control
@@ -209,7 +213,7 @@ class PolicyNode(Node):
         js, ee = self._js, self._ee
         obs = self.builder.build(
             np.asarray(js.position), np.asarray(js.velocity),
-            np.array([ee.point.x, ee.point.y, ee.point.z]), self._goal,
+            np.array([ee.point.x, ee.point.y, ee.point.z]), self._goal, self._prev_action,
         )
         t1 = time.perf_counter()
         a = self.policy.act(obs)
@@ -217,7 +221,8 @@ class PolicyNode(Node):
         if not np.all(np.isfinite(a)):
             self.get_logger().error("policy produced a non-finite action: not commanding", throttle_duration_sec=1.0)
             return
-        self._cmd.data = (np.clip(np.asarray(a, dtype=np.float64), -1.0, 1.0) * self.max_torque).tolist()
+        self._prev_action = np.clip(np.asarray(a, dtype=np.float64), -1.0, 1.0)
+        self._cmd.data = (self._prev_action * self.max_torque).tolist()
         self.cmd_pub.publish(self._cmd)
         t3 = time.perf_counter()
         self.inference.add(t2 - t1)

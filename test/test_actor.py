@@ -142,3 +142,31 @@ def test_scripted_reacher_reaches_stage3_goals():
             assert info["is_success"], f"seed {seed}: scripted controller missed the goal"
     finally:
         env.close(), pol.close()
+
+
+def test_actor_with_previous_action_in_the_observation(tmp_path):
+    """A model trained with ``prev_action_in_obs`` (observation 24): the safe actor, given
+    the resolved task config, equals SB3's predict; the 17-d default shape is refused."""
+    from stable_baselines3 import SAC
+
+    from iiwa_rl_sim.config import TaskConfig
+
+    task = TaskConfig(prev_action_in_obs=True, action_rate_penalty=0.5)
+    env = IiwaReachEnv(task_config=task, stage=3)
+    model = SAC("MultiInputPolicy", env, policy_kwargs=dict(net_arch=[32, 32]), seed=3, device="cpu")
+    path = tmp_path / "best_model.zip"
+    model.save(path)
+    (tmp_path / "best_model.config.yaml").write_text(
+        "task:\n  prev_action_in_obs: true\n  action_rate_penalty: 0.5\n")
+    resolved, _ = model_task_config(path)
+    assert resolved.prev_action_in_obs
+    actor = load_actor(path, obs_dim=24)
+    obs, _ = env.reset(seed=1)
+    rng = np.random.default_rng(2)
+    for _ in range(50):
+        obs, *_ = env.step(rng.uniform(-1, 1, 7))
+        assert obs["observation"].shape == (24,)
+        np.testing.assert_allclose(actor.act(obs), model.predict(obs, deterministic=True)[0], atol=1e-6)
+    env.close()
+    with pytest.raises(ModelFormatError, match="observation 17"):
+        load_actor(path)
