@@ -58,7 +58,8 @@ from iiwa_rl_sim.sim_core import (
     params_from_sim_config,
 )
 from iiwa_rl_sim.simulator import IiwaSimulator
-from iiwa_rl_sim.task import ReachTask, point_distance
+from iiwa_rl_sim.env import judge_step, reward_with_penalty
+from iiwa_rl_sim.task import ReachTask
 
 
 class RosTransportError(RuntimeError):
@@ -111,7 +112,8 @@ class RosReachEnv(gym.Env):
         self.stage = self.task.check_stage(stage)
         self.terminate_on_success = bool(terminate_on_success)
         self.max_episode_steps = int(self.task_config.max_episode_steps)
-        self.obs_builder = ObservationBuilder(self.task_config.velocity_scale)
+        self.obs_builder = ObservationBuilder(self.task_config.velocity_scale, self.task_config.prev_action_in_obs)
+        self._prev_action = np.zeros(NUM_JOINTS)
         self.observation_space = self.obs_builder.space
         self.action_space = spaces.Box(-1.0, 1.0, shape=(NUM_JOINTS,), dtype=np.float32)
         self.timeout = float(timeout)
@@ -288,6 +290,7 @@ class RosReachEnv(gym.Env):
         )
         self.goal = state.goal
         self._elapsed = 0
+        self._prev_action = np.zeros(NUM_JOINTS)
         self._step_count = state.step
         obs = self._observe(state)
         info = {
@@ -313,23 +316,22 @@ class RosReachEnv(gym.Env):
         )
         self._step_count = state.step
         self._elapsed += 1
+        a = np.minimum(np.maximum(a, -1.0), 1.0)
+        prev, self._prev_action = self._prev_action, a
         obs = self._observe(state)
-        distance = point_distance(obs["achieved_goal"], obs["desired_goal"])
-        success = distance <= self.task_config.distance_threshold
-        reward = 0.0 if success else -1.0
-        terminated = success and self.terminate_on_success
-        truncated = self._elapsed >= self.max_episode_steps and not terminated
+        reward, terminated, truncated, info = judge_step(
+            self.task_config, obs, a, prev, self._elapsed, self.terminate_on_success, self.stage
+        )
         if self.use_curriculum_node and (terminated or truncated):
-            self._outcome_pub.publish(self._Bool(data=bool(success)))
-        info = {"is_success": success, "distance": distance, "stage": self.stage}
+            self._outcome_pub.publish(self._Bool(data=bool(info["is_success"])))
         return obs, reward, terminated, truncated, info
 
     def compute_reward(self, achieved_goal: np.ndarray, desired_goal: np.ndarray, info: Any = None) -> np.ndarray:
-        """Vectorized sparse reward, as HER calls it; shape ``(...)`` for ``(..., 3)`` inputs."""
-        return self.task.compute_reward(achieved_goal, desired_goal)
+        """Vectorized reward, as HER calls it (the same as ``IiwaReachEnv.compute_reward``)."""
+        return reward_with_penalty(self.task, achieved_goal, desired_goal, info)
 
     def _observe(self, state: LockstepState) -> dict[str, np.ndarray]:
-        return self.obs_builder.build(state.position, state.velocity, state.ee_position, self.goal)
+        return self.obs_builder.build(state.position, state.velocity, state.ee_position, self.goal, self._prev_action)
 
     @property
     def elapsed_steps(self) -> int:

@@ -20,6 +20,56 @@ from iiwa_rl_sim.simulator import IiwaSimulator
 from iiwa_rl_sim.task import ReachTask, point_distance
 
 
+def step_penalty(task_config: TaskConfig, action: np.ndarray, prev_action: np.ndarray, observation: np.ndarray) -> float:
+    """Goal-independent shaping of one step (≤ 0): −λ‖a_t − a_{t−1}‖²/7 − μ‖q̇·scale‖²/7,
+    with the scaled joint velocities taken from ``observation``."""
+    penalty = 0.0
+    if task_config.action_rate_penalty:
+        da = action - prev_action
+        penalty -= task_config.action_rate_penalty * float(da @ da) / NUM_JOINTS
+    if task_config.joint_velocity_penalty:
+        v = observation[NUM_JOINTS : 2 * NUM_JOINTS].astype(np.float64)
+        penalty -= task_config.joint_velocity_penalty * float(v @ v) / NUM_JOINTS
+    return penalty
+
+
+def judge_step(
+    task_config: TaskConfig,
+    obs: dict[str, np.ndarray],
+    action: np.ndarray,
+    prev_action: np.ndarray,
+    elapsed: int,
+    terminate_on_success: bool,
+    stage: int,
+) -> tuple[float, bool, bool, dict[str, Any]]:
+    """(reward, terminated, truncated, info) of a policy step — the one definition that
+    :class:`IiwaReachEnv` and the ROS env (``iiwa_rl_policy.ros_env``) share.
+
+    One distance, from the float32 goals HER will see, so reward, success and
+    ``compute_reward`` can never disagree."""
+    distance = point_distance(obs["achieved_goal"], obs["desired_goal"])
+    success = distance <= task_config.distance_threshold
+    penalty = step_penalty(task_config, action, prev_action, obs["observation"])
+    reward = (0.0 if success else -1.0) + penalty
+    terminated = success and terminate_on_success
+    truncated = elapsed >= task_config.max_episode_steps and not terminated
+    info = {"is_success": success, "distance": distance, "stage": stage, "penalty": penalty}
+    return reward, terminated, truncated, info
+
+
+def reward_with_penalty(task: ReachTask, achieved_goal: np.ndarray, desired_goal: np.ndarray, info: Any) -> np.ndarray:
+    """Vectorized reward as HER calls it: the sparse part from the goals, the step's
+    goal-independent penalty from ``info["penalty"]`` (a dict, or one dict per row).
+    HER buffers that pass no infos add the stored penalty themselves
+    (:class:`iiwa_rl_policy.her.GoalTerminalHerReplayBuffer` does)."""
+    reward = task.compute_reward(achieved_goal, desired_goal)
+    if isinstance(info, dict):
+        reward = reward + np.float32(info.get("penalty", 0.0))
+    elif info is not None and len(info) and isinstance(info[0], dict) and "penalty" in info[0]:
+        reward = reward + np.array([i.get("penalty", 0.0) for i in info], dtype=np.float32).reshape(reward.shape)
+    return reward
+
+
 class IiwaReachEnv(gym.Env):
     """Reach a goal with the end effector, sparse reward, torque actions in [-1, 1]^7.
 
@@ -118,43 +168,15 @@ class IiwaReachEnv(gym.Env):
         self._elapsed += 1
         prev, self._prev_action = self._prev_action, a
         obs = self._observe()
-        # One distance, from the float32 goals HER will see: reward, success and
-        # compute_reward() can never disagree.
-        distance = point_distance(obs["achieved_goal"], obs["desired_goal"])
-        success = distance <= self.task_config.distance_threshold
-        penalty = self._penalty(a, prev)
-        reward = (0.0 if success else -1.0) + penalty
-        terminated = success and self.terminate_on_success
-        truncated = self._elapsed >= self.max_episode_steps and not terminated
-        info = {"is_success": success, "distance": distance, "stage": self.stage, "penalty": penalty}
+        reward, terminated, truncated, info = judge_step(
+            self.task_config, obs, a, prev, self._elapsed, self.terminate_on_success, self.stage
+        )
         return obs, reward, terminated, truncated, info
 
-    def _penalty(self, a: np.ndarray, prev: np.ndarray) -> float:
-        """Goal-independent shaping (≤ 0): torque-rate and joint-speed penalties."""
-        cfg = self.task_config
-        penalty = 0.0
-        if cfg.action_rate_penalty:
-            da = a - prev
-            penalty -= cfg.action_rate_penalty * float(da @ da) / NUM_JOINTS
-        if cfg.joint_velocity_penalty:
-            v = self._last_obs["observation"][NUM_JOINTS : 2 * NUM_JOINTS].astype(np.float64)
-            penalty -= cfg.joint_velocity_penalty * float(v @ v) / NUM_JOINTS
-        return penalty
-
     def compute_reward(self, achieved_goal: np.ndarray, desired_goal: np.ndarray, info: Any = None) -> np.ndarray:
-        """Vectorized reward, as HER calls it; shape ``(...)`` for ``(..., 3)`` inputs.
-
-        The sparse part (0 / −1) comes from the goals; the goal-independent penalty of
-        the step, if any, from ``info["penalty"]`` (a dict, or a sequence of dicts for
-        a batch). HER buffers that do not pass infos must add the stored penalty
-        themselves (:class:`iiwa_rl_policy.her.GoalTerminalHerReplayBuffer` does).
-        """
-        reward = self.task.compute_reward(achieved_goal, desired_goal)
-        if isinstance(info, dict):
-            reward = reward + np.float32(info.get("penalty", 0.0))
-        elif info is not None and len(info) and isinstance(info[0], dict) and "penalty" in info[0]:
-            reward = reward + np.array([i.get("penalty", 0.0) for i in info], dtype=np.float32).reshape(reward.shape)
-        return reward
+        """Vectorized reward, as HER calls it; shape ``(...)`` for ``(..., 3)`` inputs
+        (see :func:`reward_with_penalty`)."""
+        return reward_with_penalty(self.task, achieved_goal, desired_goal, info)
 
     def render(self) -> np.ndarray | None:
         """An RGB image (480, 640, 3) uint8 of the arm and goal with ``render_mode="rgb_array"``."""

@@ -3,6 +3,7 @@ DDS domain, loopback only, and an in-test probe node that waits with timeouts.""
 
 from __future__ import annotations
 
+import os
 import time
 from pathlib import Path
 from typing import Callable
@@ -75,3 +76,30 @@ class Probe:
         self.executor.shutdown(timeout_sec=1.0)
         self.node.destroy_node()
         rclpy.try_shutdown(context=self.context)
+
+
+def bound_sockets(pid: int) -> list[tuple[str, str]]:
+    """(protocol, local address:port) of every inet socket open in process ``pid``."""
+    inodes = set()
+    for fd in os.listdir(f"/proc/{pid}/fd"):
+        try:
+            link = os.readlink(f"/proc/{pid}/fd/{fd}")
+        except OSError:
+            continue
+        if link.startswith("socket:["):
+            inodes.add(link[8:-1])
+    out = []
+    for proto in ("udp", "udp6", "tcp", "tcp6", "raw", "raw6"):
+        with open(f"/proc/{pid}/net/{proto}") as f:
+            for line in f.read().splitlines()[1:]:
+                fields = line.split()
+                if fields[9] in inodes:
+                    out.append((proto, fields[1]))
+    return out
+
+
+def is_loopback(proto: str, local: str) -> bool:
+    addr = local.split(":")[0]
+    if proto.endswith("6"):
+        return addr == "00000000000000000000000001000000"  # ::1
+    return bytes.fromhex(addr)[::-1][0] == 127  # little-endian IPv4: 127.x.x.x

@@ -21,6 +21,7 @@ from rosbags.rosbag2 import Reader
 from rosbags.typesys import Stores, get_typestore
 
 from iiwa_rl_policy import bag, cli, dds
+from rosutil import bound_sockets
 
 HELPERS = Path(__file__).parent / "ros_helpers"
 
@@ -82,28 +83,6 @@ def procs():
         p.stop()
 
 
-def _udp_sockets(pid: int) -> list[tuple[str, str]]:
-    """(table, local address hex) of every UDP socket the process holds (/proc)."""
-    import os
-
-    inodes = set()
-    for fd in os.listdir(f"/proc/{pid}/fd"):
-        try:
-            target = os.readlink(f"/proc/{pid}/fd/{fd}")
-        except OSError:
-            continue
-        if target.startswith("socket:["):
-            inodes.add(target[8:-1])
-    found = []
-    for table in ("udp", "udp6"):
-        with open(f"/proc/{pid}/net/{table}") as f:
-            for line in f.readlines()[1:]:
-                cols = line.split()
-                if cols[9] in inodes:
-                    found.append((table, cols[1].split(":")[0]))
-    return found
-
-
 def _published(proc: Proc, timeout: float = 40.0) -> dict:
     line = proc.wait_for(lambda l: l.startswith("{"), timeout)
     data = json.loads(line)
@@ -122,7 +101,7 @@ def test_killed_recorder_leaves_a_recoverable_bag(tmp_path, ros_env, procs, caps
     rec.wait_for(lambda l: "recording /joint_states" in l, 30)
     # DDS stays on this host: every UDP socket of both participants is bound to 127.0.0.1
     for proc in (rec, pub):
-        sockets = _udp_sockets(proc.p.pid)
+        sockets = [(proto, local.split(":")[0]) for proto, local in bound_sockets(proc.p.pid) if proto.startswith("udp")]
         assert sockets and all(s == ("udp", "0100007F") for s in sockets), sockets
     # kill the recorder mid-stream, 2 s (480 messages) into the publication
     pub.wait_for(lambda l: l.startswith('{"progress"') and json.loads(l)["progress"] >= 480, 40)

@@ -6,6 +6,7 @@ import xml.etree.ElementTree as ET
 import pytest
 
 from iiwa_rl_policy import dds
+from rosutil import bound_sockets, is_loopback
 
 NS = {"f": "http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles"}
 
@@ -32,33 +33,6 @@ def test_child_environment_sets_everything():
         dds.child_environment(300)
 
 
-def _bound_sockets(pid: int) -> list[tuple[str, str]]:
-    """(protocol, local address:port) of every inet socket open in process ``pid``."""
-    inodes = set()
-    for fd in os.listdir(f"/proc/{pid}/fd"):
-        try:
-            link = os.readlink(f"/proc/{pid}/fd/{fd}")
-        except OSError:
-            continue
-        if link.startswith("socket:["):
-            inodes.add(link[8:-1])
-    out = []
-    for proto in ("udp", "udp6", "tcp", "tcp6", "raw", "raw6"):
-        with open(f"/proc/{pid}/net/{proto}") as f:
-            for line in f.read().splitlines()[1:]:
-                fields = line.split()
-                if fields[9] in inodes:
-                    out.append((proto, fields[1]))
-    return out
-
-
-def _is_loopback(proto: str, local: str) -> bool:
-    addr = local.split(":")[0]
-    if proto.endswith("6"):
-        return addr == "00000000000000000000000001000000"  # ::1
-    return bytes.fromhex(addr)[::-1][0] == 127  # little-endian IPv4: 127.x.x.x
-
-
 def test_running_nodes_and_this_process_bind_only_loopback(stack, probe):
     from sensor_msgs.msg import JointState
 
@@ -69,9 +43,9 @@ def test_running_nodes_and_this_process_bind_only_loopback(stack, probe):
     probe.wait_for(lambda: len(got) > 5, 60, "/joint_states from the sim node")
     for proc in (sim, cur, None):
         pid = os.getpid() if proc is None else proc.pid
-        socks = _bound_sockets(pid)
+        socks = bound_sockets(pid)
         assert socks, f"pid {pid} has no inet socket: not a DDS participant?"
-        bad = [s for s in socks if not _is_loopback(*s)]
+        bad = [s for s in socks if not is_loopback(*s)]
         assert not bad, f"pid {pid} bound non-loopback sockets {bad}"
     # the participants also use shared memory (Fast DDS SHM segments in /dev/shm)
     maps = open(f"/proc/{sim.pid}/maps").read()
@@ -79,6 +53,6 @@ def test_running_nodes_and_this_process_bind_only_loopback(stack, probe):
 
 
 def test_the_check_would_catch_a_wildcard_bind():
-    assert not _is_loopback("udp", "00000000:1B58")  # 0.0.0.0
-    assert not _is_loopback("udp", "020200C0:1B58")  # 192.0.2.2
-    assert _is_loopback("udp", "0100007F:1B58")
+    assert not is_loopback("udp", "00000000:1B58")  # 0.0.0.0
+    assert not is_loopback("udp", "020200C0:1B58")  # 192.0.2.2
+    assert is_loopback("udp", "0100007F:1B58")

@@ -165,3 +165,29 @@ def test_training_through_ros_transport(tmp_path):
     out = train(cfg, tmp_path / "ros", progress=False, env_factory=make_ros_env_factory())
     assert [e["step"] for e in out["evaluations"]] == [200]
     assert (tmp_path / "ros" / "checkpoint" / "state.json").is_file()
+
+
+def test_same_rewards_with_penalties_and_previous_action(domain_id):
+    """The step rules are shared (``judge_step``): penalties and the previous action in the
+    observation come out identical over ROS too."""
+    from iiwa_rl_policy.ros_env import RosReachEnv
+
+    task = TaskConfig(max_episode_steps=60, prev_action_in_obs=True, action_rate_penalty=0.5,
+                      joint_velocity_penalty=0.2)
+    local = IiwaReachEnv(task_config=task, stage=3)
+    remote = RosReachEnv(task_config=task, stage=3, domain_id=domain_id)
+    rng = np.random.default_rng(11)
+    try:
+        a, _ = local.reset(seed=3)
+        b, _ = remote.reset(seed=3)
+        assert a["observation"].shape == (24,) == b["observation"].shape
+        for _ in range(300):
+            act = rng.uniform(-1, 1, 7)
+            a, ra, ta, tra, ia = local.step(act)
+            b, rb, tb, trb, ib = remote.step(act)
+            assert np.abs(_flat(a) - _flat(b)).max() <= 1e-9
+            assert ra == rb and ia["penalty"] == ib["penalty"] < 0 and (ta, tra) == (tb, trb)
+            if ta or tra:
+                local.reset(), remote.reset()
+    finally:
+        local.close(), remote.close()
