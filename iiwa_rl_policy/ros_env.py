@@ -102,12 +102,8 @@ class RosReachEnv(gym.Env):
         publish_topics: bool = True,
     ) -> None:
         super().__init__()
-        if isinstance(sim_config, dict):
-            sim_config = SimConfig.from_dict(sim_config)
-        if isinstance(task_config, dict):
-            task_config = TaskConfig.from_dict(task_config)
-        self.sim_config = sim_config if sim_config is not None else SimConfig()
-        self.task_config = task_config if task_config is not None else TaskConfig()
+        self.sim_config = SimConfig.coerce(sim_config)
+        self.task_config = TaskConfig.coerce(task_config)
         self.task = ReachTask(self.task_config)
         self.stage = self.task.check_stage(stage)
         self.terminate_on_success = bool(terminate_on_success)

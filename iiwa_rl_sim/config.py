@@ -151,6 +151,13 @@ class SimConfig:
     def from_dict(cls, data: Mapping[str, Any]) -> "SimConfig":
         return cls(**_known(cls, data))
 
+    @classmethod
+    def coerce(cls, value: "SimConfig | Mapping[str, Any] | None") -> "SimConfig":
+        """``value`` as a SimConfig: itself, built from a dict, or the defaults for None."""
+        if value is None:
+            return cls()
+        return cls.from_dict(value) if isinstance(value, Mapping) else value
+
 
 @dataclass(frozen=True)
 class TaskConfig:
@@ -221,6 +228,13 @@ class TaskConfig:
     @classmethod
     def from_dict(cls, data: Mapping[str, Any]) -> "TaskConfig":
         return cls(**_known(cls, data))
+
+    @classmethod
+    def coerce(cls, value: "TaskConfig | Mapping[str, Any] | None") -> "TaskConfig":
+        """``value`` as a TaskConfig: itself, built from a dict, or the defaults for None."""
+        if value is None:
+            return cls()
+        return cls.from_dict(value) if isinstance(value, Mapping) else value
 
 
 def _known(cls: type, data: Mapping[str, Any]) -> dict[str, Any]:

@@ -96,14 +96,10 @@ class IiwaReachEnv(gym.Env):
         gui: bool = False,
     ) -> None:
         super().__init__()
-        if isinstance(sim_config, dict):
-            sim_config = SimConfig.from_dict(sim_config)
-        if isinstance(task_config, dict):
-            task_config = TaskConfig.from_dict(task_config)
         if render_mode not in (None, "rgb_array"):
             raise ValueError(f"render_mode must be None or 'rgb_array', got {render_mode!r}")
-        self.sim_config = sim_config if sim_config is not None else SimConfig()
-        self.task_config = task_config if task_config is not None else TaskConfig()
+        self.sim_config = SimConfig.coerce(sim_config)
+        self.task_config = TaskConfig.coerce(task_config)
         self.task = ReachTask(self.task_config)
         self.stage = self.task.check_stage(stage)
         self.terminate_on_success = bool(terminate_on_success)
