@@ -19,27 +19,36 @@ class CurriculumWrapper(gym.Wrapper):
     """Drives ``env.set_stage`` from a :class:`CurriculumScheduler`.
 
     Args:
-        env: an env with ``set_stage(k)`` on its unwrapped object and
-            ``info["is_success"]`` on every step.
+        env: an env with ``set_stage(k)`` and ``terminate_on_success`` on its unwrapped
+            object and ``info["is_success"]`` on every step.
         scheduler: the scheduler; its current stage is applied at once.
+        run_on_from_stage: from this stage on, episodes no longer end on success but
+            run on to the time limit (so the agent learns to stay); None keeps the env's
+            setting throughout.
     """
 
-    def __init__(self, env: gym.Env, scheduler: CurriculumScheduler) -> None:
+    def __init__(self, env: gym.Env, scheduler: CurriculumScheduler, run_on_from_stage: int | None = None) -> None:
         super().__init__(env)
         self.scheduler = scheduler
-        self.env.unwrapped.set_stage(scheduler.stage)
+        self.run_on_from_stage = run_on_from_stage
+        self._ends_on_success = bool(env.unwrapped.terminate_on_success)
+        self.sync_stage()
 
     def step(self, action: Any):
         obs, reward, terminated, truncated, info = self.env.step(action)
         if terminated or truncated:
             if self.scheduler.record(bool(info.get("is_success", False))):
-                self.env.unwrapped.set_stage(self.scheduler.stage)
+                self.sync_stage()
             info = dict(info, curriculum_stage=self.scheduler.stage)
         return obs, reward, terminated, truncated, info
 
     def sync_stage(self) -> None:
-        """Apply the scheduler's stage (after a manual change or a restore)."""
-        self.env.unwrapped.set_stage(self.scheduler.stage)
+        """Apply the scheduler's stage (after an advance, a manual change or a restore)
+        and the termination rule that goes with it."""
+        env = self.env.unwrapped
+        env.set_stage(self.scheduler.stage)
+        run_on = self.run_on_from_stage is not None and self.scheduler.stage >= self.run_on_from_stage
+        env.terminate_on_success = self._ends_on_success and not run_on
 
     def compute_reward(self, achieved_goal, desired_goal, info=None):
         return self.env.unwrapped.compute_reward(achieved_goal, desired_goal, info)

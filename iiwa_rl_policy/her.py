@@ -35,7 +35,10 @@ class GoalTerminalHerReplayBuffer(HerReplayBuffer):
 
     Args (beyond :class:`~stable_baselines3.HerReplayBuffer`'s):
         terminate_on_success: the env ends episodes on success (so a transition that
-            meets its goal is terminal).
+            meets its goal is terminal) — the default for steps whose ``info`` does not
+            say; each step's ``info["terminate_on_success"]`` (set by the env) wins, so a
+            run can switch to run-on episodes midway (e.g. from Stage 3) and old and new
+            transitions each keep their own meaning.
         distance_threshold: success radius δ, m — must match the env's.
     """
 
@@ -50,26 +53,34 @@ class GoalTerminalHerReplayBuffer(HerReplayBuffer):
         self.terminate_on_success = bool(terminate_on_success)
         self.distance_threshold = float(distance_threshold)
         self.penalties = np.zeros((self.buffer_size, self.n_envs), dtype=np.float32)
+        self.ends_on_success = np.zeros((self.buffer_size, self.n_envs), dtype=bool)
 
     def add(self, obs, next_obs, action, reward, done, infos) -> None:  # type: ignore[override]
         self.penalties[self.pos] = np.array([info.get("penalty", 0.0) for info in infos], dtype=np.float32)
+        self.ends_on_success[self.pos] = [bool(info.get("terminate_on_success", self.terminate_on_success))
+                                          for info in infos]
         super().add(obs, next_obs, action, reward, done, infos)
+
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        super().__setstate__(state)
+        if "ends_on_success" not in state:  # a buffer pickled before the per-step flag
+            self.ends_on_success = np.full((self.buffer_size, self.n_envs), self.terminate_on_success)
 
     def _success(self, next_achieved: np.ndarray, goal: np.ndarray) -> np.ndarray:
         from iiwa_rl_sim.task import goal_distance
 
         return goal_distance(next_achieved, goal) <= self.distance_threshold
 
-    def _dones(self, next_achieved: np.ndarray, goal: np.ndarray) -> np.ndarray:
-        if not self.terminate_on_success:
-            return np.zeros(len(goal), dtype=np.float32)
-        return self._success(next_achieved, goal).astype(np.float32)
+    def _dones(self, next_achieved: np.ndarray, goal: np.ndarray, batch_indices, env_indices) -> np.ndarray:
+        """Terminal = the goal is met *and* the transition's episode ended on success."""
+        ends = self.ends_on_success[batch_indices, env_indices]
+        return (self._success(next_achieved, goal) & ends).astype(np.float32)
 
     def _get_real_samples(self, batch_indices, env_indices, env: VecNormalize | None = None):
         samples = super()._get_real_samples(batch_indices, env_indices, env)
         next_ag = self.next_observations["achieved_goal"][batch_indices, env_indices]
         goal = self.observations["desired_goal"][batch_indices, env_indices]
-        dones = self._dones(next_ag, goal).reshape(-1, 1)
+        dones = self._dones(next_ag, goal, batch_indices, env_indices).reshape(-1, 1)
         return samples._replace(dones=self.to_torch(dones))
 
     def _get_virtual_samples(self, batch_indices, env_indices, env: VecNormalize | None = None):
@@ -81,7 +92,7 @@ class GoalTerminalHerReplayBuffer(HerReplayBuffer):
         assert self.env is not None, "GoalTerminalHerReplayBuffer needs a VecEnv to compute rewards"
         sparse = self.env.env_method("compute_reward", next_obs["achieved_goal"], new_goals, None, indices=[0])[0]
         rewards = sparse.astype(np.float32) + self.penalties[batch_indices, env_indices]
-        dones = self._dones(next_obs["achieved_goal"], new_goals)
+        dones = self._dones(next_obs["achieved_goal"], new_goals, batch_indices, env_indices)
         obs = self._normalize_obs(obs, env)  # type: ignore[assignment]
         next_obs = self._normalize_obs(next_obs, env)  # type: ignore[assignment]
         return DictReplayBufferSamples(

@@ -77,6 +77,9 @@ class TrainConfig:
         seed: run seed (model, env, HER sampling).
         sim, task: overrides of the profile's SimConfig / TaskConfig fields.
         terminate_on_success: end training episodes on success (paper).
+        run_on_from_stage: from this curriculum stage on (1..3), training episodes run
+            on to the time limit instead (the agent then trains on staying); None: never.
+            Without a curriculum (stage 3 throughout) any value ≤ 3 means from the start.
         checkpoint_freq: env steps between resumable checkpoints.
         torch_threads: PyTorch intra-op threads (1 lets two runs share 2 cores).
     """
@@ -88,6 +91,7 @@ class TrainConfig:
     sim: dict[str, Any] = field(default_factory=dict)
     task: dict[str, Any] = field(default_factory=dict)
     terminate_on_success: bool = True
+    run_on_from_stage: int | None = None
     sac: SacConfig = field(default_factory=SacConfig)
     her: HerConfig = field(default_factory=HerConfig)
     curriculum: CurriculumConfig = field(default_factory=CurriculumConfig)
@@ -129,6 +133,7 @@ class TrainConfig:
         need(e.freq >= 1 and e.episodes >= 1, "evaluation.freq and evaluation.episodes must be >= 1")
         need(e.stage in (1, 2, 3), "evaluation.stage must be 1, 2 or 3")
         need(self.checkpoint_freq >= 1, "checkpoint_freq must be >= 1")
+        need(self.run_on_from_stage in (None, 1, 2, 3), "run_on_from_stage must be null or 1, 2, 3")
         need(self.torch_threads >= 1, "torch_threads must be >= 1")
         self.sim_config(), self.task_config()  # the overrides must be valid too
 

@@ -227,10 +227,11 @@ class Trainer:
             stage = 1
         else:
             stage = 3
-        env = self.env_factory(cfg, stage, cfg.terminate_on_success)
+        run_on_now = cfg.run_on_from_stage is not None and stage >= cfg.run_on_from_stage
+        env = self.env_factory(cfg, stage, cfg.terminate_on_success and (self.scheduler is not None or not run_on_now))
         self.base_env = env
         if self.scheduler is not None:
-            env = CurriculumWrapper(env, self.scheduler)
+            env = CurriculumWrapper(env, self.scheduler, cfg.run_on_from_stage)
         self.wrapped_env = env
         vec = DummyVecEnv([lambda: Monitor(env)])
         vec.seed(cfg.seed)

@@ -53,7 +53,8 @@ def judge_step(
     reward = (0.0 if success else -1.0) + penalty
     terminated = success and terminate_on_success
     truncated = elapsed >= task_config.max_episode_steps and not terminated
-    info = {"is_success": success, "distance": distance, "stage": stage, "penalty": penalty}
+    info = {"is_success": success, "distance": distance, "stage": stage, "penalty": penalty,
+            "terminate_on_success": bool(terminate_on_success)}
     return reward, terminated, truncated, info
 
 

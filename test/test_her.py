@@ -108,3 +108,34 @@ def test_goal_independent_penalty_carried_through_relabelling():
         env.compute_reward(s.next_observations["achieved_goal"].numpy(), s.observations["desired_goal"].numpy(), infos),
         rewards, atol=1e-6)
     env.close()
+
+
+def test_run_on_episodes_are_never_terminal_beside_terminating_ones():
+    """A run that switches to run-on episodes midway: each transition keeps the meaning of
+    the episode it came from."""
+    env = IiwaReachEnv(task_config=TaskConfig(max_episode_steps=40), terminate_on_success=True)
+    vec = DummyVecEnv([lambda: Monitor(env)])
+    buf = GoalTerminalHerReplayBuffer(5000, env.observation_space, env.action_space, vec, n_sampled_goal=4,
+                                      terminate_on_success=True)
+    rng = np.random.default_rng(1)
+    obs, eps = vec.reset(), 0
+    while eps < 8:
+        env.terminate_on_success = eps < 4  # the switch, between episodes
+        action = rng.uniform(-1, 1, size=(1, 7))
+        next_obs, reward, done, infos = vec.step(action)
+        real_next = next_obs
+        if done[0]:
+            real_next = {k: np.expand_dims(v, 0) for k, v in infos[0]["terminal_observation"].items()}
+            eps += 1
+        buf.add(obs, real_next, action, reward, done, infos)
+        obs = next_obs
+    flags = buf.ends_on_success[: buf.pos, 0]
+    assert flags.any() and (~flags).any()
+    b, e = _indices(buf, 2048)
+    s = buf._get_virtual_samples(b, e)
+    success, rewards, dones = _check_samples(buf, s, True)
+    ends = buf.ends_on_success[b, e]
+    np.testing.assert_array_equal(dones, (success & ends).astype(np.float32))
+    assert (success & ~ends).any(), "need run-on transitions that meet their goal"
+    np.testing.assert_array_equal(rewards[success], 0.0)  # the reward does not change
+    env.close()

@@ -8,6 +8,7 @@ import sys
 import time
 from pathlib import Path
 
+import numpy as np
 import pytest
 import yaml
 
@@ -178,3 +179,18 @@ def test_evaluate_json_on_the_bundled_model():
     assert res["episodes"] == 20 and res["stage"] == 3
     assert res["success_rate"] >= 0.9, res
     assert len(res["chatter_per_joint"]) == 7 and res["mean_ee_speed_at_reach"] > 0
+
+
+def test_run_on_from_stage_switches_termination():
+    env = IiwaReachEnv(task_config=TaskConfig(distance_threshold=0.5, min_start_distance=0.0))
+    wrapped = CurriculumWrapper(env, CurriculumScheduler(window=2, threshold=0.8), run_on_from_stage=2)
+    assert env.terminate_on_success
+    wrapped.reset(seed=0)
+    for _ in range(2):  # two instant successes: stage 2, where episodes run on
+        _, _, term, _, _ = wrapped.step(np.zeros(7))
+        assert term
+        wrapped.reset()
+    assert env.stage == 2 and not env.terminate_on_success
+    _, _, term, _, info = wrapped.step(np.zeros(7))
+    assert info["is_success"] and not term and info["terminate_on_success"] is False
+    env.close()
