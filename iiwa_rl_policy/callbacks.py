@@ -26,6 +26,9 @@ class TrainingCallback(BaseCallback):
         self._fps = 0.0
 
     def _on_training_start(self) -> None:
+        sched = self.trainer.scheduler
+        # a fresh run records stage 1 at its first step; a resumed one only later changes
+        self._last_stage = None if self.num_timesteps == 0 or sched is None else sched.stage
         self._t_last = time.perf_counter()
         self._steps_last = self.num_timesteps
         if self.trainer.progress:
@@ -43,9 +46,9 @@ class TrainingCallback(BaseCallback):
                 self._recent.append(bool(info.get("is_success", False)))
         n = self.num_timesteps
         sched = self.trainer.scheduler
-        steps = self.trainer.state.stage_steps
-        if sched is not None and (not steps or steps[-1]["stage"] != sched.stage):
-            steps.append({"step": int(n), "stage": int(sched.stage)})  # the wrapper just advanced
+        if sched is not None and sched.stage != self._last_stage:  # the wrapper just advanced
+            self.trainer.state.stage_steps.append({"step": int(n), "stage": int(sched.stage)})
+            self._last_stage = sched.stage
         if n % 1000 == 0:
             now = time.perf_counter()
             self._fps = (n - self._steps_last) / max(now - self._t_last, 1e-9)

@@ -34,7 +34,10 @@ def stage_starts(ev: dict, run: Path) -> dict[int, int | str | None]:
     """Env step at which stages 2 and 3 began: exact (``stage_steps``) when the run recorded
     it, else "<=N" from TensorBoard (1,000-step resolution) or the evaluations (10,000)."""
     out: dict[int, int | str | None] = {2: None, 3: None}
-    for s in ev.get("stage_steps") or []:
+    recorded = ev.get("stage_steps") or []
+    if recorded and recorded[0]["stage"] != 1:
+        recorded = []  # resumed from a checkpoint that predates the record: not exact
+    for s in recorded:
         if s["stage"] in out and out[s["stage"]] is None:
             out[s["stage"]] = s["step"]
     tb = _tb_stages(run) if None in out.values() else []

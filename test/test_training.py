@@ -143,6 +143,11 @@ def test_resume_after_sigkill_continues_without_gaps(tmp_path):
     # the curriculum went on from where it was: same or more episodes, history kept
     assert last["scheduler"]["episodes"] > sched_before["episodes"]
     assert last["scheduler"]["history"][: len(sched_before["history"])] == sched_before["history"]
+    # stage steps: kept across the resume, no entry invented at the resume point
+    st = last["stage_steps"]
+    assert st[: len(killed["stage_steps"])] == killed["stage_steps"] and st[0]["stage"] == 1
+    assert [s["stage"] for s in st] == sorted({s["stage"] for s in st})
+    assert len(st) == 1 + len([h for h in last["scheduler"]["history"] if h["reason"] == "threshold"])
 
 
 def test_evaluate_json_on_a_trained_model_and_clear_errors(tmp_path):
