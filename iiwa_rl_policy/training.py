@@ -71,7 +71,7 @@ def run_info(cfg: TrainConfig) -> dict[str, Any]:
     from iiwa_rl_sim.paths import repo_root
 
     rev = None
-    root = repo_root()
+    root = repo_root() or Path.cwd()  # an installed package: the checkout it was started from
     if root is not None:
         try:
             rev = subprocess.run(["git", "-C", str(root), "rev-parse", "HEAD"], capture_output=True,
