@@ -8,7 +8,7 @@ from pathlib import Path
 
 from iiwa_rl_policy.cli import _print_json
 from iiwa_rl_policy.errors import UserError
-from iiwa_rl_policy.train_config import ALGOS, PROFILES
+from iiwa_rl_policy.train_config import ALGOS
 
 
 def cmd_train(args: argparse.Namespace) -> int:
@@ -143,7 +143,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--algo", choices=ALGOS, default=None, help="default: the config's (curriculum-sac-her)")
     p.add_argument("--seed", type=int, default=None)
     g = p.add_mutually_exclusive_group()
-    g.add_argument("--profile", choices=PROFILES, default="default", help="config/train/<profile>.yaml")
+    g.add_argument("--profile", default="default",
+                   help="training profile: config/train/<profile>.yaml (default, paper, smooth_*, ...)")
     g.add_argument("--config", help="a training config YAML instead of a profile")
     p.add_argument("--out", required=True, help="run directory")
     p.add_argument("--steps", type=int, default=None, help="budget in env steps (default: the config's, 300000)")

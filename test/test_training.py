@@ -199,3 +199,16 @@ def test_run_on_from_stage_switches_termination():
     _, _, term, _, info = wrapped.step(np.zeros(7))
     assert info["is_success"] and not term and info["terminate_on_success"] is False
     env.close()
+
+
+@pytest.mark.parametrize("path", sorted((REPO / "config" / "train").glob("*.yaml")), ids=lambda p: p.stem)
+def test_every_shipped_training_profile_is_valid(path):
+    cfg = TrainConfig.load(path)
+    cfg.sim_config(), cfg.task_config()
+    assert cfg.steps == 300_000 and cfg.evaluation.freq == 10_000 and cfg.evaluation.episodes == 30
+
+
+def test_cli_unknown_profile_is_a_clear_error(tmp_path):
+    p = _cli("train", "--profile", "no_such_profile", "--out", str(tmp_path / "o"))
+    _, err = p.communicate(timeout=120)
+    assert p.returncode == 2 and "no_such_profile" in err and "Traceback" not in err

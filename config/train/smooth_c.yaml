@@ -1,0 +1,9 @@
+# Candidate for #5, NOT yet measured: smooth_a with a 2 rad/s joint speed cap (closer to
+# the real LBR iiwa's 1.7-3.1 rad/s axis limits; SPEC probe: still learns, 1.0 from 60k).
+algo: curriculum-sac-her
+profile: default
+steps: 300000
+sim: {max_joint_velocity: 2.0}
+task: {action_rate_penalty: 0.5, prev_action_in_obs: true, velocity_scale: 0.5}
+run_on_from_stage: 3
+sac: {learning_starts: 1000}
