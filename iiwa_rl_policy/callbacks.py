@@ -25,7 +25,25 @@ class TrainingCallback(BaseCallback):
         self._steps_last = 0
         self._fps = 0.0
 
+    def _apply_penalty_scale(self, n: int) -> None:
+        """The penalty schedule (train_config: penalty_from_stage, penalty_ramp_steps)."""
+        cfg = self.cfg
+        if cfg.penalty_from_stage <= 1 and cfg.penalty_ramp_steps <= 0:
+            return  # full weight throughout: nothing to schedule
+        from iiwa_rl_policy.training import penalty_scale
+
+        stage_steps = self.trainer.state.stage_steps
+        if not self.trainer.scheduler:
+            stage_steps = [{"step": 0, "stage": 3}]
+        scale = penalty_scale(n, stage_steps, cfg.penalty_from_stage, cfg.penalty_ramp_steps)
+        if scale != self._penalty_scale:
+            self.trainer.base_env.set_penalty_scale(scale)
+            self._penalty_scale = scale
+            self.logger.record("train/penalty_scale", scale)
+
     def _on_training_start(self) -> None:
+        self._penalty_scale = None
+        self._apply_penalty_scale(self.num_timesteps)
         sched = self.trainer.scheduler
         # a fresh run records stage 1 at its first step; a resumed one only later changes
         self._last_stage = None if self.num_timesteps == 0 or sched is None else sched.stage
@@ -49,6 +67,7 @@ class TrainingCallback(BaseCallback):
         if sched is not None and sched.stage != self._last_stage:  # the wrapper just advanced
             self.trainer.state.stage_steps.append({"step": int(n), "stage": int(sched.stage)})
             self._last_stage = sched.stage
+        self._apply_penalty_scale(n)
         if n % 1000 == 0:
             now = time.perf_counter()
             self._fps = (n - self._steps_last) / max(now - self._t_last, 1e-9)

@@ -10,7 +10,9 @@ paper's episode (which would stop there), so both sets of figures come from one 
   difference at the policy rate); hold fraction (share of the steps after the first
   reach spent within 0.05 m); action rate (mean ‖a_t − a_{t−1}‖); chatter per joint
   (share of steps on which the joint's velocity changes sign while above 1 rad/s on
-  both sides); share of joint-steps at the speed cap.
+  both sides); share of joint-steps at the speed cap; dwell success (the share of
+  episodes that at some step had been within 0.05 m for N consecutive steps, N the
+  task's ``success_dwell_steps`` — with N = 1 the paper's success).
 
 Pure core: no rclpy. The policy is any ``obs -> action`` callable.
 """
@@ -58,6 +60,8 @@ class EvalResult:
     chatter_max: float
     frac_at_velocity_cap: float
     mean_final_distance_runon: float
+    dwell_steps: int = 1
+    dwell_success_rate: float | None = None
     successes: list[bool] = field(default_factory=list)
 
     def to_dict(self) -> dict:
@@ -97,9 +101,19 @@ def chatter(qd: np.ndarray, speed: float = CHATTER_SPEED) -> np.ndarray:
     return flips.mean(axis=0) if len(flips) else np.zeros(qd.shape[1])
 
 
-def summarize(records: list[EpisodeRecord], threshold: float, policy_hz: float, speed_cap: float) -> EvalResult:
+def longest_run(inside: np.ndarray) -> int:
+    """The longest run of consecutive True values in a boolean array."""
+    best = run = 0
+    for x in inside:
+        run = run + 1 if x else 0
+        best = max(best, run)
+    return best
+
+
+def summarize(records: list[EpisodeRecord], threshold: float, policy_hz: float, speed_cap: float,
+              dwell_steps: int = 1) -> EvalResult:
     """Paper and control-quality figures from run-on episodes."""
-    succ, returns, lengths, final_d, final_d_runon = [], [], [], [], []
+    succ, returns, lengths, final_d, final_d_runon, dwelled = [], [], [], [], [], []
     reach_steps, reach_speed, holds, rates, flips, at_cap = [], [], [], [], [], []
     for r in records:
         inside = r.distances <= threshold
@@ -120,6 +134,7 @@ def summarize(records: list[EpisodeRecord], threshold: float, policy_hz: float, 
             after = inside[first + 1 :]
             holds.append(float(after.mean()) if len(after) else 1.0)
         final_d_runon.append(float(r.distances[-1]))
+        dwelled.append(longest_run(inside) >= dwell_steps)
         if len(r.actions) > 1:
             rates.append(np.linalg.norm(np.diff(r.actions, axis=0), axis=1).mean())
         flips.append(chatter(r.qd))
@@ -140,6 +155,8 @@ def summarize(records: list[EpisodeRecord], threshold: float, policy_hz: float, 
         chatter_max=float(per_joint.max()),
         frac_at_velocity_cap=float(np.mean(at_cap)),
         mean_final_distance_runon=float(np.mean(final_d_runon)),
+        dwell_steps=int(dwell_steps),
+        dwell_success_rate=float(np.mean(dwelled)),
         successes=[bool(s) for s in succ],
     )
 
@@ -151,7 +168,8 @@ def evaluate(env: IiwaReachEnv, policy: Policy, episodes: int, seed: int) -> Eva
         raise ValueError(f"episodes must be >= 1, got {episodes}")
     records = [run_episode(env, policy, seed if i == 0 else None) for i in range(episodes)]
     return summarize(
-        records, env.task_config.distance_threshold, env.sim_config.policy_hz, env.sim_config.max_joint_velocity
+        records, env.task_config.distance_threshold, env.sim_config.policy_hz, env.sim_config.max_joint_velocity,
+        env.task_config.success_dwell_steps,
     )
 
 
@@ -180,6 +198,7 @@ __all__ = [
     "convergence_step",
     "evaluate",
     "final_success",
+    "longest_run",
     "run_episode",
     "summarize",
 ]

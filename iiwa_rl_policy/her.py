@@ -14,6 +14,14 @@ termination on success that is wrong both ways:
 virtual), ``done = success(next achieved goal, goal)`` when the env terminates on success
 and ``done = 0`` otherwise. Time-limit truncation is never terminal.
 
+With a dwell (``success_dwell_steps`` N > 1: the episode ends once the EE has stayed in
+the goal ball for N consecutive steps), a transition is terminal for a goal when it and
+the N − 1 transitions before it *in the same episode* all end within δ of that goal —
+computed from the stored achieved goals, so a virtual goal gets exactly the termination
+the env would have given it. The step reward stays 0 / −1 by distance; the counter is
+not in the observation, which is benign: inside the ball every step earns 0, so a state
+that terminates there and one that stays there have the same value, 0.
+
 It also stores each step's goal-independent penalty (``info["penalty"]``, e.g. the
 torque-rate penalty) in an array of its own and adds it to the relabelled sparse reward,
 so the penalty survives relabelling without ``copy_info_dict`` (SB3 passes empty infos to
@@ -40,6 +48,8 @@ class GoalTerminalHerReplayBuffer(HerReplayBuffer):
             run can switch to run-on episodes midway (e.g. from Stage 3) and old and new
             transitions each keep their own meaning.
         distance_threshold: success radius δ, m — must match the env's.
+        success_dwell_steps: N, consecutive steps within δ an episode needs to succeed
+            — must match the env's (1 = the first touch).
     """
 
     def __init__(
@@ -47,11 +57,15 @@ class GoalTerminalHerReplayBuffer(HerReplayBuffer):
         *args: Any,
         terminate_on_success: bool = True,
         distance_threshold: float = 0.05,
+        success_dwell_steps: int = 1,
         **kwargs: Any,
     ) -> None:
         super().__init__(*args, **kwargs)
+        if int(success_dwell_steps) < 1:
+            raise ValueError(f"success_dwell_steps must be >= 1, got {success_dwell_steps!r}")
         self.terminate_on_success = bool(terminate_on_success)
         self.distance_threshold = float(distance_threshold)
+        self.success_dwell_steps = int(success_dwell_steps)
         self.penalties = np.zeros((self.buffer_size, self.n_envs), dtype=np.float32)
         self.ends_on_success = np.zeros((self.buffer_size, self.n_envs), dtype=bool)
 
@@ -65,6 +79,8 @@ class GoalTerminalHerReplayBuffer(HerReplayBuffer):
         super().__setstate__(state)
         if "ends_on_success" not in state:  # a buffer pickled before the per-step flag
             self.ends_on_success = np.full((self.buffer_size, self.n_envs), self.terminate_on_success)
+        if "success_dwell_steps" not in state:  # pickled before dwell existed: first touch
+            self.success_dwell_steps = 1
 
     def _success(self, next_achieved: np.ndarray, goal: np.ndarray) -> np.ndarray:
         from iiwa_rl_sim.task import goal_distance
@@ -72,9 +88,18 @@ class GoalTerminalHerReplayBuffer(HerReplayBuffer):
         return goal_distance(next_achieved, goal) <= self.distance_threshold
 
     def _dones(self, next_achieved: np.ndarray, goal: np.ndarray, batch_indices, env_indices) -> np.ndarray:
-        """Terminal = the goal is met *and* the transition's episode ended on success."""
+        """Terminal = the dwell for the goal completes here (for N = 1: the goal is met)
+        *and* the transition's episode ended on success."""
         ends = self.ends_on_success[batch_indices, env_indices]
-        return (self._success(next_achieved, goal) & ends).astype(np.float32)
+        met = self._success(next_achieved, goal)
+        if self.success_dwell_steps > 1:
+            batch_indices = np.asarray(batch_indices)
+            in_episode = (batch_indices - self.ep_start[batch_indices, env_indices]) % self.buffer_size
+            for k in range(1, self.success_dwell_steps):
+                earlier = (batch_indices - k) % self.buffer_size
+                ag = self.next_observations["achieved_goal"][earlier, env_indices]
+                met &= (in_episode >= k) & self._success(ag, goal)
+        return (met & ends).astype(np.float32)
 
     def _get_real_samples(self, batch_indices, env_indices, env: VecNormalize | None = None):
         samples = super()._get_real_samples(batch_indices, env_indices, env)

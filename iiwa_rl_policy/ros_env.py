@@ -58,7 +58,7 @@ from iiwa_rl_sim.sim_core import (
     params_from_sim_config,
 )
 from iiwa_rl_sim.simulator import IiwaSimulator
-from iiwa_rl_sim.env import judge_step, reward_with_penalty
+from iiwa_rl_sim.env import EpisodeJudge, reward_with_penalty
 from iiwa_rl_sim.task import ReachTask
 
 
@@ -109,7 +109,7 @@ class RosReachEnv(gym.Env):
         self.terminate_on_success = bool(terminate_on_success)
         self.max_episode_steps = int(self.task_config.max_episode_steps)
         self.obs_builder = ObservationBuilder(self.task_config.velocity_scale, self.task_config.prev_action_in_obs)
-        self._prev_action = np.zeros(NUM_JOINTS)
+        self.judge = EpisodeJudge(self.task_config)
         self.observation_space = self.obs_builder.space
         self.action_space = spaces.Box(-1.0, 1.0, shape=(NUM_JOINTS,), dtype=np.float32)
         self.timeout = float(timeout)
@@ -117,7 +117,6 @@ class RosReachEnv(gym.Env):
         with IiwaSimulator(self.sim_config) as sim:
             self.home_ee = sim.forward_kinematics(sim.home_pose)
         self.goal = self.task.sample_goal(self.stage, np.random.default_rng(0), self.home_ee)
-        self._elapsed = 0
         self._closed = False
         self._proc = None
         self._ctx = None
@@ -264,6 +263,12 @@ class RosReachEnv(gym.Env):
         """Set the curriculum stage (1-based); takes effect at the next reset."""
         self.stage = self.task.check_stage(stage)
 
+    def set_penalty_scale(self, scale: float) -> None:
+        """Scale the shaping penalty from the next step on (as ``IiwaReachEnv``)."""
+        if not (np.isfinite(scale) and scale >= 0):
+            raise ValueError(f"penalty scale must be finite and >= 0, got {scale!r}")
+        self.judge.penalty_scale = float(scale)
+
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
         options = options or {}
         if seed is not None and not 0 <= int(seed) < MAX_SEED:
@@ -285,12 +290,12 @@ class RosReachEnv(gym.Env):
             lambda r: r.status == STATUS_RESET or _raise_rejected(r, "reset"),
         )
         self.goal = state.goal
-        self._elapsed = 0
-        self._prev_action = np.zeros(NUM_JOINTS)
+        self.judge.reset()
         self._step_count = state.step
         obs = self._observe(state)
         info = {
-            "is_success": bool(self.task.is_success(obs["achieved_goal"], obs["desired_goal"])),
+            "is_success": bool(self.task.is_success(obs["achieved_goal"], obs["desired_goal"]))
+            and self.task_config.success_dwell_steps == 1,
             "stage": self.stage,
             "mass_scale": state.mass_scale.copy(),
             "lateral_friction": state.lateral_friction,
@@ -311,13 +316,10 @@ class RosReachEnv(gym.Env):
             lambda r: (r.status == STATUS_STEPPED and r.step == expected) or _raise_rejected(r, "command"),
         )
         self._step_count = state.step
-        self._elapsed += 1
         a = np.minimum(np.maximum(a, -1.0), 1.0)
-        prev, self._prev_action = self._prev_action, a
+        prev = self.judge.take(a)
         obs = self._observe(state)
-        reward, terminated, truncated, info = judge_step(
-            self.task_config, obs, a, prev, self._elapsed, self.terminate_on_success, self.stage
-        )
+        reward, terminated, truncated, info = self.judge.judge(obs, a, prev, self.terminate_on_success, self.stage)
         if self.use_curriculum_node and (terminated or truncated):
             self._outcome_pub.publish(self._Bool(data=bool(info["is_success"])))
         return obs, reward, terminated, truncated, info
@@ -327,11 +329,11 @@ class RosReachEnv(gym.Env):
         return reward_with_penalty(self.task, achieved_goal, desired_goal, info)
 
     def _observe(self, state: LockstepState) -> dict[str, np.ndarray]:
-        return self.obs_builder.build(state.position, state.velocity, state.ee_position, self.goal, self._prev_action)
+        return self.obs_builder.build(state.position, state.velocity, state.ee_position, self.goal, self.judge.prev_action)
 
     @property
     def elapsed_steps(self) -> int:
-        return self._elapsed
+        return self.judge.elapsed
 
     def close(self) -> None:
         """Stop the sim node (if started here) and the ROS context; safe to call twice."""

@@ -64,6 +64,7 @@ class EvalConfig:
     episodes: int = 30  # deterministic episodes per evaluation
     stage: int = 3  # goal distribution of the evaluation
     seed_offset: int = 1_000_000  # eval env seed = run seed + offset
+    best_by: str = "success"  # best_model.zip rule: "success" (paper) or "control" (training.best_key)
 
 
 @dataclass
@@ -80,6 +81,13 @@ class TrainConfig:
         run_on_from_stage: from this curriculum stage on (1..3), training episodes run
             on to the time limit instead (the agent then trains on staying); None: never.
             Without a curriculum (stage 3 throughout) any value ≤ 3 means from the start.
+        penalty_from_stage: the shaping penalties (task.action_rate_penalty,
+            task.joint_velocity_penalty) are off until the curriculum first reaches this
+            stage (1: on from the start; without a curriculum the run is at Stage 3 from
+            step 0) ...
+        penalty_ramp_steps: ... and then grow linearly to their full weight over this many
+            env steps (0: at once). Each transition keeps the penalty it was collected
+            with, so HER relabelling stays consistent.
         checkpoint_freq: env steps between resumable checkpoints.
         torch_threads: PyTorch intra-op threads (1 lets two runs share 2 cores).
     """
@@ -92,6 +100,8 @@ class TrainConfig:
     task: dict[str, Any] = field(default_factory=dict)
     terminate_on_success: bool = True
     run_on_from_stage: int | None = None
+    penalty_from_stage: int = 1
+    penalty_ramp_steps: int = 0
     sac: SacConfig = field(default_factory=SacConfig)
     her: HerConfig = field(default_factory=HerConfig)
     curriculum: CurriculumConfig = field(default_factory=CurriculumConfig)
@@ -132,9 +142,12 @@ class TrainConfig:
         e = self.evaluation
         need(e.freq >= 1 and e.episodes >= 1, "evaluation.freq and evaluation.episodes must be >= 1")
         need(e.stage in (1, 2, 3), "evaluation.stage must be 1, 2 or 3")
+        need(e.best_by in ("success", "control"), f"evaluation.best_by must be 'success' or 'control', got {e.best_by!r}")
         need(self.checkpoint_freq >= 1, "checkpoint_freq must be >= 1")
         need(self.run_on_from_stage in (None, 1, 2, 3), "run_on_from_stage must be null or 1, 2, 3")
         need(self.torch_threads >= 1, "torch_threads must be >= 1")
+        need(self.penalty_from_stage in (1, 2, 3), "penalty_from_stage must be 1, 2 or 3")
+        need(int(self.penalty_ramp_steps) >= 0, "penalty_ramp_steps must be >= 0")
         self.sim_config(), self.task_config()  # the overrides must be valid too
 
     # ------------------------------------------------------------------ derived

@@ -30,7 +30,7 @@ import time
 from dataclasses import dataclass, field
 from importlib import metadata
 from pathlib import Path
-from typing import Any, Callable
+from typing import Any, Callable, Mapping
 
 import numpy as np
 
@@ -140,6 +140,7 @@ def build_model(cfg: TrainConfig, vec_env, tb_dir: Path | None):
             goal_selection_strategy=cfg.her.goal_selection_strategy,
             terminate_on_success=cfg.terminate_on_success,
             distance_threshold=cfg.task_config().distance_threshold,
+            success_dwell_steps=cfg.task_config().success_dwell_steps,
         )
     if cfg.is_ddpg:
         n = vec_env.action_space.shape[0]
@@ -175,6 +176,39 @@ class RunState:
     scheduler: dict | None = None
     wall_time: float = 0.0
     stage_steps: list[dict] = field(default_factory=list)  # [{"step": n, "stage": k}], exact env steps
+    best_key: list[float] | None = None  # best_key() of the best evaluation so far
+
+
+def penalty_scale(step: int, stage_steps: list[dict], from_stage: int, ramp_steps: int) -> float:
+    """Factor on the shaping penalty at env step ``step``: 0 until the curriculum first
+    reached ``from_stage`` (its step in ``stage_steps``; a run without a curriculum is at
+    Stage 3 from step 0), then a linear ramp to 1 over ``ramp_steps`` steps (0: at once)."""
+    if from_stage <= 1:
+        start = 0
+    else:
+        reached = [e["step"] for e in stage_steps if e["stage"] >= from_stage]
+        if not reached:
+            return 0.0
+        start = min(reached)
+    if step < start:
+        return 0.0
+    return 1.0 if ramp_steps <= 0 else min(1.0, (step - start) / ramp_steps)
+
+
+def best_key(best_by: str, entry: Mapping[str, Any]) -> tuple[float, ...]:
+    """Sort key of an evaluation for choosing ``best_model.zip`` (larger is better).
+
+    * ``success``: highest success rate, ties broken by mean return (faster reaching);
+    * ``control``: highest success + hold fraction − worst joint's chatter (each in
+      [0, 1]; a policy that reaches, stays and does not buzz), ties by mean return.
+    """
+    if best_by == "success":
+        return (float(entry["success_rate"]), float(entry["mean_return"]))
+    if best_by == "control":
+        hold = entry.get("hold_fraction") or 0.0
+        score = float(entry["success_rate"]) + float(hold) - float(entry["chatter_max"])
+        return (round(score, 9), float(entry["mean_return"]))
+    raise ValueError(f"best_by must be 'success' or 'control', got {best_by!r}")
 
 
 def summary(cfg: TrainConfig, state: RunState, scheduler: CurriculumScheduler | None) -> dict[str, Any]:
@@ -311,7 +345,7 @@ class Trainer:
             history=state["history"], best_success=state["best_success"],
             best_return=state.get("best_return", float("-inf")), best_step=state["best_step"],
             scheduler=state["scheduler"], wall_time=state["wall_time"],
-            stage_steps=state.get("stage_steps", []),
+            stage_steps=state.get("stage_steps", []), best_key=state.get("best_key"),
         )
         if self.scheduler is not None and state["scheduler"] is not None:
             restored = CurriculumScheduler.from_state_dict(state["scheduler"])
@@ -341,9 +375,12 @@ class Trainer:
         entry["rolling_success"] = self.scheduler.rolling_success if self.scheduler else None
         entry["eval_seconds"] = round(time.perf_counter() - t0, 2)
         self.state.history.append(entry)
-        # best = highest success, ties broken by mean return (faster reaching)
-        if (res.success_rate, res.mean_return) > (self.state.best_success, self.state.best_return):
+        key = best_key(cfg.evaluation.best_by, entry)
+        if self.state.best_key is None and self.state.best_step is not None:  # a pre-best_by checkpoint
+            self.state.best_key = [self.state.best_success, self.state.best_return]
+        if self.state.best_key is None or key > tuple(self.state.best_key):
             self.state.best_success, self.state.best_return = res.success_rate, res.mean_return
+            self.state.best_key = list(key)
             self.state.best_step = step
             self.model.save(self.run_dir / "best_model.zip")
             self._write_bundle_config()

@@ -178,6 +178,10 @@ class TaskConfig:
         joint_velocity_penalty: μ of −μ‖q̇ · velocity_scale‖²/7 per step (0 = off).
         prev_action_in_obs: append a_{t−1} (7) to ``observation`` (needed for the
             action-rate penalty to be Markov).
+        success_dwell_steps: N — an episode succeeds once the EE has stayed within δ for
+            N consecutive policy steps (1 = the paper: the first touch). The step reward
+            stays 0 / −1 by distance; with termination on success the episode ends on
+            the step the dwell completes.
     """
 
     goal_center: tuple[float, float, float] = GOAL_CENTER
@@ -189,6 +193,7 @@ class TaskConfig:
     action_rate_penalty: float = 0.0
     joint_velocity_penalty: float = 0.0
     prev_action_in_obs: bool = False
+    success_dwell_steps: int = 1
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "goal_center", tuple(float(x) for x in self.goal_center))
@@ -209,6 +214,12 @@ class TaskConfig:
         _check(self.velocity_scale > 0, "velocity_scale must be > 0")
         _check(self.action_rate_penalty >= 0, "action_rate_penalty must be >= 0")
         _check(self.joint_velocity_penalty >= 0, "joint_velocity_penalty must be >= 0")
+        _check(
+            isinstance(self.success_dwell_steps, (int, np.integer))
+            and not isinstance(self.success_dwell_steps, bool)
+            and 1 <= self.success_dwell_steps <= self.max_episode_steps,
+            f"success_dwell_steps must be a whole number in [1, max_episode_steps], got {self.success_dwell_steps!r}",
+        )
 
     @property
     def num_stages(self) -> int:

@@ -41,21 +41,61 @@ def judge_step(
     elapsed: int,
     terminate_on_success: bool,
     stage: int,
+    dwell: int = 0,
+    penalty_scale: float = 1.0,
 ) -> tuple[float, bool, bool, dict[str, Any]]:
     """(reward, terminated, truncated, info) of a policy step — the one definition that
     :class:`IiwaReachEnv` and the ROS env (``iiwa_rl_policy.ros_env``) share.
 
+    Args:
+        dwell: consecutive steps within δ before this one (the env's counter).
+        penalty_scale: factor on the shaping penalty (a schedule may ramp it in).
+
     One distance, from the float32 goals HER will see, so reward, success and
-    ``compute_reward`` can never disagree."""
+    ``compute_reward`` can never disagree. ``info["in_goal"]`` is "within δ now" (what
+    the reward follows), ``info["dwell"]`` the updated counter and ``info["is_success"]``
+    the episode's success: ``dwell >= success_dwell_steps``."""
     distance = point_distance(obs["achieved_goal"], obs["desired_goal"])
-    success = distance <= task_config.distance_threshold
-    penalty = step_penalty(task_config, action, prev_action, obs["observation"])
-    reward = (0.0 if success else -1.0) + penalty
+    in_goal = distance <= task_config.distance_threshold
+    dwell = dwell + 1 if in_goal else 0
+    success = dwell >= task_config.success_dwell_steps
+    penalty = penalty_scale * step_penalty(task_config, action, prev_action, obs["observation"])
+    reward = (0.0 if in_goal else -1.0) + penalty
     terminated = success and terminate_on_success
     truncated = elapsed >= task_config.max_episode_steps and not terminated
-    info = {"is_success": success, "distance": distance, "stage": stage, "penalty": penalty,
-            "terminate_on_success": bool(terminate_on_success)}
+    info = {"is_success": success, "in_goal": in_goal, "dwell": dwell, "distance": distance, "stage": stage,
+            "penalty": penalty, "terminate_on_success": bool(terminate_on_success)}
     return reward, terminated, truncated, info
+
+
+class EpisodeJudge:
+    """The per-episode bookkeeping both envs share: steps taken, the dwell counter, the
+    previous action and the penalty scale; :meth:`judge` applies :func:`judge_step`.
+
+    ``terminate_on_success`` and ``stage`` stay on the env (a wrapper may change them)."""
+
+    def __init__(self, task_config: TaskConfig) -> None:
+        self.task_config = task_config
+        self.penalty_scale = 1.0
+        self.reset()
+
+    def reset(self) -> None:
+        self.elapsed = 0
+        self.dwell = 0
+        self.prev_action = np.zeros(NUM_JOINTS)
+
+    def take(self, action: np.ndarray) -> np.ndarray:
+        """Record the (clipped) action of the step about to be judged; returns a_{t−1}."""
+        prev, self.prev_action = self.prev_action, action
+        self.elapsed += 1
+        return prev
+
+    def judge(self, obs: dict[str, np.ndarray], action: np.ndarray, prev_action: np.ndarray,
+              terminate_on_success: bool, stage: int) -> tuple[float, bool, bool, dict[str, Any]]:
+        out = judge_step(self.task_config, obs, action, prev_action, self.elapsed, terminate_on_success, stage,
+                         self.dwell, self.penalty_scale)
+        self.dwell = out[3]["dwell"]
+        return out
 
 
 def reward_with_penalty(task: ReachTask, achieved_goal: np.ndarray, desired_goal: np.ndarray, info: Any) -> np.ndarray:
@@ -113,14 +153,19 @@ class IiwaReachEnv(gym.Env):
         self.home_ee = self.sim.forward_kinematics(self.sim.home_pose)
         self.goal = self.task.sample_goal(self.stage, np.random.default_rng(0), self.home_ee)
         self._marker = self.sim.add_goal_marker(self.goal, self.task_config.distance_threshold) if self.sim.gui else None
-        self._elapsed = 0
-        self._prev_action = np.zeros(NUM_JOINTS)
+        self.judge = EpisodeJudge(self.task_config)
         self._last_obs: dict[str, np.ndarray] | None = None
 
     # ------------------------------------------------------------------ API
     def set_stage(self, stage: int) -> None:
         """Set the curriculum stage (1-based); takes effect at the next reset."""
         self.stage = self.task.check_stage(stage)
+
+    def set_penalty_scale(self, scale: float) -> None:
+        """Scale the shaping penalty from the next step on (0 = off, 1 = as configured)."""
+        if not (np.isfinite(scale) and scale >= 0):
+            raise ValueError(f"penalty scale must be finite and >= 0, got {scale!r}")
+        self.judge.penalty_scale = float(scale)
 
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
         """Start an episode: home pose at rest, new dynamics, new goal.
@@ -143,11 +188,11 @@ class IiwaReachEnv(gym.Env):
             self.goal = self.task.sample_goal(self.stage, self.np_random, self.home_ee)
         if self._marker is not None:
             self.sim.move_body(self._marker, self.goal)
-        self._elapsed = 0
-        self._prev_action = np.zeros(NUM_JOINTS)
+        self.judge.reset()
         obs = self._observe()
         info = {
-            "is_success": bool(self.task.is_success(obs["achieved_goal"], obs["desired_goal"])),
+            "is_success": bool(self.task.is_success(obs["achieved_goal"], obs["desired_goal"]))
+            and self.task_config.success_dwell_steps == 1,
             "stage": self.stage,
             "mass_scale": self.sim.dynamics.mass_scale.copy(),
             "lateral_friction": self.sim.dynamics.lateral_friction,
@@ -162,12 +207,9 @@ class IiwaReachEnv(gym.Env):
             raise ValueError(f"action must be finite, got {a.tolist()}")
         a = np.minimum(np.maximum(a, -1.0), 1.0)
         self.sim.step_normalized(a)
-        self._elapsed += 1
-        prev, self._prev_action = self._prev_action, a
+        prev = self.judge.take(a)
         obs = self._observe()
-        reward, terminated, truncated, info = judge_step(
-            self.task_config, obs, a, prev, self._elapsed, self.terminate_on_success, self.stage
-        )
+        reward, terminated, truncated, info = self.judge.judge(obs, a, prev, self.terminate_on_success, self.stage)
         return obs, reward, terminated, truncated, info
 
     def compute_reward(self, achieved_goal: np.ndarray, desired_goal: np.ndarray, info: Any = None) -> np.ndarray:
@@ -187,9 +229,13 @@ class IiwaReachEnv(gym.Env):
     # ------------------------------------------------------------------ internals
     def _observe(self) -> dict[str, np.ndarray]:
         q, qd = self.sim.joint_state()
-        self._last_obs = self.obs_builder.build(q, qd, self.sim.ee_position(), self.goal, self._prev_action)
+        self._last_obs = self.obs_builder.build(q, qd, self.sim.ee_position(), self.goal, self.judge.prev_action)
         return self._last_obs
 
     @property
     def elapsed_steps(self) -> int:
-        return self._elapsed
+        return self.judge.elapsed
+
+    @property
+    def penalty_scale(self) -> float:
+        return self.judge.penalty_scale

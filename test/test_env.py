@@ -4,7 +4,7 @@ import pytest
 from gymnasium.utils.env_checker import check_env
 from stable_baselines3.common.env_checker import check_env as sb3_check_env
 
-from iiwa_rl_sim.config import STAGE_HALF_EXTENTS, GOAL_CENTER, TaskConfig
+from iiwa_rl_sim.config import STAGE_HALF_EXTENTS, GOAL_CENTER, ConfigError, TaskConfig
 from iiwa_rl_sim.env import IiwaReachEnv
 from iiwa_rl_sim.task import ReachTask, compute_reward, goal_distance
 
@@ -175,3 +175,55 @@ def test_step_distance_path_matches_batch_path_bit_for_bit():
     batch = goal_distance(ag, dg)
     single = np.array([point_distance(a, d) for a, d in zip(ag, dg)])
     np.testing.assert_array_equal(batch, single)
+
+
+def test_dwell_success_needs_consecutive_steps_in_the_ball():
+    from iiwa_rl_sim.env import judge_step
+
+    task = TaskConfig(success_dwell_steps=3)
+    obs_in = {"achieved_goal": np.zeros(3, np.float32), "desired_goal": np.array([0.01, 0, 0], np.float32),
+              "observation": np.zeros(17, np.float32)}
+    obs_out = dict(obs_in, desired_goal=np.array([0.2, 0, 0], np.float32))
+    a = np.zeros(7)
+    dwell, seen = 0, []
+    for obs in (obs_in, obs_in, obs_out, obs_in, obs_in, obs_in):
+        r, term, trunc, info = judge_step(task, obs, a, a, 1, True, 3, dwell)
+        dwell = info["dwell"]
+        seen.append((r, term, info["in_goal"], info["is_success"], dwell))
+    assert [x[4] for x in seen] == [1, 2, 0, 1, 2, 3]
+    assert [x[0] for x in seen] == [0.0, 0.0, -1.0, 0.0, 0.0, 0.0]  # the reward follows the distance
+    assert [x[1] for x in seen] == [False] * 5 + [True]  # ends when the dwell completes
+    assert [x[3] for x in seen] == [False] * 5 + [True]
+
+
+def test_dwell_episode_in_the_env_ends_after_n_steps_in_the_ball():
+    env = IiwaReachEnv(task_config=TaskConfig(success_dwell_steps=3))
+    obs, info = env.reset(seed=0, options={"goal": env.home_ee})
+    assert not info["is_success"]
+    outcomes = []
+    for _ in range(3):
+        obs, r, term, trunc, info = env.step(np.zeros(7))
+        outcomes.append((info["in_goal"], info["dwell"], term))
+    assert outcomes == [(True, 1, False), (True, 2, False), (True, 3, True)]
+    env.close()
+
+
+def test_bad_dwell_setting_is_a_clear_error():
+    with pytest.raises(ConfigError, match="success_dwell_steps"):
+        TaskConfig(success_dwell_steps=0)
+    with pytest.raises(ConfigError, match="success_dwell_steps"):
+        TaskConfig(success_dwell_steps=2.5)
+
+
+def test_penalty_scale_multiplies_the_shaping_penalty():
+    env = IiwaReachEnv(task_config=TaskConfig(action_rate_penalty=0.5, prev_action_in_obs=True))
+    env.reset(seed=1)
+    _, _, _, _, full = env.step(np.full(7, 0.5))
+    env.reset(seed=1)
+    env.set_penalty_scale(0.25)
+    _, _, _, _, quarter = env.step(np.full(7, 0.5))
+    assert full["penalty"] < 0
+    assert quarter["penalty"] == pytest.approx(0.25 * full["penalty"])
+    with pytest.raises(ValueError, match="penalty scale"):
+        env.set_penalty_scale(float("nan"))
+    env.close()

@@ -48,3 +48,13 @@ def test_summarize_paper_and_quality_figures():
     assert res.mean_ee_speed_at_reach == pytest.approx(0.6)
     assert res.hold_fraction == pytest.approx(2 / 6)  # steps after the first reach within 0.05 m
     assert res.mean_final_distance == pytest.approx((0.04 + 0.3) / 2)
+
+
+def test_dwell_success_needs_a_long_enough_stay():
+    stays_2 = [0.2, 0.04, 0.03, 0.07, 0.02, 0.09, 0.1, 0.1, 0.1, 0.1]  # in the ball for 2, then 1 step
+    stays_3 = [0.2, 0.1, 0.04, 0.03, 0.02, 0.2, 0.2, 0.2, 0.2, 0.2]
+    recs = [_record(stays_2), _record(stays_3)]
+    assert summarize(recs, 0.05, 60.0, 10.0, dwell_steps=3).dwell_success_rate == 0.5
+    assert summarize(recs, 0.05, 60.0, 10.0, dwell_steps=2).dwell_success_rate == 1.0
+    one = summarize(recs, 0.05, 60.0, 10.0)
+    assert one.dwell_steps == 1 and one.dwell_success_rate == one.success_rate == 1.0

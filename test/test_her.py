@@ -139,3 +139,54 @@ def test_run_on_episodes_are_never_terminal_beside_terminating_ones():
     assert (success & ~ends).any(), "need run-on transitions that meet their goal"
     np.testing.assert_array_equal(rewards[success], 0.0)  # the reward does not change
     env.close()
+
+
+def _fill(env, buf, vec, episodes, action_scale, seed):
+    rng = np.random.default_rng(seed)
+    obs, eps = vec.reset(), 0
+    while eps < episodes:
+        action = action_scale * rng.uniform(-1, 1, size=(1, 7))
+        next_obs, reward, done, infos = vec.step(action)
+        real_next = next_obs
+        if done[0]:
+            real_next = {k: np.expand_dims(v, 0) for k, v in infos[0]["terminal_observation"].items()}
+            eps += 1
+        buf.add(obs, real_next, action, reward, done, infos)
+        obs = next_obs
+
+
+def test_dwell_dones_need_n_consecutive_steps_in_the_same_episode():
+    """success_dwell_steps = 3: a relabelled transition is terminal exactly when it and the
+    two before it in its episode end within 0.05 m of the virtual goal."""
+    n = 3
+    task = TaskConfig(max_episode_steps=30, success_dwell_steps=n)
+    env = IiwaReachEnv(task_config=task, terminate_on_success=True)
+    vec = DummyVecEnv([lambda: Monitor(env)])
+    buf = GoalTerminalHerReplayBuffer(5000, env.observation_space, env.action_space, vec, n_sampled_goal=4,
+                                      terminate_on_success=True, success_dwell_steps=n)
+    _fill(env, buf, vec, episodes=10, action_scale=0.05, seed=3)
+    b, e = _indices(buf, 4096)
+    s = buf._get_virtual_samples(b, e)
+    success, rewards, dones = _check_samples(buf, s, True)
+    goal = s.observations["desired_goal"].numpy()
+    ag = buf.next_observations["achieved_goal"][:, 0]
+    expected = np.zeros(len(b), dtype=np.float32)
+    for i, (t, g) in enumerate(zip(b, goal)):
+        start = buf.ep_start[t, 0]
+        ok = True
+        for k in range(n):
+            if t - k < start or goal_distance(ag[t - k], g) > 0.05:
+                ok = False
+                break
+        expected[i] = ok
+    np.testing.assert_array_equal(dones, expected)
+    assert (expected == 1).any(), "need transitions that complete the dwell"
+    assert (success & (expected == 0)).any(), "need transitions in the ball whose dwell is not complete"
+    np.testing.assert_array_equal(rewards[success], 0.0)  # the step reward follows the distance only
+    np.testing.assert_array_equal(rewards[~success], -1.0)
+    # real samples: terminal exactly where the env ended the episode on success
+    real = buf._get_real_samples(b, e)
+    env_done = buf.dones[b, 0] * (1 - buf.timeouts[b, 0])
+    np.testing.assert_array_equal(real.dones.numpy().ravel(), env_done)
+    assert env_done.any(), "expected episodes that ended on a completed dwell"
+    env.close()

@@ -15,7 +15,7 @@ import yaml
 from iiwa_rl_curriculum.scheduler import CurriculumScheduler
 from iiwa_rl_curriculum.wrapper import CurriculumWrapper
 from iiwa_rl_policy.train_config import ALGOS, TrainConfig
-from iiwa_rl_policy.training import train
+from iiwa_rl_policy.training import Trainer, train
 from iiwa_rl_sim.config import ConfigError, TaskConfig
 from iiwa_rl_sim.env import IiwaReachEnv
 
@@ -212,3 +212,52 @@ def test_cli_unknown_profile_is_a_clear_error(tmp_path):
     p = _cli("train", "--profile", "no_such_profile", "--out", str(tmp_path / "o"))
     _, err = p.communicate(timeout=120)
     assert p.returncode == 2 and "no_such_profile" in err and "Traceback" not in err
+
+
+def test_penalty_schedule_waits_for_the_stage_then_ramps():
+    from iiwa_rl_policy.training import penalty_scale
+
+    steps = [{"step": 1, "stage": 1}, {"step": 500, "stage": 2}, {"step": 1000, "stage": 3}]
+    assert penalty_scale(0, [], 1, 0) == 1.0  # on from the start
+    assert penalty_scale(999, steps, 3, 0) == 0.0
+    assert penalty_scale(1000, steps, 3, 0) == 1.0
+    assert penalty_scale(1500, steps, 3, 1000) == pytest.approx(0.5)
+    assert penalty_scale(5000, steps, 3, 1000) == 1.0
+    assert penalty_scale(100, steps[:1], 3, 1000) == 0.0  # stage 3 not reached yet
+    assert penalty_scale(250, [], 1, 1000) == pytest.approx(0.25)
+
+
+def test_best_model_rule_control_prefers_holding_and_calm():
+    from iiwa_rl_policy.training import best_key
+
+    buzz = {"success_rate": 1.0, "mean_return": -3.0, "hold_fraction": 0.9, "chatter_max": 0.9}
+    calm = {"success_rate": 1.0, "mean_return": -20.0, "hold_fraction": 0.99, "chatter_max": 0.01}
+    assert best_key("success", buzz) > best_key("success", calm)  # the paper's rule: faster wins
+    assert best_key("control", calm) > best_key("control", buzz)
+    with pytest.raises(ValueError):
+        best_key("fastest", calm)
+
+
+def test_smoke_run_with_dwell_penalty_ramp_and_control_rule(tmp_path):
+    cfg = TrainConfig.from_dict(dict(
+        algo="curriculum-sac-her", seed=3, steps=400,
+        task={"success_dwell_steps": 5, "action_rate_penalty": 0.5, "prev_action_in_obs": True,
+              "max_episode_steps": 50},
+        run_on_from_stage=3, penalty_from_stage=1, penalty_ramp_steps=200,
+        sac={"learning_starts": 100, "batch_size": 32, "buffer_size": 2000, "net_arch": [16]},
+        evaluation={"freq": 200, "episodes": 2, "best_by": "control"}, checkpoint_freq=200,
+    ))
+    trainer = Trainer(cfg, tmp_path / "run", progress=False)
+    try:
+        trainer.start()
+        trainer.learn()
+        assert trainer.base_env.penalty_scale == 1.0  # ramped in by step 200
+        assert trainer.model.replay_buffer.success_dwell_steps == 5
+        pen = trainer.model.replay_buffer.penalties[:400, 0]
+        assert pen[0] == 0.0 and (pen[250:] < 0).all()  # scale 0 at the first step, full after 200
+    finally:
+        trainer.close()
+    data = json.loads((tmp_path / "run" / "evaluations.json").read_text())
+    assert [h["step"] for h in data["evaluations"]] == [200, 400]
+    assert all(h["dwell_steps"] == 5 and h["dwell_success_rate"] is not None for h in data["evaluations"])
+    assert (tmp_path / "run" / "best_model.zip").is_file()

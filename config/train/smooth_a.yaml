@@ -8,3 +8,4 @@ steps: 300000
 task: {action_rate_penalty: 0.5, prev_action_in_obs: true}
 run_on_from_stage: 3
 sac: {learning_starts: 1000}
+evaluation: {best_by: control}   # best_model.zip: success + hold - chatter (training.best_key)

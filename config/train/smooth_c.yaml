@@ -7,3 +7,4 @@ sim: {max_joint_velocity: 2.0}
 task: {action_rate_penalty: 0.5, prev_action_in_obs: true, velocity_scale: 0.5}
 run_on_from_stage: 3
 sac: {learning_starts: 1000}
+evaluation: {best_by: control}   # best_model.zip: success + hold - chatter (training.best_key)
