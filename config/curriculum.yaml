@@ -14,6 +14,7 @@ curriculum:
     threshold: 0.8                # mean success in a full window that advances the stage
     stage: 1                      # starting stage (1..3)
     seed: -1                      # goal generator seed; -1 = random
+    hold_time: 0.0                # s of sim time an episode runs on after the first reach (0 = ends there)
     judge: true                   # judge episodes from /ee_position; false = outcomes on /curriculum/outcome
     reset_sim: true               # call sim_reset_service before each new goal
     sim_reset_service: /sim/reset

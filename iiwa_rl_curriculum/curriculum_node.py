@@ -55,6 +55,7 @@ class CurriculumNode(Node):
         self.declare_parameter("threshold", 0.8)
         self.declare_parameter("stage", 1, ro)
         self.declare_parameter("seed", -1, ro)
+        self.declare_parameter("hold_time", 0.0, ro)  # s of sim time an episode runs on after the first reach
         self.declare_parameter("judge", True, ro)
         self.declare_parameter("reset_sim", True)
         self.declare_parameter("sim_reset_service", "/sim/reset", ro)
@@ -80,7 +81,11 @@ class CurriculumNode(Node):
         with IiwaSimulator(SimConfig(home_pose=tuple(g("home_pose")), randomize=False)) as sim:
             home_ee = sim.forward_kinematics(sim.home_pose)
         seed = g("seed")
-        self.manager = EpisodeManager(task, scheduler, home_ee, g("policy_hz"), None if seed < 0 else seed)
+        try:
+            self.manager = EpisodeManager(task, scheduler, home_ee, g("policy_hz"), None if seed < 0 else seed,
+                                          hold_time=float(g("hold_time")))
+        except ValueError as exc:
+            raise ConfigError(str(exc)) from exc
         self.judge = bool(g("judge"))
         self.reset_sim = bool(g("reset_sim"))
         self.frame_id = g("frame_id")

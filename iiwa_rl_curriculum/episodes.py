@@ -8,7 +8,10 @@ seeded generator (goals), and judges each episode from time-stamped EE positions
   time after the episode's first EE sample on (a goal is never drawn within
   ``min_start_distance`` of the home EE, so no real episode succeeds earlier, and
   samples still in flight from before a sim reset cannot count);
-* failure: ``max_episode_steps / policy_hz`` s of sim time without success (500 / 60 s).
+* failure: ``max_episode_steps / policy_hz`` s of sim time without success (500 / 60 s);
+* hold (``hold_time`` > 0 s): after the first reach the episode runs on for ``hold_time``
+  s of sim time, and the result reports the share of EE samples in that time that were
+  within ``distance_threshold`` — a reach that holds, or one that flies through.
 
 A trainer that judges episodes itself reports outcomes with :meth:`EpisodeManager.finish`.
 """
@@ -38,6 +41,8 @@ class EpisodeResult:
         final_distance: EE-goal distance at the outcome, m (nan if unknown).
         rolling_success: the scheduler's window mean after recording it.
         advanced: the stage advanced on this episode.
+        hold_fraction: share of the EE samples of the hold that were within δ (nan
+            without a hold or without success).
     """
 
     episode: int
@@ -47,12 +52,14 @@ class EpisodeResult:
     final_distance: float
     rolling_success: float
     advanced: bool
+    hold_fraction: float = float("nan")
 
     def to_dict(self) -> dict:
         return asdict(self)
 
     #: Layout of the ``/curriculum/episode`` message (std_msgs/Float64MultiArray).
-    FIELDS = ("episode", "success", "stage", "duration", "final_distance", "rolling_success", "advanced")
+    FIELDS = ("episode", "success", "stage", "duration", "final_distance", "rolling_success", "advanced",
+              "hold_fraction")
 
     def to_vector(self) -> list[float]:
         return [float(getattr(self, f)) for f in self.FIELDS]
@@ -60,9 +67,10 @@ class EpisodeResult:
     @classmethod
     def from_vector(cls, data) -> "EpisodeResult":
         v = list(data)
-        if len(v) != len(cls.FIELDS):
+        if len(v) not in (len(cls.FIELDS) - 1, len(cls.FIELDS)):  # without hold_fraction: an older node
             raise ValueError(f"episode result must have {len(cls.FIELDS)} values, got {len(v)}")
-        return cls(int(v[0]), bool(v[1]), int(v[2]), float(v[3]), float(v[4]), float(v[5]), bool(v[6]))
+        hold = float(v[7]) if len(v) > 7 else float("nan")
+        return cls(int(v[0]), bool(v[1]), int(v[2]), float(v[3]), float(v[4]), float(v[5]), bool(v[6]), hold)
 
 
 class EpisodeManager:
@@ -74,6 +82,8 @@ class EpisodeManager:
         home_ee: EE position at the home pose, m (3,) (goals are kept away from it).
         policy_hz: policy rate, Hz (sets the time limit, max_episode_steps / policy_hz).
         seed: goal generator seed; None draws one from the OS.
+        hold_time: s of sim time an episode runs on after the first reach (0: it ends
+            there, as in the paper).
     """
 
     def __init__(
@@ -83,6 +93,7 @@ class EpisodeManager:
         home_ee: np.ndarray,
         policy_hz: float = 60.0,
         seed: int | None = None,
+        hold_time: float = 0.0,
     ) -> None:
         if scheduler.num_stages != task_config.num_stages:
             raise CurriculumError(
@@ -90,6 +101,9 @@ class EpisodeManager:
             )
         if not policy_hz > 0:
             raise ValueError(f"policy_hz must be > 0 Hz, got {policy_hz}")
+        if not (np.isfinite(hold_time) and hold_time >= 0):
+            raise ValueError(f"hold_time must be >= 0 s, got {hold_time}")
+        self.hold_time = float(hold_time)
         self.task = ReachTask(task_config)
         self.scheduler = scheduler
         self.home_ee = as_vector(home_ee, 3, "home_ee")
@@ -98,6 +112,8 @@ class EpisodeManager:
         self.rng, _ = seeding.np_random(seed)
         self.goal = self.task.sample_goal(self.scheduler.stage, self.rng, self.home_ee)
         self._start: float | None = None
+        self._reached: tuple[float, float] | None = None  # (elapsed, distance) at the first reach
+        self._hold = [0, 0]  # samples within δ, samples, during the hold
         self.results: list[EpisodeResult] = []
 
     @property
@@ -112,38 +128,54 @@ class EpisodeManager:
     def new_goal(self) -> np.ndarray:
         """Draw the next goal from the current stage's box and start a new episode."""
         self.goal = self.task.sample_goal(self.scheduler.stage, self.rng, self.home_ee)
-        self._start = None
+        self._begin()
         return self.goal
 
     def restart(self) -> None:
         """Start the current episode again (same goal), e.g. after a sim reset."""
-        self._start = None
+        self._begin()
+
+    def _begin(self) -> None:
+        self._start, self._reached, self._hold = None, None, [0, 0]
 
     def observe(self, t: float, ee: np.ndarray) -> EpisodeResult | None:
         """Judge an EE sample at sim time ``t`` (s); returns the result if the episode ended."""
         if self._start is None or t < self._start:
+            self._begin()
             self._start = t  # first sample of the episode (or the sim clock went back)
             return None
         elapsed = t - self._start
         if elapsed < self.step_time - 1e-9:
             return None
         distance = point_distance(ee, self.goal)
-        if distance <= self.task.config.distance_threshold:
-            return self.finish(True, elapsed, distance)
+        inside = distance <= self.task.config.distance_threshold
+        if self._reached is not None:  # holding
+            self._hold[0] += int(inside)
+            self._hold[1] += 1
+            if elapsed - self._reached[0] >= self.hold_time - 1e-9:
+                return self.finish(True, *self._reached, hold_fraction=self._hold[0] / self._hold[1])
+            return None
+        if inside:
+            if self.hold_time <= 0:
+                return self.finish(True, elapsed, distance)
+            self._reached = (elapsed, distance)
+            return None
         if elapsed >= self.time_limit - 1e-9:
             return self.finish(False, elapsed, distance)
         return None
 
-    def finish(self, success: bool, duration: float = float("nan"), distance: float = float("nan")) -> EpisodeResult:
-        """Record an outcome (judged here or reported by a trainer)."""
+    def finish(self, success: bool, duration: float = float("nan"), distance: float = float("nan"),
+               hold_fraction: float = float("nan")) -> EpisodeResult:
+        """Record an outcome (judged here or reported by a trainer). ``duration`` and
+        ``distance`` are those of the first reach for a success."""
         stage = self.scheduler.stage
         advanced = self.scheduler.record(bool(success))
         result = EpisodeResult(
             self.scheduler.episodes, bool(success), stage, float(duration), float(distance),
-            self.scheduler.rolling_success, advanced,
+            self.scheduler.rolling_success, advanced, float(hold_fraction),
         )
         self.results.append(result)
-        self._start = None
+        self._begin()
         return result
 
     def advance(self) -> str:

@@ -38,6 +38,9 @@ def register(subparsers) -> None:
     p.add_argument("--episodes", type=int, default=10, help="episodes to run (default 10)")
     p.add_argument("--stage", type=int, choices=[1, 2, 3], default=3, help="curriculum stage of the goals (default 3)")
     p.add_argument("--seed", type=int, default=0, help="seed of the goals and the domain randomization")
+    p.add_argument("--hold", type=float, default=0.0, metavar="S",
+                   help="run each episode on for S s of sim time after the first reach and report the share "
+                        "of it spent within 0.05 m (default 0: an episode ends at the reach, as in the paper)")
     p.add_argument("--record", metavar="DIR", help="record every topic to an MCAP bag in DIR (needs iiwa-rl record)")
     p.add_argument("--log-dir", metavar="DIR", help="write each node's output to DIR/<node>.log (default: a temp folder)")
     p.add_argument("--domain-id", type=int, help="DDS domain id (default: a fresh random one)")
@@ -86,6 +89,8 @@ def cmd_up(args: argparse.Namespace) -> int:
 
     if args.episodes < 1:
         raise UserError(f"--episodes must be >= 1, got {args.episodes}")
+    if not (args.hold >= 0 and args.hold < float("inf")):
+        raise UserError(f"--hold must be >= 0 s, got {args.hold}")
     policy_params, policy_extra, policy_text = _policy_args(args)
     domain = args.domain_id if args.domain_id is not None else dds.fresh_domain_id()
     log_dir = Path(args.log_dir or tempfile.mkdtemp(prefix="iiwa-rl-up-"))
@@ -95,7 +100,8 @@ def cmd_up(args: argparse.Namespace) -> int:
 
     commands = {
         "sim": launcher.node_command("sim", {"seed": args.seed}),
-        "curriculum": launcher.node_command("curriculum", {"seed": args.seed, "stage": args.stage}),
+        "curriculum": launcher.node_command("curriculum", {"seed": args.seed, "stage": args.stage,
+                                                           "hold_time": float(args.hold)}),
         "policy": launcher.node_command("policy", policy_params, extra=policy_extra),
     }
     recorder = None
@@ -155,9 +161,10 @@ def _monitor(domain: int, args, procs: dict, stop) -> dict:
             return
         results.append(r)
         took = f"{r.duration:.2f} s" if r.duration == r.duration else "?"
+        held = f", held {r.hold_fraction:.2f} of {args.hold:g} s" if r.hold_fraction == r.hold_fraction else ""
         print(
             f"episode {len(results):3d}: {'SUCCESS' if r.success else 'failure'} after {took} of sim time "
-            f"(stage {r.stage}, final distance {r.final_distance * 100:.1f} cm, rolling success {r.rolling_success:.2f})",
+            f"(stage {r.stage}, distance {r.final_distance * 100:.1f} cm, rolling success {r.rolling_success:.2f}{held})",
             flush=True,
         )
 
@@ -231,6 +238,9 @@ def _print_report(r: dict) -> None:
         print(f"episodes          {n}")
         print(f"success rate      {len(succ) / n:.3f} ({len(succ)}/{n})")
         print(f"mean time to goal {mean_t:.3f} s of sim time (successful episodes)")
+        holds = [x.hold_fraction for x in succ if x.hold_fraction == x.hold_fraction]
+        if holds:
+            print(f"hold fraction     {sum(holds) / len(holds):.3f} (share of the hold within 0.05 m, successful episodes)")
     print(f"sim rate          {r['sim_rate_hz']:.1f} Hz (/joint_states as received here; target 240)")
     print(f"  inter-arrival   p50 {r['interarrival_ms'][0]:.2f} ms, p99 {r['interarrival_ms'][1]:.2f} ms")
     d = r["diag"]

@@ -164,3 +164,29 @@ def test_episode_manager_goals_follow_stage_and_advance_refused_at_last():
     with pytest.raises(CurriculumError, match="last stage"):
         m.advance()
     assert "to stage 1" in m.reset() and m.stage == 1
+
+
+def test_episode_manager_hold_runs_on_after_the_reach_and_reports_the_share_inside():
+    m = _manager(hold_time=0.5)
+    g = m.goal.copy()
+    dt = 1 / 60
+    assert m.observe(0.0, g) is None
+    assert m.observe(dt, g) is None  # reached at 1/60 s: the hold starts, the episode goes on
+    t, r = dt, None
+    for k in range(1, 31):  # 30 samples of hold: 10 of them outside the ball
+        t = dt + k * dt
+        r = m.observe(t, g + ([0.2, 0, 0] if k % 3 == 0 else [0, 0, 0]))
+        if r is not None:
+            break
+    assert r is not None and r.success and k == 30
+    assert r.duration == pytest.approx(dt) and r.hold_fraction == pytest.approx(20 / 30)
+    assert EpisodeResult.from_vector(r.to_vector()).hold_fraction == pytest.approx(20 / 30)
+    # a failure has no hold; a result without the field (an older node) still decodes
+    m.new_goal()
+    far = m.goal + [1.0, 0, 0]
+    m.observe(50.0, far)
+    f = m.observe(50.0 + 500 / 60, far)
+    assert not f.success and f.hold_fraction != f.hold_fraction
+    assert EpisodeResult.from_vector(f.to_vector()[:-1]).episode == f.episode
+    with pytest.raises(ValueError, match="hold_time"):
+        _manager(hold_time=-1.0)
