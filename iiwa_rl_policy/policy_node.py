@@ -27,6 +27,7 @@ from pathlib import Path
 import numpy as np
 
 from iiwa_rl_policy.actor import ModelFormatError, load_actor, model_task_config
+from iiwa_rl_sim.observation import action_torque
 from iiwa_rl_policy.ros_common import run_node
 from iiwa_rl_sim.config import NUM_JOINTS, ConfigError, TaskConfig
 from iiwa_rl_sim.observation import ObservationBuilder
@@ -81,6 +82,7 @@ class PolicyNode(Node):
 
         kind = g("policy")
         prev_action = False
+        torque_scale = None  # N·m per unit action per joint, from the model's training config
         vs = float(g("velocity_scale"))
         source = "parameter velocity_scale"
         if kind == "sac":
@@ -92,6 +94,7 @@ class PolicyNode(Node):
             torch.set_num_threads(int(g("torch_threads")))
             task, task_source = model_task_config(model)
             prev_action = task.prev_action_in_obs
+            torque_scale = task.torque_scale
             self.policy = load_actor(model, ObservationBuilder(task.velocity_scale, prev_action).obs_dim)
             if vs <= 0:
                 vs, source = task.velocity_scale, task_source
@@ -114,6 +117,7 @@ class PolicyNode(Node):
         self.input_timeout = float(g("input_timeout"))
         if self.max_torque <= 0 or self.decimation < 1 or self.input_timeout <= 0:
             raise ConfigError("max_torque (N·m) and input_timeout (s) must be > 0 and decimation >= 1")
+        self.torque_scale = None if torque_scale is None else np.array(torque_scale, dtype=np.float64)
         self.add_on_set_parameters_callback(self.parameters_callback)
 
         self._js: JointState | None = None
@@ -222,7 +226,7 @@ class PolicyNode(Node):
             self.get_logger().error("policy produced a non-finite action: not commanding", throttle_duration_sec=1.0)
             return
         self._prev_action = np.clip(np.asarray(a, dtype=np.float64), -1.0, 1.0)
-        self._cmd.data = (self._prev_action * self.max_torque).tolist()
+        self._cmd.data = action_torque(self._prev_action, self.max_torque, self.torque_scale).tolist()
         self.cmd_pub.publish(self._cmd)
         t3 = time.perf_counter()
         self.inference.add(t2 - t1)

@@ -59,6 +59,7 @@ from iiwa_rl_sim.sim_core import (
 )
 from iiwa_rl_sim.simulator import IiwaSimulator
 from iiwa_rl_sim.env import EpisodeJudge, reward_with_penalty
+from iiwa_rl_sim.observation import action_torque
 from iiwa_rl_sim.task import ReachTask
 
 
@@ -309,7 +310,8 @@ class RosReachEnv(gym.Env):
         if not np.isfinite(a).all():
             raise ValueError(f"action must be finite, got {a.tolist()}")
         # the same arithmetic as IiwaSimulator.step_normalized, so the torques are equal bit for bit
-        tau = np.minimum(np.maximum(a, -1.0), 1.0) * self.sim_config.max_torque
+        scale = None if self.task_config.torque_scale is None else np.array(self.task_config.torque_scale)
+        tau = action_torque(a, self.sim_config.max_torque, scale)
         expected = self._step_count + 1
         state = self._request(
             self._cmd_pub, tau.tolist(),

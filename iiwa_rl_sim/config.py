@@ -178,6 +178,10 @@ class TaskConfig:
         joint_velocity_penalty: μ of −μ‖q̇ · velocity_scale‖²/7 per step (0 = off).
         prev_action_in_obs: append a_{t−1} (7) to ``observation`` (needed for the
             action-rate penalty to be Markov).
+        torque_scale: N·m per unit action, one per joint (7), or None: ``max_torque`` on
+            every joint (the paper: τ = 300 N·m · a). The torque is clipped to
+            ±max_torque either way. Lets the action resolution follow each joint's inertia
+            (see docs/FIDELITY.md, "Action scale").
         success_dwell_steps: N — an episode succeeds once the EE has stayed within δ for
             N consecutive policy steps (1 = the paper: the first touch). The step reward
             stays 0 / −1 by distance; with termination on success the episode ends on
@@ -194,8 +198,15 @@ class TaskConfig:
     joint_velocity_penalty: float = 0.0
     prev_action_in_obs: bool = False
     success_dwell_steps: int = 1
+    torque_scale: tuple[float, ...] | None = None
 
     def __post_init__(self) -> None:
+        if self.torque_scale is not None:
+            object.__setattr__(self, "torque_scale", tuple(float(x) for x in self.torque_scale))
+            _check(
+                len(self.torque_scale) == NUM_JOINTS and all(math.isfinite(x) and x > 0 for x in self.torque_scale),
+                f"torque_scale must be 7 values > 0 N·m (or null), got {self.torque_scale}",
+            )
         object.__setattr__(self, "goal_center", tuple(float(x) for x in self.goal_center))
         object.__setattr__(
             self,

@@ -154,6 +154,7 @@ class IiwaReachEnv(gym.Env):
         self.goal = self.task.sample_goal(self.stage, np.random.default_rng(0), self.home_ee)
         self._marker = self.sim.add_goal_marker(self.goal, self.task_config.distance_threshold) if self.sim.gui else None
         self.judge = EpisodeJudge(self.task_config)
+        self._torque_scale = None if self.task_config.torque_scale is None else np.array(self.task_config.torque_scale)
         self._last_obs: dict[str, np.ndarray] | None = None
 
     # ------------------------------------------------------------------ API
@@ -206,7 +207,7 @@ class IiwaReachEnv(gym.Env):
         if not np.isfinite(a).all():
             raise ValueError(f"action must be finite, got {a.tolist()}")
         a = np.minimum(np.maximum(a, -1.0), 1.0)
-        self.sim.step_normalized(a)
+        self.sim.step_normalized(a, self._torque_scale)
         prev = self.judge.take(a)
         obs = self._observe()
         reward, terminated, truncated, info = self.judge.judge(obs, a, prev, self.terminate_on_success, self.stage)

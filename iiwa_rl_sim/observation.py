@@ -1,4 +1,5 @@
-"""The observation builder shared by the training env and the ROS policy node.
+"""The observation builder and the action-to-torque map, shared by the training env and
+the ROS policy node.
 
 One function turns the robot state into the policy's input, so a policy trained in the
 env sees exactly the same numbers when it runs on ``/joint_states`` in the ROS stack.
@@ -66,3 +67,12 @@ class ObservationBuilder:
             "achieved_goal": np.array(ee, dtype=np.float32),
             "desired_goal": np.array(goal, dtype=np.float32),
         }
+
+
+def action_torque(action: np.ndarray, max_torque: float, torque_scale: np.ndarray | None = None) -> np.ndarray:
+    """Torque (N·m, (7,)) of a normalized action: clip(a, −1, 1) · scale, clipped to
+    ±max_torque; the scale is ``max_torque`` on every joint unless ``torque_scale`` is given."""
+    a = np.minimum(np.maximum(action, -1.0), 1.0)
+    if torque_scale is None:
+        return a * max_torque
+    return np.minimum(np.maximum(a * torque_scale, -max_torque), max_torque)

@@ -54,6 +54,7 @@ with _quiet_c_output():
     import pybullet as p
 import pybullet_data  # noqa: E402
 
+from iiwa_rl_sim.observation import action_torque
 from iiwa_rl_sim.config import JOINT_NAMES, NUM_JOINTS, SimConfig, as_vector
 
 URDF_PATH = "kuka_iiwa/model.urdf"
@@ -246,10 +247,13 @@ class IiwaSimulator:
         re-applied on each of ``config.substeps`` physics steps."""
         self._hold(self.clip_torque(torque), self.config.substeps)
 
-    def step_normalized(self, action: np.ndarray) -> None:
-        """Hold ``max_torque · action`` for one policy step; ``action`` must already be a
-        checked finite (7,) float array (the env validates it); it is clipped to [-1, 1]."""
-        self._hold(np.minimum(np.maximum(action, -1.0), 1.0) * self.config.max_torque, self.config.substeps)
+    def step_normalized(self, action: np.ndarray, torque_scale: np.ndarray | None = None) -> None:
+        """Hold ``scale · action`` for one policy step; ``action`` must already be a
+        checked finite (7,) float array (the env validates it); it is clipped to [-1, 1].
+        ``torque_scale``: N·m per unit action, (7,) (None: ``max_torque`` on every joint);
+        the torque is clipped to ±max_torque (:func:`action_torque`, which the ROS env uses
+        too, so both send the same torques bit for bit)."""
+        self._hold(action_torque(action, self.config.max_torque, torque_scale), self.config.substeps)
 
     def _hold(self, tau: np.ndarray, substeps: int) -> None:
         # CRUCIAL: a PyBullet torque lasts one stepSimulation only; re-apply it each time.

@@ -227,3 +227,21 @@ def test_penalty_scale_multiplies_the_shaping_penalty():
     with pytest.raises(ValueError, match="penalty scale"):
         env.set_penalty_scale(float("nan"))
     env.close()
+
+
+def test_torque_scale_maps_actions_per_joint_and_the_clip_still_holds():
+    from iiwa_rl_sim.observation import action_torque
+
+    scale = (300.0, 300.0, 300.0, 300.0, 10.0, 6.5, 0.36)
+    env = IiwaReachEnv(task_config=TaskConfig(torque_scale=scale))
+    env.reset(seed=0)
+    a = np.array([0.5, -0.2, 1.0, -1.0, 0.5, -0.5, 1.0])
+    env.step(a)
+    np.testing.assert_allclose(env.sim.applied_torque, a * np.array(scale))
+    np.testing.assert_array_equal(action_torque(np.full(7, 2.0), 300.0, np.full(7, 500.0)), np.full(7, 300.0))
+    np.testing.assert_array_equal(action_torque(a, 300.0), np.clip(a, -1, 1) * 300.0)
+    env.close()
+    with pytest.raises(ConfigError, match="torque_scale"):
+        TaskConfig(torque_scale=(1.0, 2.0))
+    with pytest.raises(ConfigError, match="torque_scale"):
+        TaskConfig(torque_scale=(300.0,) * 6 + (0.0,))

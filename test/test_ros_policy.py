@@ -117,3 +117,27 @@ def test_policy_diagnostics(stack, probe):
     values = {kv.key: kv.value for kv in status.values}
     assert values["policy"] == "scripted" and float(values["loop_p99_ms"]) > 0
     assert 40 < float(values["command_rate_hz"]) < 80, values
+
+
+def test_policy_applies_the_models_per_joint_torque_scale(stack, probe, tiny_model, tmp_path):
+    """A model trained with task.torque_scale: the node commands scale · a, per joint."""
+    import shutil
+
+    from std_msgs.msg import Float64MultiArray
+
+    from iiwa_rl_policy.train_config import TrainConfig
+
+    scale = [300.0, 300.0, 300.0, 300.0, 10.0, 6.5, 0.36]
+    model = tmp_path / "scaled.zip"
+    shutil.copy(tiny_model, model)
+    TrainConfig.from_dict({"task": {"torque_scale": scale}}).save(tmp_path / "scaled.config.yaml")
+    cmds = []
+    probe.node.create_subscription(Float64MultiArray, "effort_controller/commands", lambda m: cmds.append(list(m.data)), 1000)
+    _latched_goal_pub(probe, (0.6, 0.1, 0.3))
+    stack.start("sim")
+    stack.start("policy", extra=["--model", str(model)])
+    probe.wait_for(lambda: len(cmds) > 30, 60, "policy commands")
+    values = np.abs(np.array(cmds[5:]))
+    assert (values <= np.array(scale) + 1e-9).all(), values.max(axis=0)
+    # the tiny model's actions are not small: unscaled, joints 5-7 would far exceed their scale
+    assert values[:, :4].max() > 10.0 and values[:, 6].max() > 0.0

@@ -242,7 +242,7 @@ def test_smoke_run_with_dwell_penalty_ramp_and_control_rule(tmp_path):
     cfg = TrainConfig.from_dict(dict(
         algo="curriculum-sac-her", seed=3, steps=400,
         task={"success_dwell_steps": 5, "action_rate_penalty": 0.5, "prev_action_in_obs": True,
-              "max_episode_steps": 50},
+              "max_episode_steps": 50, "torque_scale": [300.0, 300.0, 300.0, 300.0, 10.0, 6.5, 0.36]},
         run_on_from_stage=3, penalty_from_stage=1, penalty_ramp_steps=200,
         sac={"learning_starts": 100, "batch_size": 32, "buffer_size": 2000, "net_arch": [16]},
         evaluation={"freq": 200, "episodes": 2, "best_by": "control"}, checkpoint_freq=200,
@@ -261,3 +261,8 @@ def test_smoke_run_with_dwell_penalty_ramp_and_control_rule(tmp_path):
     assert [h["step"] for h in data["evaluations"]] == [200, 400]
     assert all(h["dwell_steps"] == 5 and h["dwell_success_rate"] is not None for h in data["evaluations"])
     assert (tmp_path / "run" / "best_model.zip").is_file()
+    # the model's own config gives the policy node its action scale
+    from iiwa_rl_policy.actor import model_task_config
+
+    task, _ = model_task_config(tmp_path / "run" / "best_model.zip")
+    assert task.torque_scale == (300.0, 300.0, 300.0, 300.0, 10.0, 6.5, 0.36) and task.success_dwell_steps == 5
