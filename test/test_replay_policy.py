@@ -26,10 +26,11 @@ def _recorded_commands(bag_dir: Path) -> list[tuple[float, ...]]:
 
 @pytest.mark.skipif(not BUNDLED.is_file(), reason="no bundled model")
 def test_replayed_inputs_reproduce_the_recorded_commands(tmp_path, subprocess_env):
-    # 1. the stack with the bundled model, everything recorded
+    # 1. the stack with the bundled model, everything recorded; each episode held for 0.5 s
+    #    after the reach (a fast policy reaches in 2-3 commands: too few to compare)
     bag_dir = tmp_path / "bag"
     up = subprocess.run(CLI + ["up", "--model", str(BUNDLED), "--episodes", "3", "--stage", "3", "--seed", "2",
-                               "--record", str(bag_dir), "--log-dir", str(tmp_path / "up")],
+                               "--hold", "0.5", "--record", str(bag_dir), "--log-dir", str(tmp_path / "up")],
                         capture_output=True, text=True, timeout=240, env=subprocess_env)
     assert up.returncode == 0, up.stdout + up.stderr
     recorded = _recorded_commands(bag_dir)
