@@ -33,6 +33,7 @@ def test_replayed_inputs_reproduce_the_recorded_commands(tmp_path, subprocess_en
                                "--hold", "0.5", "--record", str(bag_dir), "--log-dir", str(tmp_path / "up")],
                         capture_output=True, text=True, timeout=240, env=subprocess_env)
     assert up.returncode == 0, up.stdout + up.stderr
+    assert "held" in up.stdout and "hold fraction" in up.stdout, up.stdout
     recorded = _recorded_commands(bag_dir)
     assert len(recorded) > 20
 
