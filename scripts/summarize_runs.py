@@ -5,7 +5,11 @@ convergence step, the final success (mean of the last 5 evaluations), the best
 evaluation and the last evaluation's control-quality figures — and, with --out, writes
 the same as JSON and a Markdown table.
 
-Usage: .venv/bin/python scripts/summarize_runs.py [RUN_DIR ...] [--out results/training_summary]
+With --keep DIR, copies each run's small files (evaluations.json with every evaluation,
+config.yaml, run_info.json) to DIR/<profile>/<algo>/seed<N>/, so the full learning curves
+can be committed without the models and replay buffers.
+
+Usage: .venv/bin/python scripts/summarize_runs.py [RUN_DIR ...] [--out results/training_summary] [--keep results/runs]
 """
 
 from __future__ import annotations
@@ -48,6 +52,10 @@ def stage_starts(ev: dict, run: Path) -> dict[int, int | str | None]:
     return out
 
 
+def _r(v, nd: int = 3):
+    return None if v is None else round(float(v), nd)
+
+
 def summarize(run: Path) -> dict:
     ev = json.loads((run / "evaluations.json").read_text())
     evals = ev["evaluations"]
@@ -67,9 +75,14 @@ def summarize(run: Path) -> dict:
         "best_success": ev["best_success"],
         "best_step": ev["best_step"],
         "curve": [(e["step"], round(e["success_rate"], 3)) for e in evals],
-        "last_eval": {k: last.get(k) for k in ("success_rate", "mean_return", "mean_steps_to_reach",
-                                               "mean_ee_speed_at_reach", "hold_fraction", "action_rate",
-                                               "chatter_max", "frac_at_velocity_cap")},
+        # (step, success, hold fraction, worst joint's chatter, EE speed at reach m/s, action rate)
+        "control_curve": [(e["step"], round(e["success_rate"], 3), _r(e.get("hold_fraction")),
+                           _r(e.get("chatter_max")), _r(e.get("mean_ee_speed_at_reach")), _r(e.get("action_rate")))
+                          for e in evals],
+        "last_eval": {k: last.get(k) for k in ("success_rate", "dwell_success_rate", "mean_return",
+                                               "mean_steps_to_reach", "mean_ee_speed_at_reach", "hold_fraction",
+                                               "action_rate", "chatter_max", "chatter_per_joint",
+                                               "frac_at_velocity_cap")},
     }
 
 
@@ -77,6 +90,7 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("runs", nargs="*", type=Path)
     ap.add_argument("--out", type=Path, help="write <out>.json and <out>.md")
+    ap.add_argument("--keep", type=Path, help="copy each run's evaluations.json, config.yaml, run_info.json here")
     args = ap.parse_args()
     runs = args.runs or sorted(p.parent for p in Path("runs").glob("*/*/seed*/evaluations.json"))
     rows = [summarize(r) for r in runs]
@@ -93,6 +107,16 @@ def main() -> None:
     print("\n".join(lines))
     for r in rows:
         print(f"{r['profile']}/{r['algo']}/seed{r['seed']} curve: {r['curve']}")
+    if args.keep:
+        import shutil
+
+        for run, r in zip(runs, rows):
+            dest = args.keep / r["profile"] / r["algo"] / f"seed{r['seed']}"
+            dest.mkdir(parents=True, exist_ok=True)
+            for name in ("evaluations.json", "config.yaml", "run_info.json"):
+                if (run / name).is_file():
+                    shutil.copy2(run / name, dest / name)
+        print(f"kept the small files of {len(rows)} runs under {args.keep}")
     if args.out:
         args.out.parent.mkdir(parents=True, exist_ok=True)
         args.out.with_suffix(".json").write_text(json.dumps(rows, indent=2))
