@@ -19,18 +19,7 @@ def _filled_buffer(terminate_on_success=True, task=None, episodes=6, max_steps=4
         5000, env.observation_space, env.action_space, vec, n_sampled_goal=4,
         goal_selection_strategy="future", terminate_on_success=terminate_on_success,
     )
-    rng = np.random.default_rng(seed)
-    obs = vec.reset()
-    done_eps = 0
-    while done_eps < episodes:
-        action = rng.uniform(-1, 1, size=(1, 7))
-        next_obs, reward, done, infos = vec.step(action)
-        real_next = next_obs
-        if done[0]:
-            real_next = {k: np.expand_dims(v, 0) for k, v in infos[0]["terminal_observation"].items()}
-            done_eps += 1
-        buf.add(obs, real_next, action, reward, done, infos)
-        obs = next_obs
+    _fill(env, buf, vec, episodes, 1.0, seed)
     return buf, vec, env
 
 
