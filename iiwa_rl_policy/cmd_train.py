@@ -127,6 +127,8 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
     opt = lambda v, f: "n/a" if v is None else format(v, f)  # noqa: E731
     print(f"{args.model}: stage {args.stage}, {res.episodes} deterministic episodes, seed {args.seed}")
     print(f"  success rate             {res.success_rate:.3f}")
+    if res.dwell_steps > 1:
+        print(f"  dwell success            {res.dwell_success_rate:.3f} ({res.dwell_steps} consecutive steps within 0.05 m)")
     print(f"  mean return              {res.mean_return:.1f}")
     print(f"  mean steps to goal       {opt(res.mean_steps_to_reach, '.1f')} (successful episodes)")
     print(f"  mean final distance      {res.mean_final_distance:.4f} m (at episode end)")
