@@ -1,10 +1,11 @@
 algo: curriculum-sac-her
 profile: default
 steps: 300000
-seed: 401
+seed: 403
 sim: {}
 task: {}
 terminate_on_success: true
+run_on_from_stage: null
 sac:
   learning_rate: 0.0003
   batch_size: 256
