@@ -266,9 +266,7 @@ class RosReachEnv(gym.Env):
 
     def set_penalty_scale(self, scale: float) -> None:
         """Scale the shaping penalty from the next step on (as ``IiwaReachEnv``)."""
-        if not (np.isfinite(scale) and scale >= 0):
-            raise ValueError(f"penalty scale must be finite and >= 0, got {scale!r}")
-        self.judge.penalty_scale = float(scale)
+        self.judge.set_penalty_scale(scale)
 
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
         options = options or {}
@@ -295,8 +293,7 @@ class RosReachEnv(gym.Env):
         self._step_count = state.step
         obs = self._observe(state)
         info = {
-            "is_success": bool(self.task.is_success(obs["achieved_goal"], obs["desired_goal"]))
-            and self.task_config.success_dwell_steps == 1,
+            "is_success": self.judge.success_at_reset(self.task.is_success(obs["achieved_goal"], obs["desired_goal"])),
             "stage": self.stage,
             "mass_scale": state.mass_scale.copy(),
             "lateral_friction": state.lateral_friction,
@@ -310,8 +307,7 @@ class RosReachEnv(gym.Env):
         if not np.isfinite(a).all():
             raise ValueError(f"action must be finite, got {a.tolist()}")
         # the same arithmetic as IiwaSimulator.step_normalized, so the torques are equal bit for bit
-        scale = None if self.task_config.torque_scale is None else np.array(self.task_config.torque_scale)
-        tau = action_torque(a, self.sim_config.max_torque, scale)
+        tau = action_torque(a, self.sim_config.max_torque, self.judge.torque_scale)
         expected = self._step_count + 1
         state = self._request(
             self._cmd_pub, tau.tolist(),

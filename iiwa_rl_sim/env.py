@@ -77,7 +77,19 @@ class EpisodeJudge:
     def __init__(self, task_config: TaskConfig) -> None:
         self.task_config = task_config
         self.penalty_scale = 1.0
+        #: N·m per unit action per joint, or None (max_torque on every joint)
+        self.torque_scale = None if task_config.torque_scale is None else np.array(task_config.torque_scale)
         self.reset()
+
+    def set_penalty_scale(self, scale: float) -> None:
+        """Scale the shaping penalty from the next step on (0 = off, 1 = as configured)."""
+        if not (np.isfinite(scale) and scale >= 0):
+            raise ValueError(f"penalty scale must be finite and >= 0, got {scale!r}")
+        self.penalty_scale = float(scale)
+
+    def success_at_reset(self, in_goal: bool) -> bool:
+        """``info["is_success"]`` of a reset: in the ball, and no dwell to wait for."""
+        return bool(in_goal) and self.task_config.success_dwell_steps == 1
 
     def reset(self) -> None:
         self.elapsed = 0
@@ -154,7 +166,6 @@ class IiwaReachEnv(gym.Env):
         self.goal = self.task.sample_goal(self.stage, np.random.default_rng(0), self.home_ee)
         self._marker = self.sim.add_goal_marker(self.goal, self.task_config.distance_threshold) if self.sim.gui else None
         self.judge = EpisodeJudge(self.task_config)
-        self._torque_scale = None if self.task_config.torque_scale is None else np.array(self.task_config.torque_scale)
         self._last_obs: dict[str, np.ndarray] | None = None
 
     # ------------------------------------------------------------------ API
@@ -164,9 +175,7 @@ class IiwaReachEnv(gym.Env):
 
     def set_penalty_scale(self, scale: float) -> None:
         """Scale the shaping penalty from the next step on (0 = off, 1 = as configured)."""
-        if not (np.isfinite(scale) and scale >= 0):
-            raise ValueError(f"penalty scale must be finite and >= 0, got {scale!r}")
-        self.judge.penalty_scale = float(scale)
+        self.judge.set_penalty_scale(scale)
 
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
         """Start an episode: home pose at rest, new dynamics, new goal.
@@ -192,8 +201,7 @@ class IiwaReachEnv(gym.Env):
         self.judge.reset()
         obs = self._observe()
         info = {
-            "is_success": bool(self.task.is_success(obs["achieved_goal"], obs["desired_goal"]))
-            and self.task_config.success_dwell_steps == 1,
+            "is_success": self.judge.success_at_reset(self.task.is_success(obs["achieved_goal"], obs["desired_goal"])),
             "stage": self.stage,
             "mass_scale": self.sim.dynamics.mass_scale.copy(),
             "lateral_friction": self.sim.dynamics.lateral_friction,
@@ -207,7 +215,7 @@ class IiwaReachEnv(gym.Env):
         if not np.isfinite(a).all():
             raise ValueError(f"action must be finite, got {a.tolist()}")
         a = np.minimum(np.maximum(a, -1.0), 1.0)
-        self.sim.step_normalized(a, self._torque_scale)
+        self.sim.step_normalized(a, self.judge.torque_scale)
         prev = self.judge.take(a)
         obs = self._observe()
         reward, terminated, truncated, info = self.judge.judge(obs, a, prev, self.terminate_on_success, self.stage)

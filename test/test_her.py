@@ -11,6 +11,24 @@ from iiwa_rl_sim.env import IiwaReachEnv
 from iiwa_rl_sim.task import goal_distance
 
 
+def _fill(env, buf, vec, episodes, action_scale, seed, before_step=None):
+    """Random actions (uniform, times ``action_scale``) until ``episodes`` episodes ended;
+    ``before_step(episodes_done)`` runs before every step."""
+    rng = np.random.default_rng(seed)
+    obs, eps = vec.reset(), 0
+    while eps < episodes:
+        if before_step is not None:
+            before_step(eps)
+        action = action_scale * rng.uniform(-1, 1, size=(1, 7))
+        next_obs, reward, done, infos = vec.step(action)
+        real_next = next_obs
+        if done[0]:
+            real_next = {k: np.expand_dims(v, 0) for k, v in infos[0]["terminal_observation"].items()}
+            eps += 1
+        buf.add(obs, real_next, action, reward, done, infos)
+        obs = next_obs
+
+
 def _filled_buffer(terminate_on_success=True, task=None, episodes=6, max_steps=40, seed=0):
     env = IiwaReachEnv(task_config=task or TaskConfig(max_episode_steps=max_steps),
                        terminate_on_success=terminate_on_success)
@@ -106,18 +124,8 @@ def test_run_on_episodes_are_never_terminal_beside_terminating_ones():
     vec = DummyVecEnv([lambda: Monitor(env)])
     buf = GoalTerminalHerReplayBuffer(5000, env.observation_space, env.action_space, vec, n_sampled_goal=4,
                                       terminate_on_success=True)
-    rng = np.random.default_rng(1)
-    obs, eps = vec.reset(), 0
-    while eps < 8:
-        env.terminate_on_success = eps < 4  # the switch, between episodes
-        action = rng.uniform(-1, 1, size=(1, 7))
-        next_obs, reward, done, infos = vec.step(action)
-        real_next = next_obs
-        if done[0]:
-            real_next = {k: np.expand_dims(v, 0) for k, v in infos[0]["terminal_observation"].items()}
-            eps += 1
-        buf.add(obs, real_next, action, reward, done, infos)
-        obs = next_obs
+    # the switch, between episodes: the first 4 end on success, the next 4 run on
+    _fill(env, buf, vec, 8, 1.0, 1, before_step=lambda eps: setattr(env, "terminate_on_success", eps < 4))
     flags = buf.ends_on_success[: buf.pos, 0]
     assert flags.any() and (~flags).any()
     b, e = _indices(buf, 2048)
@@ -128,20 +136,6 @@ def test_run_on_episodes_are_never_terminal_beside_terminating_ones():
     assert (success & ~ends).any(), "need run-on transitions that meet their goal"
     np.testing.assert_array_equal(rewards[success], 0.0)  # the reward does not change
     env.close()
-
-
-def _fill(env, buf, vec, episodes, action_scale, seed):
-    rng = np.random.default_rng(seed)
-    obs, eps = vec.reset(), 0
-    while eps < episodes:
-        action = action_scale * rng.uniform(-1, 1, size=(1, 7))
-        next_obs, reward, done, infos = vec.step(action)
-        real_next = next_obs
-        if done[0]:
-            real_next = {k: np.expand_dims(v, 0) for k, v in infos[0]["terminal_observation"].items()}
-            eps += 1
-        buf.add(obs, real_next, action, reward, done, infos)
-        obs = next_obs
 
 
 def test_dwell_dones_need_n_consecutive_steps_in_the_same_episode():
