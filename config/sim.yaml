@@ -24,3 +24,4 @@ sim:
     mass_scale_range: [0.9, 1.1]  # link-mass scale U[low, high]
     mass_scale_per_link: false    # one scale per link instead of one for the arm
     lateral_friction_range: [0.5, 1.2]  # contact friction U[low, high]
+    gravity_compensation: false   # add the nominal arm's gravity torque to every command (as the real iiwa's torque mode)

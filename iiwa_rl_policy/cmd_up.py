@@ -64,6 +64,21 @@ def _policy_args(args) -> tuple[dict, list[str], str]:
     )
 
 
+def _sim_params(policy_extra: list[str]) -> tuple[dict, str]:
+    """The sim node's physics parameters: the model's (train_config.model_sim_params),
+    else the node's own defaults (config/sim.yaml)."""
+    if "--model" not in policy_extra:
+        return {}, "the sim node's defaults (config/sim.yaml)"
+    from iiwa_rl_policy.train_config import model_sim_params
+    from iiwa_rl_sim.config import ConfigError
+
+    model = policy_extra[policy_extra.index("--model") + 1]
+    try:
+        return model_sim_params(model)
+    except ConfigError as exc:
+        raise UserError(f"--model {model}: its training config is unusable: {exc}") from exc
+
+
 def _recorder_argv(directory: str) -> list[str] | None:
     """argv of the MCAP recorder: ``iiwa_rl_policy.bag.recorder_command(DIR)`` if that
     module provides it, else ``iiwa-rl record DIR`` if a ``record`` subcommand exists."""
@@ -98,8 +113,10 @@ def cmd_up(args: argparse.Namespace) -> int:
     print(f"iiwa-rl up: DDS domain {domain}, loopback only ({dds.profile_path()}); logs in {log_dir}")
     print(f"iiwa-rl up: policy = {policy_text}")
 
+    sim_params, sim_text = _sim_params(policy_extra)
+    print(f"iiwa-rl up: physics = {sim_text}")
     commands = {
-        "sim": launcher.node_command("sim", {"seed": args.seed}),
+        "sim": launcher.node_command("sim", {**sim_params, "seed": args.seed}),
         "curriculum": launcher.node_command("curriculum", {"seed": args.seed, "stage": args.stage,
                                                            "hold_time": float(args.hold)}),
         "policy": launcher.node_command("policy", policy_params, extra=policy_extra),

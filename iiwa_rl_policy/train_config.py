@@ -242,3 +242,20 @@ def config_for_model(model_path: str | Path) -> "TrainConfig | None":
         if candidate.is_file():
             return TrainConfig.load(candidate)
     return None
+
+
+def model_sim_params(model_path: str | Path) -> tuple[dict[str, Any], str]:
+    """The sim node's physics parameters for running a model: those of the training config
+    beside it (a ``paper`` model gets the paper's physics, a gravity-compensated one its
+    compensation), else ``{}`` (the node's defaults). Also a phrase saying which.
+
+    Raises:
+        ConfigError: the config beside the model is unusable.
+    """
+    from iiwa_rl_sim.sim_core import params_from_sim_config
+
+    cfg = config_for_model(model_path)
+    if cfg is None:
+        return {}, f"the sim node's defaults (no training config beside {Path(model_path).name})"
+    return params_from_sim_config(cfg.sim_config()), f"as in training (the config beside {Path(model_path).name})"
+

@@ -71,6 +71,12 @@ class SimConfig:
         mass_scale_per_link: draw one mass scale per link instead of one for the arm.
         lateral_friction_range: contact ("lateral") friction coefficient range applied
             to all links (paper: U[0.5, 1.2]; a contact property, see FIDELITY.md).
+        gravity_compensation: add the gravity torque of the *nominal* arm (URDF masses,
+            not the randomized ones) to every command on every physics step, as the real
+            LBR iiwa's torque-command mode does (FRI superimposes the commanded torque on
+            its own gravity compensation); the sum is clipped to ±max_torque. A zero
+            command then holds the arm up to the ±10 % mass randomization. Off in the
+            paper (a torque command there must hold the arm against gravity itself).
     """
 
     physics_hz: float = 240.0
@@ -87,6 +93,7 @@ class SimConfig:
     mass_scale_range: tuple[float, float] = (0.9, 1.1)
     mass_scale_per_link: bool = False
     lateral_friction_range: tuple[float, float] = (0.5, 1.2)
+    gravity_compensation: bool = False
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "home_pose", tuple(float(x) for x in self.home_pose))

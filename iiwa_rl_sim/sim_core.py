@@ -48,6 +48,7 @@ SIM_PARAM_FIELDS: tuple[str, ...] = (
     "mass_scale_range",
     "mass_scale_per_link",
     "lateral_friction_range",
+    "gravity_compensation",
 )
 
 MODES = ("free_run", "lockstep")

@@ -137,7 +137,9 @@ class SimNode(Node):
             )
         self.get_logger().info(
             f"ready: mode {self.mode}, {self.config.physics_hz:g} Hz physics, {self.config.substeps} substeps "
-            f"per policy step, torque clip ±{self.config.max_torque:g} N·m, command_timeout {timeout:g} s"
+            f"per policy step, torque clip ±{self.config.max_torque:g} N·m, command_timeout {timeout:g} s, "
+            f"speed cap {self.config.max_joint_velocity:g} rad/s, "
+            f"gravity compensation {'on' if self.config.gravity_compensation else 'off'}"
         )
 
     def _task_config(self) -> TaskConfig:

@@ -128,7 +128,32 @@ class IiwaSimulator:
         self.dynamics = DynamicsSample(np.ones(NUM_JOINTS), 0.5)
         self.physics_steps = 0
         self._markers: list[tuple[int, list[float], float]] = []
+        self._model_cid = self._connect_nominal_model() if self.config.gravity_compensation else -1
         self.reset()
+
+    def _connect_nominal_model(self) -> int:
+        """A second, headless client holding the arm with its URDF (nominal) masses: the
+        model the gravity compensation computes with, unaffected by the randomization."""
+        with _quiet_c_output():
+            cid = p.connect(p.DIRECT)
+        if cid < 0:
+            raise RuntimeError("could not connect to PyBullet (gravity-compensation model)")
+        p.setGravity(0.0, 0.0, self.config.gravity, physicsClientId=cid)
+        self._model_robot = p.loadURDF(URDF_PATH, useFixedBase=True, physicsClientId=cid)
+        return cid
+
+    def gravity_torque(self, q: np.ndarray) -> np.ndarray:
+        """Torque (N·m, (7,)) that holds the nominal arm still at ``q`` against gravity.
+
+        Available with ``config.gravity_compensation`` on (the nominal model is loaded then).
+        """
+        if self._model_cid < 0:
+            raise RuntimeError("gravity_torque needs SimConfig(gravity_compensation=True)")
+        zeros = [0.0] * NUM_JOINTS
+        tau = p.calculateInverseDynamics(
+            self._model_robot, [float(x) for x in q], zeros, zeros, physicsClientId=self._model_cid
+        )
+        return np.asarray(tau, dtype=np.float64)
 
     # ------------------------------------------------------------------ setup
     def _build_world(self) -> None:
@@ -257,12 +282,20 @@ class IiwaSimulator:
 
     def _hold(self, tau: np.ndarray, substeps: int) -> None:
         # CRUCIAL: a PyBullet torque lasts one stepSimulation only; re-apply it each time.
-        self._torque = tau
-        forces = tau.tolist()
         rid, joints, cid = self.robot_id, self.joint_indices, self._cid
-        for _ in range(substeps):
-            p.setJointMotorControlArray(rid, joints, p.TORQUE_CONTROL, forces=forces, physicsClientId=cid)
-            p.stepSimulation(physicsClientId=cid)
+        if self._model_cid >= 0:  # gravity compensation: command + nominal g(q), every physics step
+            limit = self.config.max_torque
+            for _ in range(substeps):
+                total = np.clip(tau + self.gravity_torque(self.joint_state()[0]), -limit, limit)
+                p.setJointMotorControlArray(rid, joints, p.TORQUE_CONTROL, forces=total.tolist(), physicsClientId=cid)
+                p.stepSimulation(physicsClientId=cid)
+            self._torque = total
+        else:
+            self._torque = tau
+            forces = tau.tolist()
+            for _ in range(substeps):
+                p.setJointMotorControlArray(rid, joints, p.TORQUE_CONTROL, forces=forces, physicsClientId=cid)
+                p.stepSimulation(physicsClientId=cid)
         self.physics_steps += substeps
 
     # ------------------------------------------------------------------ state
@@ -281,7 +314,8 @@ class IiwaSimulator:
 
     @property
     def applied_torque(self) -> np.ndarray:
-        """The clipped torque applied on the last physics step, N·m, shape (7,)."""
+        """The clipped torque applied on the last physics step, N·m, shape (7,) (with
+        gravity compensation: the command plus the compensation, as the motors apply it)."""
         return self._torque.copy()
 
     @property
@@ -353,10 +387,13 @@ class IiwaSimulator:
         """Disconnect the client; calling it again does nothing."""
         if not self._closed:
             self._closed = True
-            try:
-                p.disconnect(physicsClientId=self._cid)
-            except p.error:  # already gone (e.g. GUI window closed)
-                pass
+            for cid in (self._cid, getattr(self, "_model_cid", -1)):
+                if cid < 0:
+                    continue
+                try:
+                    p.disconnect(physicsClientId=cid)
+                except p.error:  # already gone (e.g. GUI window closed)
+                    pass
 
     def __enter__(self) -> "IiwaSimulator":
         return self

@@ -1,7 +1,9 @@
 """Launch the iiwa_rl stack with a full ROS 2 install: ``ros2 launch iiwa_rl iiwa_rl.launch.py``.
 
 Starts sim_node, curriculum_node and policy_node with their config/*.yaml and the
-loopback-only Fast DDS profile (what ``iiwa-rl up`` does without ``ros2 launch``).
+loopback-only Fast DDS profile (what ``iiwa-rl up`` does without ``ros2 launch``). With
+policy:=sac the sim node gets the physics the model was trained with (the training config
+beside the model: speed cap, damping, home pose, gravity compensation), as ``iiwa-rl up``.
 
 Arguments:
     model:=PATH     SB3 SAC .zip for the policy node (default: the bundled best model)
@@ -14,9 +16,22 @@ import os
 
 from ament_index_python.packages import get_package_share_directory
 from launch import LaunchDescription
-from launch.actions import DeclareLaunchArgument, SetEnvironmentVariable
+from launch.actions import DeclareLaunchArgument, OpaqueFunction, SetEnvironmentVariable
 from launch.substitutions import LaunchConfiguration
 from launch_ros.actions import Node
+
+
+def _sim_node(context, config):
+    """sim_node with config/sim.yaml, overridden by the model's training physics."""
+    physics = {}
+    model = LaunchConfiguration("model").perform(context)
+    if LaunchConfiguration("policy").perform(context) == "sac" and os.path.isfile(model):
+        from iiwa_rl_policy.train_config import model_sim_params
+
+        physics, _ = model_sim_params(model)
+    seed = int(LaunchConfiguration("seed").perform(context))
+    return [Node(package="iiwa_rl_sim", executable="sim_node", name="sim", output="screen",
+                 parameters=[os.path.join(config, "sim.yaml"), {**physics, "seed": seed}])]
 
 
 def generate_launch_description():
@@ -36,8 +51,7 @@ def generate_launch_description():
         SetEnvironmentVariable("FASTDDS_DEFAULT_PROFILES_FILE", os.path.join(config, "fastdds_loopback.xml")),
         SetEnvironmentVariable("ROS_AUTOMATIC_DISCOVERY_RANGE", "SYSTEM_DEFAULT"),
         SetEnvironmentVariable("RMW_IMPLEMENTATION", "rmw_fastrtps_cpp"),
-        Node(package="iiwa_rl_sim", executable="sim_node", name="sim", output="screen",
-             parameters=[os.path.join(config, "sim.yaml"), {"seed": seed}]),
+        OpaqueFunction(function=_sim_node, args=[config]),
         Node(package="iiwa_rl_curriculum", executable="curriculum_node", name="curriculum", output="screen",
              parameters=[os.path.join(config, "curriculum.yaml"), {"stage": stage, "seed": seed}]),
         Node(package="iiwa_rl_policy", executable="policy_node", name="policy", output="screen",

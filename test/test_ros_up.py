@@ -2,6 +2,7 @@
 
 import re
 import select
+import shutil
 import signal
 import subprocess
 import sys
@@ -77,12 +78,21 @@ def test_up_rejects_a_missing_model():
 
 
 def test_up_runs_a_sac_model(tmp_path, tiny_model):
-    """The README's main path, with a model: the safe actor drives the arm through the stack."""
-    out = subprocess.run(UP + ["--model", str(tiny_model), "--episodes", "1", "--stage", "1", "--log-dir", str(tmp_path)],
+    """The README's main path, with a model: the safe actor drives the arm through the stack,
+    and the sim node runs the physics the model was trained with (its config beside it)."""
+    model = tmp_path / "model" / tiny_model.name
+    model.parent.mkdir()
+    shutil.copy(tiny_model, model)
+    model.with_name(model.stem + ".config.yaml").write_text(
+        "algo: curriculum-sac-her\nprofile: paper\nsim: {gravity_compensation: true}\n")
+    out = subprocess.run(UP + ["--model", str(model), "--episodes", "1", "--stage", "1", "--log-dir", str(tmp_path)],
                          capture_output=True, text=True, timeout=180)
     text = out.stdout + out.stderr
     assert out.returncode == 0, text
-    assert f"the SAC actor from {tiny_model}" in text and "SCRIPTED" not in text
+    assert f"the SAC actor from {model}" in text and "SCRIPTED" not in text
+    assert f"physics = as in training (the config beside {model.name})" in text
+    sim_log = (tmp_path / "sim.log").read_text()
+    assert "speed cap 100 rad/s, gravity compensation on" in sim_log, sim_log  # the paper's cap + the model's compensation
     assert len(re.findall(r"^episode +1: (SUCCESS|failure)", text, re.M)) == 1, text
     assert "policy sac" in text and "SAC actor 23 -> [64, 64] -> 7" in (tmp_path / "policy.log").read_text()
     assert all(not pid_alive(pid) for pid in _children(text).values())

@@ -31,7 +31,8 @@ from iiwa_rl_sim.simulator import IiwaSimulator
 from iiwa_rl_sim.task import ReachTask
 
 
-@pytest.mark.parametrize("cfg", [SimConfig(), SimConfig.paper(), SimConfig(joint_limit_force=50.0, mass_scale_per_link=True)])
+@pytest.mark.parametrize("cfg", [SimConfig(), SimConfig.paper(), SimConfig(joint_limit_force=50.0, mass_scale_per_link=True),
+                                 SimConfig(gravity_compensation=True)])
 def test_sim_params_round_trip(cfg):
     assert sim_config_from_params(params_from_sim_config(cfg)) == cfg
 
@@ -93,10 +94,11 @@ def test_reset_request_round_trip_and_errors():
             parse_reset_request(bad)
 
 
-def test_lockstep_sim_matches_env_bit_for_bit():
+@pytest.mark.parametrize("gravity_compensation", [False, True])
+def test_lockstep_sim_matches_env_bit_for_bit(gravity_compensation):
     """The lock-step core, run in-process, reproduces IiwaReachEnv exactly (DR on)."""
     task = TaskConfig(max_episode_steps=50)
-    env = IiwaReachEnv(task_config=task, stage=3)
+    env = IiwaReachEnv(SimConfig(gravity_compensation=gravity_compensation), task_config=task, stage=3)
     sim = IiwaSimulator(env.sim_config)
     core = LockstepSim(sim, ReachTask(task))
     builder = ObservationBuilder(task.velocity_scale)

@@ -131,3 +131,31 @@ def test_bad_sim_config_rejected(kwargs):
 
 def test_substeps_from_rates():
     assert SimConfig().substeps == 4 and SimConfig(policy_hz=120.0).substeps == 2
+
+
+def test_gravity_compensation_holds_the_nominal_arm_and_not_a_heavier_one():
+    # With compensation a zero command holds the (nominal) arm still; the compensation
+    # is the nominal model's, so a randomized mass leaves a small residual to correct.
+    with IiwaSimulator(SimConfig(gravity_compensation=True, randomize=False)) as sim:
+        e0 = sim.ee_position()
+        for _ in range(60):  # 1 s
+            sim.step(np.zeros(7))
+        assert np.linalg.norm(sim.ee_position() - e0) < 1e-6
+        q = sim.joint_state()[0]
+        np.testing.assert_allclose(sim.applied_torque, sim.gravity_torque(q), atol=1e-6)
+        assert abs(sim.gravity_torque(q)[1]) > 10.0  # the shoulder carries the arm
+        sim.step(np.full(7, 1e6))  # command + compensation, clipped together
+        assert np.all(np.abs(sim.applied_torque) <= 300.0) and sim.applied_torque.max() == 300.0
+    with IiwaSimulator(SimConfig(gravity_compensation=False, randomize=False)) as sim:
+        e0 = sim.ee_position()
+        for _ in range(60):
+            sim.step(np.zeros(7))
+        assert np.linalg.norm(sim.ee_position() - e0) > 0.1  # falls without it
+        with pytest.raises(RuntimeError, match="gravity_compensation"):
+            sim.gravity_torque(sim.home_pose)
+    with IiwaSimulator(SimConfig(gravity_compensation=True, mass_scale_range=(1.1, 1.1))) as sim:
+        sim.reset(np.random.default_rng(0))
+        e0 = sim.ee_position()
+        for _ in range(60):
+            sim.step(np.zeros(7))
+        assert 1e-3 < np.linalg.norm(sim.ee_position() - e0) < 1.0  # 10 % heavier sags

@@ -1,0 +1,21 @@
+# Candidate for #5, NOT yet measured: smooth_f (torque-rate and joint-speed penalties,
+# previous action in the observation, run-on episodes from Stage 3, per-joint action scale)
+# with gravity compensation, as the real LBR iiwa's torque mode gives it: the sim adds the
+# nominal arm's gravity torque to every command, so a zero action holds the arm (up to the
+# ±10 % mass randomization) instead of dropping it. Without it, holding still means
+# outputting the exact gravity torque of the pose (35 N·m on joint 2 at home).
+# Measured (docs/FIDELITY.md): Stage-1 success of the zero action 0.98 -> 0.50 (without
+# compensation the arm falls through the small Stage-1 box), of random actions 0.24 -> 0.16.
+algo: curriculum-sac-her
+profile: default
+steps: 300000
+sim:
+  gravity_compensation: true
+task:
+  action_rate_penalty: 0.5
+  joint_velocity_penalty: 0.2
+  prev_action_in_obs: true
+  torque_scale: [300.0, 300.0, 300.0, 300.0, 10.0, 6.5, 0.36]
+run_on_from_stage: 3
+sac: {learning_starts: 1000}
+evaluation: {best_by: control}   # best_model.zip: success + hold - chatter (training.best_key)
