@@ -9,7 +9,7 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 PARALLEL=2
 if [ "${1:-}" = "-j" ]; then PARALLEL=$2; shift 2; fi
-CLI=.venv/bin/iiwa-rl
+CLI=${IIWA_RL_CLI:-.venv/bin/iiwa-rl}   # another install: IIWA_RL_CLI=/path/to/bin/iiwa-rl
 run_one() {
     local profile=${1%%:*} rest=${1#*:}; local algo=${rest%%:*} seed=${rest#*:}
     local out=runs/$profile/$algo/seed$seed log=runs/$profile/$algo/seed$seed.log
