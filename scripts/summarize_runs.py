@@ -64,7 +64,9 @@ def summarize(run: Path) -> dict:
     return {
         "run": str(run),
         "algo": ev["algo"],
-        "profile": ev["profile"],
+        # the profile the run was started with (runs/<profile>/<algo>/seed<N>); the config's
+        # own `profile` field names only its base preset (default or paper)
+        "profile": run.parent.parent.name if run.parent.name == ev["algo"] else ev["profile"],
         "seed": ev["seed"],
         "steps_done": last.get("step", 0),
         "budget": ev["steps"],

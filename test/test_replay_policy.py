@@ -10,7 +10,11 @@ from conftest import REPO
 from iiwa_rl_policy import dds, launcher
 from rosutil import Probe, Stack
 
-BUNDLED = REPO / "models" / "curriculum_sac_her" / "best_model.zip"
+# A policy whose observation holds nothing but the recorded inputs (no previous action):
+# the bang-bang model. The bundled smooth model feeds its own previous action back, so a
+# replay node acting on every sample (decimation 1, below) computes other commands from
+# the same inputs: bit-for-bit reproduction needs the recorded node's sampling phase.
+BUNDLED = REPO / "models" / "curriculum_sac_her_bang_bang" / "best_model.zip"
 CLI = [sys.executable, "-m", "iiwa_rl_policy"]
 
 

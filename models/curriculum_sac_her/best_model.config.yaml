@@ -1,11 +1,24 @@
 algo: curriculum-sac-her
 profile: default
 steps: 300000
-seed: 403
+seed: 501
 sim: {}
-task: {}
+task:
+  action_rate_penalty: 0.5
+  joint_velocity_penalty: 0.2
+  prev_action_in_obs: true
+  torque_scale:
+  - 300.0
+  - 300.0
+  - 300.0
+  - 300.0
+  - 10.0
+  - 6.5
+  - 0.36
 terminate_on_success: true
-run_on_from_stage: null
+run_on_from_stage: 3
+penalty_from_stage: 1
+penalty_ramp_steps: 0
 sac:
   learning_rate: 0.0003
   batch_size: 256
@@ -34,5 +47,6 @@ evaluation:
   episodes: 30
   stage: 3
   seed_offset: 1000000
+  best_by: control
 checkpoint_freq: 10000
 torch_threads: 1
