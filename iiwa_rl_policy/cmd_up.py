@@ -48,31 +48,32 @@ def register(subparsers) -> None:
     p.set_defaults(func=cmd_up)
 
 
-def _policy_args(args) -> tuple[dict, list[str], str]:
+def _policy_args(args) -> tuple[dict, Path | None, str]:
+    """The policy node's parameters, its model (None for the scripted controller) and a
+    phrase saying which policy runs."""
     if args.scripted:
-        return {"policy": "scripted"}, [], "the SCRIPTED controller (--scripted; not a learned policy)"
+        return {"policy": "scripted"}, None, "the SCRIPTED controller (--scripted; not a learned policy)"
     if args.model:
         if not Path(args.model).is_file():
             raise UserError(f"--model {args.model}: no such file")
-        return {"policy": "sac"}, ["--model", str(Path(args.model).resolve())], f"the SAC actor from {args.model}"
+        return {"policy": "sac"}, Path(args.model).resolve(), f"the SAC actor from {args.model}"
     bundled = default_model()
     if bundled is not None:
-        return {"policy": "sac"}, ["--model", str(bundled)], f"the SAC actor from {bundled}"
+        return {"policy": "sac"}, Path(bundled), f"the SAC actor from {bundled}"
     return (
-        {"policy": "scripted"}, [],
+        {"policy": "scripted"}, None,
         f"the SCRIPTED controller: no trained model at {DEFAULT_MODEL} yet (pass --model to use one)",
     )
 
 
-def _sim_params(policy_extra: list[str]) -> tuple[dict, str]:
+def _sim_params(model: Path | None) -> tuple[dict, str]:
     """The sim node's physics parameters: the model's (train_config.model_sim_params),
     else the node's own defaults (config/sim.yaml)."""
-    if "--model" not in policy_extra:
+    if model is None:
         return {}, "the sim node's defaults (config/sim.yaml)"
     from iiwa_rl_policy.train_config import model_sim_params
     from iiwa_rl_sim.config import ConfigError
 
-    model = policy_extra[policy_extra.index("--model") + 1]
     try:
         return model_sim_params(model)
     except ConfigError as exc:
@@ -106,14 +107,15 @@ def cmd_up(args: argparse.Namespace) -> int:
         raise UserError(f"--episodes must be >= 1, got {args.episodes}")
     if not (args.hold >= 0 and args.hold < float("inf")):
         raise UserError(f"--hold must be >= 0 s, got {args.hold}")
-    policy_params, policy_extra, policy_text = _policy_args(args)
+    policy_params, model, policy_text = _policy_args(args)
+    policy_extra = [] if model is None else ["--model", str(model)]
     domain = args.domain_id if args.domain_id is not None else dds.fresh_domain_id()
     log_dir = Path(args.log_dir or tempfile.mkdtemp(prefix="iiwa-rl-up-"))
     log_dir.mkdir(parents=True, exist_ok=True)
     print(f"iiwa-rl up: DDS domain {domain}, loopback only ({dds.profile_path()}); logs in {log_dir}")
     print(f"iiwa-rl up: policy = {policy_text}")
 
-    sim_params, sim_text = _sim_params(policy_extra)
+    sim_params, sim_text = _sim_params(model)
     print(f"iiwa-rl up: physics = {sim_text}")
     commands = {
         "sim": launcher.node_command("sim", {**sim_params, "seed": args.seed}),

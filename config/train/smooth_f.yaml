@@ -1,4 +1,5 @@
-# Candidate for #5, NOT yet measured: smooth_b (torque-rate and joint-speed penalties,
+# Candidate for #5, measured (seed 501, 300k; README "Smooth control"): chosen as the `smooth`
+# profile. It is smooth_b (torque-rate and joint-speed penalties,
 # previous action in the observation, run-on episodes from Stage 3) with a per-joint
 # action scale: N·m per unit action = min(300, M_ii(home) x 10 rad/s x 60 Hz), so one
 # full-scale policy step can change a joint's speed by at most the 10 rad/s cap. Joints

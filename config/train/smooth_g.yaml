@@ -1,4 +1,5 @@
-# Candidate for #5, NOT yet measured: smooth_f's per-joint action scale and penalties with
+# Candidate for #5, measured (seed 501): never left Stage 1 in 50k steps (dwell success 0.00
+# at every evaluation); stopped. It is smooth_f's per-joint action scale and penalties with
 # a dwell (10 consecutive steps within 0.05 m end an episode as a success) instead of
 # run-on episodes.
 algo: curriculum-sac-her

@@ -1,4 +1,5 @@
-# Candidate for #5, NOT yet measured: smooth_f (torque-rate and joint-speed penalties,
+# Candidate for #5, measured (seed 501, 80k): no better hold or chatter than smooth_f at the
+# same steps; stopped. It is smooth_f (torque-rate and joint-speed penalties,
 # previous action in the observation, run-on episodes from Stage 3, per-joint action scale)
 # with gravity compensation, as the real LBR iiwa's torque mode gives it: the sim adds the
 # nominal arm's gravity torque to every command, so a zero action holds the arm (up to the
