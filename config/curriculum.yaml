@@ -20,4 +20,5 @@ curriculum:
     sim_reset_service: /sim/reset
     wait_for_commands: true       # judge nothing until the first /effort_controller/commands (then reset the sim)
     frame_id: world               # frame of /curriculum/goal
+    use_sim_time: true            # stamp goals in sim time (the sim's /clock), as the samples are
     executor: events              # events | single

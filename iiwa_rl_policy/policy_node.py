@@ -6,7 +6,9 @@ weights, ``torch.load(weights_only=True)``, nothing unpickled; a file that does 
 ends the node with one line on stderr and exit status 2.
 
 Every ``decimation`` (240 / 60 = 4) physics samples — a ``/joint_states`` and an
-``/ee_position`` message with the same stamp — the node builds the observation with the
+``/ee_position`` message with the same stamp — counted by stamp from the first sample
+stamped after each new ``/curriculum/goal`` (a new episode: its previous action starts at
+zero, as in the env; see :meth:`PolicyNode._new_episode`), the node builds the observation with the
 **same** :class:`~iiwa_rl_sim.observation.ObservationBuilder` as the training env (on the
 latest ``/curriculum/goal``), runs the actor and publishes ``/effort_controller/commands``
 (std_msgs/Float64MultiArray, 7 values, N·m = max_torque · a). With ``trigger: timer`` a
@@ -72,6 +74,7 @@ class PolicyNode(Node):
         self.declare_parameter("velocity_scale", -1.0, ro)
         self.declare_parameter("max_torque", 300.0, ro)
         self.declare_parameter("decimation", 4, ro)
+        self.declare_parameter("physics_hz", 240.0, ro)
         self.declare_parameter("trigger", "samples", ro)
         self.declare_parameter("rate", 60.0, ro)
         self.declare_parameter("input_timeout", 0.1)
@@ -114,9 +117,10 @@ class PolicyNode(Node):
         self._prev_action = np.zeros(7)
         self.max_torque = float(g("max_torque"))
         self.decimation = int(g("decimation"))
+        self.physics_hz = float(g("physics_hz"))
         self.input_timeout = float(g("input_timeout"))
-        if self.max_torque <= 0 or self.decimation < 1 or self.input_timeout <= 0:
-            raise ConfigError("max_torque (N·m) and input_timeout (s) must be > 0 and decimation >= 1")
+        if self.max_torque <= 0 or self.decimation < 1 or self.input_timeout <= 0 or not self.physics_hz > 0:
+            raise ConfigError("max_torque (N·m), input_timeout (s) and physics_hz must be > 0 and decimation >= 1")
         self.torque_scale = None if torque_scale is None else np.array(torque_scale, dtype=np.float64)
         self.add_on_set_parameters_callback(self.parameters_callback)
 
@@ -125,8 +129,14 @@ class PolicyNode(Node):
         self._ee: PointStamped | None = None
         self._ee_time = -np.inf
         self._goal: np.ndarray | None = None
+        self._goal_stamp: tuple[int, int] | None = None
         self._last_stamp: tuple[int, int] | None = None
-        self._samples = 0
+        # the episode's sample grid: samples stamped after `_after` (s of sim time) belong to
+        # it; the first of them (`_t0`) is acted on, then every `decimation`-th by stamp
+        self._after = -np.inf
+        self._t0: float | None = None
+        self._acted_k = -1
+        self._recent: deque = deque(maxlen=2 * self.decimation)  # (t, js, ee) matched samples
         self.commands = 0
         self.stale_skips = 0
         self.inference = LatencyStats()
@@ -181,13 +191,38 @@ class PolicyNode(Node):
         if not np.all(np.isfinite(goal)):
             self.get_logger().error("non-finite goal ignored")
             return
-        if self._goal is None or not np.array_equal(goal, self._goal):
-            self._prev_action = np.zeros(7)  # a new episode: the env starts from a_{-1} = 0
-        self._goal = goal
+        stamp = (msg.header.stamp.sec, msg.header.stamp.nanosec)
+        new_episode = self._goal is None or not np.array_equal(goal, self._goal) or stamp != self._goal_stamp
+        self._goal, self._goal_stamp = goal, stamp
+        if new_episode:
+            self._new_episode(stamp[0] + stamp[1] * 1e-9)
+
+    def _new_episode(self, goal_time: float) -> None:
+        """A new goal (a new position, or a new stamp: the curriculum node stamps each goal
+        it publishes, the same one again after a sim reset) starts an episode: as the env
+        does at reset, the previous action starts at zero; the actions fall on the first
+        sample stamped after the goal, then on every ``decimation``-th by stamp.
+
+        The curriculum node stamps goals in sim time (``use_sim_time``), so this grid
+        depends on stamps only, not on whether a sample arrived here before or after the
+        goal: samples already here that are stamped after it are answered now. Hence a
+        bag replayed into a fresh node reproduces the recorded commands of a policy with
+        state (its previous action). A goal stamped on another clock (ahead of the newest
+        sample by more than 1 s, or older than the samples kept) starts at the next sample.
+        """
+        self._prev_action = np.zeros(7)
+        self._t0, self._acted_k = None, -1
+        newest = self._recent[-1][0] if self._recent else -np.inf
+        oldest = self._recent[0][0] if self._recent else -np.inf
+        self._after = goal_time if oldest <= goal_time <= newest + 1.0 else newest
+        if self.trigger == "samples":
+            for t, js, ee in list(self._recent):
+                if t > self._after:
+                    self._grid_sample(t, js, ee, time.perf_counter())
 
     # ------------------------------------------------------------------ control
     def _on_sample(self, arrival: float) -> None:
-        """Act once per ``decimation`` physics samples whose joint state and EE match."""
+        """A ``/joint_states`` and an ``/ee_position`` with the same stamp: one physics sample."""
         js, ee = self._js, self._ee
         if js is None or ee is None:
             return
@@ -195,14 +230,25 @@ class PolicyNode(Node):
         if stamp != (ee.header.stamp.sec, ee.header.stamp.nanosec) or stamp == self._last_stamp:
             return
         self._last_stamp = stamp
-        self._samples += 1
-        if self._samples % self.decimation == 1 or self.decimation == 1:
-            self.act(arrival)
+        t = stamp[0] + stamp[1] * 1e-9
+        self._recent.append((t, js, ee))
+        if t > self._after:
+            self._grid_sample(t, js, ee, arrival)
+
+    def _grid_sample(self, t: float, js: JointState, ee: PointStamped, arrival: float) -> None:
+        if self._t0 is None:
+            self._t0 = t
+        k = round((t - self._t0) * self.physics_hz)
+        k -= k % self.decimation  # the grid point this sample falls in: on it, or late after a lost one
+        if k > self._acted_k:
+            self._acted_k = k
+            self.act(arrival, js, ee)
 
     def timer_callback(self) -> None:
         self.act(time.perf_counter())
 
-    def act(self, t0: float) -> None:
+    def act(self, t0: float, js: JointState | None = None, ee: PointStamped | None = None) -> None:
+        """Command from the given sample (default: the latest inputs)."""
         now = time.perf_counter()
         if (
             self._goal is None
@@ -214,7 +260,7 @@ class PolicyNode(Node):
                 "inputs stale or missing (joint state, EE position or goal): not commanding", throttle_duration_sec=2.0
             )
             return
-        js, ee = self._js, self._ee
+        js, ee = js or self._js, ee or self._ee
         obs = self.builder.build(
             np.asarray(js.position), np.asarray(js.velocity),
             np.array([ee.point.x, ee.point.y, ee.point.z]), self._goal, self._prev_action,

@@ -10,11 +10,11 @@ from conftest import REPO
 from iiwa_rl_policy import dds, launcher
 from rosutil import Probe, Stack
 
-# A policy whose observation holds nothing but the recorded inputs (no previous action):
-# the bang-bang model. The bundled smooth model feeds its own previous action back, so a
-# replay node acting on every sample (decimation 1, below) computes other commands from
-# the same inputs: bit-for-bit reproduction needs the recorded node's sampling phase.
-BUNDLED = REPO / "models" / "curriculum_sac_her_bang_bang" / "best_model.zip"
+# The bundled model feeds its own previous action back (smooth profile): its commands are
+# reproduced only if the replay node acts on the very samples the recorded node acted on.
+# Both count them from the first sample after each new goal (policy_node), at the default
+# decimation 4.
+BUNDLED = REPO / "models" / "curriculum_sac_her" / "best_model.zip"
 CLI = [sys.executable, "-m", "iiwa_rl_policy"]
 
 
@@ -41,8 +41,8 @@ def test_replayed_inputs_reproduce_the_recorded_commands(tmp_path, subprocess_en
     recorded = _recorded_commands(bag_dir)
     assert len(recorded) > 20
 
-    # 2. a fresh policy node on a fresh domain, acting on every sample (decimation 1), so
-    #    whatever phase the recorded node's decimation had, its samples are all answered
+    # 2. a fresh policy node on a fresh domain, at the default decimation (every 4th sample
+    #    from each new goal on, as the recorded node did)
     domain = dds.fresh_domain_id()
     (tmp_path / "replay").mkdir()
     stack = Stack(domain, tmp_path / "replay")
@@ -53,7 +53,7 @@ def test_replayed_inputs_reproduce_the_recorded_commands(tmp_path, subprocess_en
 
         probe.node.create_subscription(Float64MultiArray, "/effort_controller/commands",
                                        lambda m: replayed.append(tuple(m.data)), 1000)
-        stack.start("policy", {"model": str(BUNDLED), "decimation": 1})
+        stack.start("policy", {"model": str(BUNDLED)})
         replay = launcher.start(CLI + ["replay", str(bag_dir), "--topics", "/joint_states", "/ee_position",
                                        "/curriculum/goal", "--wait-for-subscribers", "30", "--quiet",
                                        "--domain-id", str(domain)],
@@ -65,9 +65,9 @@ def test_replayed_inputs_reproduce_the_recorded_commands(tmp_path, subprocess_en
         stack.stop_all()
         probe.close()
     # 3. every recorded command was computed again from the replayed inputs, bit for bit
-    #    (a few around goal switches may see the new goal a sample earlier or later)
+    #    (a command sent on the old goal just before a new one arrived may be missing)
     assert replayed, stack.log("policy")
     replayed_set = set(replayed)
     hits = sum(c in replayed_set for c in recorded)
     print(f"{hits}/{len(recorded)} recorded commands reproduced bit for bit")
-    assert hits >= 0.9 * len(recorded), f"{hits}/{len(recorded)} recorded commands reproduced"
+    assert hits >= 0.95 * len(recorded), f"{hits}/{len(recorded)} recorded commands reproduced"
