@@ -28,6 +28,7 @@ from pathlib import Path
 
 import numpy as np
 
+from iiwa_rl_policy.action_grid import ActionGrid
 from iiwa_rl_policy.actor import ModelFormatError, load_actor, model_task_config
 from iiwa_rl_sim.observation import action_torque
 from iiwa_rl_policy.ros_common import run_node
@@ -130,13 +131,7 @@ class PolicyNode(Node):
         self._ee_time = -np.inf
         self._goal: np.ndarray | None = None
         self._goal_stamp: tuple[int, int] | None = None
-        self._last_stamp: tuple[int, int] | None = None
-        # the episode's sample grid: samples stamped after `_after` (s of sim time) belong to
-        # it; the first of them (`_t0`) is acted on, then every `decimation`-th by stamp
-        self._after = -np.inf
-        self._t0: float | None = None
-        self._acted_k = -1
-        self._recent: deque = deque(maxlen=2 * self.decimation)  # (t, js, ee) matched samples
+        self.grid = ActionGrid(self.decimation, self.physics_hz)
         self.commands = 0
         self.stale_skips = 0
         self.inference = LatencyStats()
@@ -200,25 +195,13 @@ class PolicyNode(Node):
     def _new_episode(self, goal_time: float) -> None:
         """A new goal (a new position, or a new stamp: the curriculum node stamps each goal
         it publishes, the same one again after a sim reset) starts an episode: as the env
-        does at reset, the previous action starts at zero; the actions fall on the first
-        sample stamped after the goal, then on every ``decimation``-th by stamp.
-
-        The curriculum node stamps goals in sim time (``use_sim_time``), so this grid
-        depends on stamps only, not on whether a sample arrived here before or after the
-        goal: samples already here that are stamped after it are answered now. Hence a
-        bag replayed into a fresh node reproduces the recorded commands of a policy with
-        state (its previous action). A goal stamped on another clock (ahead of the newest
-        sample by more than 1 s, or older than the samples kept) starts at the next sample.
-        """
+        does at reset, the previous action starts at zero; with ``trigger: samples`` the
+        actions fall on the :class:`~iiwa_rl_policy.action_grid.ActionGrid` from the goal's
+        stamp, and samples here already that are stamped after it are answered now."""
         self._prev_action = np.zeros(7)
-        self._t0, self._acted_k = None, -1
-        newest = self._recent[-1][0] if self._recent else -np.inf
-        oldest = self._recent[0][0] if self._recent else -np.inf
-        self._after = goal_time if oldest <= goal_time <= newest + 1.0 else newest
         if self.trigger == "samples":
-            for t, js, ee in list(self._recent):
-                if t > self._after:
-                    self._grid_sample(t, js, ee, time.perf_counter())
+            for js, ee in self.grid.new_episode(goal_time):
+                self.act(time.perf_counter(), js, ee)
 
     # ------------------------------------------------------------------ control
     def _on_sample(self, arrival: float) -> None:
@@ -226,22 +209,10 @@ class PolicyNode(Node):
         js, ee = self._js, self._ee
         if js is None or ee is None:
             return
-        stamp = (js.header.stamp.sec, js.header.stamp.nanosec)
-        if stamp != (ee.header.stamp.sec, ee.header.stamp.nanosec) or stamp == self._last_stamp:
+        stamp = js.header.stamp
+        if (stamp.sec, stamp.nanosec) != (ee.header.stamp.sec, ee.header.stamp.nanosec):
             return
-        self._last_stamp = stamp
-        t = stamp[0] + stamp[1] * 1e-9
-        self._recent.append((t, js, ee))
-        if t > self._after:
-            self._grid_sample(t, js, ee, arrival)
-
-    def _grid_sample(self, t: float, js: JointState, ee: PointStamped, arrival: float) -> None:
-        if self._t0 is None:
-            self._t0 = t
-        k = round((t - self._t0) * self.physics_hz)
-        k -= k % self.decimation  # the grid point this sample falls in: on it, or late after a lost one
-        if k > self._acted_k:
-            self._acted_k = k
+        if self.grid.sample(stamp.sec + stamp.nanosec * 1e-9, (js, ee)):
             self.act(arrival, js, ee)
 
     def timer_callback(self) -> None:

@@ -17,6 +17,7 @@ CORE_MODULES = [
     "iiwa_rl_curriculum.episodes",
     "iiwa_rl_policy.actor",
     "iiwa_rl_policy.scripted",
+    "iiwa_rl_policy.action_grid",
     "iiwa_rl_policy.dds",
     "iiwa_rl_policy.launcher",
     "iiwa_rl_policy.cmd_up",

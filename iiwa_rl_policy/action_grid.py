@@ -1,0 +1,73 @@
+"""Which physics samples the policy node acts on — pure logic, no rclpy.
+
+The env acts on its reset state and then every ``decimation`` physics steps. Over ROS the
+sim runs free at ``physics_hz`` and a new episode starts when a new goal arrives; the
+node should act on the same grid: the first sample of the episode, then every
+``decimation``-th, by **stamp** (sim time), so the choice depends only on the stamps of
+the samples and of the goal — not on whether a sample reached the node before or after
+the goal. Then a bag replayed into a fresh node is answered on the very samples the
+recorded node answered, and a policy with state (its previous action) gives the same
+commands bit for bit.
+
+* An episode's samples are those stamped after the goal's stamp (the curriculum node
+  stamps goals in sim time). Samples that arrived before the goal and are stamped after
+  it are answered when the goal arrives (up to ``keep`` recent samples are kept).
+* A sample lost in transit does not shift the grid: the next sample in the same grid
+  cell is answered instead (late), and the grid stays where it was.
+* A goal stamped on another clock — ahead of the newest sample by more than
+  ``foreign_clock_s``, or older than every sample kept (e.g. a zero stamp) — or a goal
+  before any sample starts the episode at the next sample to arrive (a replay then need
+  not reproduce it exactly).
+"""
+
+from __future__ import annotations
+
+import math
+from collections import deque
+from typing import Any
+
+
+class ActionGrid:
+    """Decides, sample by sample, when to act. ``item`` is whatever the caller acts on."""
+
+    def __init__(self, decimation: int, physics_hz: float, keep: int | None = None, foreign_clock_s: float = 1.0) -> None:
+        if decimation < 1 or not physics_hz > 0:
+            raise ValueError(f"need decimation >= 1 and physics_hz > 0, got {decimation} and {physics_hz}")
+        self.decimation = int(decimation)
+        self.physics_hz = float(physics_hz)
+        self.foreign_clock_s = float(foreign_clock_s)
+        self._recent: deque[tuple[float, Any]] = deque(maxlen=keep or 2 * self.decimation)
+        self._after = -math.inf  # this episode's samples are stamped after this (s)
+        self._t0: float | None = None  # stamp of the episode's first sample
+        self._acted = -1  # last grid point (physics steps from _t0) acted on
+        self._last_t = -math.inf
+
+    def sample(self, t: float, item: Any) -> bool:
+        """A new sample stamped ``t`` (s); True: act on it now. A repeated or older stamp
+        than the newest is ignored (False)."""
+        if not t > self._last_t:
+            return False
+        self._last_t = t
+        self._recent.append((t, item))
+        return t > self._after and self._on_grid(t)
+
+    def new_episode(self, goal_time: float) -> list[Any]:
+        """A new goal stamped ``goal_time`` (s): the items of the samples kept that are
+        stamped after it and fall on the new grid, oldest first — act on them now."""
+        self._t0, self._acted = None, -1
+        if not self._recent:  # no sample to compare clocks with: start at the next one
+            self._after = -math.inf
+            return []
+        oldest, newest = self._recent[0][0], self._recent[-1][0]
+        self._after = goal_time if oldest <= goal_time <= newest + self.foreign_clock_s else newest
+        return [item for t, item in self._recent if t > self._after and self._on_grid(t)]
+
+    def _on_grid(self, t: float) -> bool:
+        if self._t0 is None:
+            self._t0 = t
+        k = round((t - self._t0) * self.physics_hz)
+        k -= k % self.decimation  # the grid point of this sample's cell (late after a lost one)
+        if k > self._acted:
+            self._acted = k
+            return True
+        return False

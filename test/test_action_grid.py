@@ -1,0 +1,77 @@
+"""The policy node's action grid (pure, no rclpy): which samples it acts on."""
+
+import pytest
+
+from iiwa_rl_policy.action_grid import ActionGrid
+
+DT = 1.0 / 240.0
+
+
+def _acted(grid, steps, t_offset=100.0):
+    """Feed samples at physics steps ``steps``; the steps acted on."""
+    return [k for k in steps if grid.sample(t_offset + k * DT, k)]
+
+
+def test_acts_on_the_first_sample_after_the_goal_then_every_decimation():
+    grid = ActionGrid(4, 240.0)
+    _acted(grid, range(0, 10))  # an old episode
+    assert grid.new_episode(100.0 + 9.5 * DT) == []  # stamped between samples 9 and 10
+    assert _acted(grid, range(10, 30)) == [10, 14, 18, 22, 26]
+
+
+def test_samples_that_came_before_the_goal_are_answered_when_it_arrives():
+    # the same stamps, the goal arriving 2 samples late: the same samples are acted on
+    grid = ActionGrid(4, 240.0)
+    _acted(grid, range(0, 12))
+    assert grid.new_episode(100.0 + 9.5 * DT) == [10]
+    assert _acted(grid, range(12, 30)) == [14, 18, 22, 26]
+
+
+def test_the_grid_does_not_depend_on_arrival_order():
+    goal = 100.0 + 9.5 * DT
+    runs = []
+    for late in range(0, 7):  # the goal reaches the node `late` samples after its stamp
+        grid = ActionGrid(4, 240.0)
+        _acted(grid, range(0, 10 + late))  # the old episode's grid until the goal arrives
+        runs.append(grid.new_episode(goal) + _acted(grid, range(10 + late, 40)))
+    assert all(r == runs[0] for r in runs), runs
+    assert runs[0] == list(range(10, 40, 4))
+
+
+def test_a_lost_sample_is_answered_late_and_the_grid_stays():
+    grid = ActionGrid(4, 240.0)
+    grid.new_episode(100.0 - 0.5 * DT)
+    steps = [0, 1, 2, 3, 5, 6, 7, 8, 9, 10, 11, 12]  # sample 4 lost
+    assert _acted(grid, steps) == [0, 5, 8, 12]
+
+
+def test_repeated_or_older_stamps_are_ignored():
+    grid = ActionGrid(4, 240.0)
+    assert grid.sample(1.0, "a") is True
+    assert grid.sample(1.0, "a again") is False
+    assert grid.sample(0.5, "older") is False
+
+
+def test_a_goal_on_another_clock_starts_at_the_next_sample():
+    for goal_time in (1.7e9, 0.0):  # a wall-clock stamp; an unstamped goal
+        grid = ActionGrid(4, 240.0)
+        _acted(grid, range(0, 10))
+        assert grid.new_episode(goal_time) == []
+        assert _acted(grid, range(10, 20)) == [10, 14, 18]
+
+
+def test_a_goal_before_any_sample_starts_at_the_first_sample():
+    grid = ActionGrid(4, 240.0)
+    assert grid.new_episode(1.7e9) == []
+    assert _acted(grid, range(0, 9)) == [0, 4, 8]
+
+
+def test_decimation_one_acts_on_every_sample():
+    grid = ActionGrid(1, 240.0)
+    assert _acted(grid, range(5)) == [0, 1, 2, 3, 4]
+
+
+@pytest.mark.parametrize("decimation, hz", [(0, 240.0), (4, 0.0), (4, float("nan"))])
+def test_bad_settings_are_refused(decimation, hz):
+    with pytest.raises(ValueError, match="decimation"):
+        ActionGrid(decimation, hz)
