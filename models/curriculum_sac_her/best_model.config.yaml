@@ -1,7 +1,7 @@
 algo: curriculum-sac-her
 profile: default
 steps: 300000
-seed: 501
+seed: 502
 sim: {}
 task:
   action_rate_penalty: 0.5
