@@ -63,7 +63,7 @@ def test_policy_commands_and_killing_it_zeroes_torque(stack, probe, tiny_model):
     assert values.shape[1] == 7 and np.abs(values).max() <= 300.0 and np.abs(values).max() > 1.0
     rate = (len(cmds) - 31) / (cmds[-1][0] - cmds[30][0])
     assert 50 <= rate <= 70, f"policy rate {rate:.1f} Hz"
-    probe.wait_for(lambda: any(js[-1][1].effort), 5, "non-zero applied torque")
+    probe.wait_for(lambda: js and any(js[-1][1].effort), 10, "non-zero applied torque")  # the probe may discover the sim late
     policy.kill()
     t_kill = time.monotonic()
     policy.wait(10)
