@@ -18,6 +18,7 @@ commands bit for bit.
   ``foreign_clock_s``, or older than every sample kept (e.g. a zero stamp) — or a goal
   before any sample starts the episode at the next sample to arrive (a replay then need
   not reproduce it exactly).
+* A sample stamped before the newest one (the sim was restarted) starts the grid again.
 """
 
 from __future__ import annotations
@@ -43,10 +44,14 @@ class ActionGrid:
         self._last_t = -math.inf
 
     def sample(self, t: float, item: Any) -> bool:
-        """A new sample stamped ``t`` (s); True: act on it now. A repeated or older stamp
-        than the newest is ignored (False)."""
-        if not t > self._last_t:
+        """A new sample stamped ``t`` (s); True: act on it now. A repeated stamp is ignored
+        (False); an older one means the sim clock went back (a restarted sim): the grid
+        starts again from this sample."""
+        if t == self._last_t:
             return False
+        if t < self._last_t:
+            self._recent.clear()
+            self._after, self._t0, self._acted = -math.inf, None, -1
         self._last_t = t
         self._recent.append((t, item))
         return t > self._after and self._on_grid(t)

@@ -45,11 +45,12 @@ def test_a_lost_sample_is_answered_late_and_the_grid_stays():
     assert _acted(grid, steps) == [0, 5, 8, 12]
 
 
-def test_repeated_or_older_stamps_are_ignored():
+def test_a_repeated_stamp_is_ignored_and_a_clock_that_goes_back_restarts_the_grid():
     grid = ActionGrid(4, 240.0)
-    assert grid.sample(1.0, "a") is True
-    assert grid.sample(1.0, "a again") is False
-    assert grid.sample(0.5, "older") is False
+    assert _acted(grid, range(0, 6)) == [0, 4]
+    assert grid.sample(100.0 + 5 * DT, "5 again") is False
+    # a restarted sim: its clock starts again near zero; the grid starts with it
+    assert _acted(grid, range(0, 9), t_offset=0.0) == [0, 4, 8]
 
 
 def test_a_goal_on_another_clock_starts_at_the_next_sample():
