@@ -23,7 +23,7 @@ import numpy as np
 from iiwa_rl_curriculum.episodes import EpisodeManager, EpisodeResult
 from iiwa_rl_curriculum.scheduler import CurriculumError, CurriculumScheduler
 from iiwa_rl_sim.config import HOME_POSE_DEFAULT, ConfigError, SimConfig, TaskConfig
-from iiwa_rl_policy.ros_common import run_node
+from iiwa_rl_policy.ros_common import run_node, stamp_seconds
 from iiwa_rl_sim.simulator import IiwaSimulator
 
 from geometry_msgs.msg import PointStamped  # noqa: E402
@@ -144,7 +144,7 @@ class CurriculumNode(Node):
     def ee_callback(self, msg: PointStamped) -> None:
         if not self.judge or self._resetting or not self._armed:
             return
-        t = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
+        t = stamp_seconds(msg.header.stamp)
         ee = np.array([msg.point.x, msg.point.y, msg.point.z])
         if not np.all(np.isfinite(ee)):
             self.get_logger().error("non-finite /ee_position ignored", throttle_duration_sec=1.0)

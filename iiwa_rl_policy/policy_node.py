@@ -31,7 +31,7 @@ import numpy as np
 from iiwa_rl_policy.action_grid import ActionGrid
 from iiwa_rl_policy.actor import ModelFormatError, load_actor, model_task_config
 from iiwa_rl_sim.observation import action_torque
-from iiwa_rl_policy.ros_common import run_node
+from iiwa_rl_policy.ros_common import run_node, stamp_seconds
 from iiwa_rl_sim.config import NUM_JOINTS, ConfigError, TaskConfig
 from iiwa_rl_sim.observation import ObservationBuilder
 
@@ -190,7 +190,7 @@ class PolicyNode(Node):
         new_episode = self._goal is None or not np.array_equal(goal, self._goal) or stamp != self._goal_stamp
         self._goal, self._goal_stamp = goal, stamp
         if new_episode:
-            self._new_episode(stamp[0] + stamp[1] * 1e-9)
+            self._new_episode(stamp_seconds(msg.header.stamp))
 
     def _new_episode(self, goal_time: float) -> None:
         """A new goal (a new position, or a new stamp: the curriculum node stamps each goal
@@ -212,7 +212,7 @@ class PolicyNode(Node):
         stamp = js.header.stamp
         if (stamp.sec, stamp.nanosec) != (ee.header.stamp.sec, ee.header.stamp.nanosec):
             return
-        if self.grid.sample(stamp.sec + stamp.nanosec * 1e-9, (js, ee)):
+        if self.grid.sample(stamp_seconds(stamp), (js, ee)):
             self.act(arrival, js, ee)
 
     def timer_callback(self) -> None:
@@ -231,7 +231,8 @@ class PolicyNode(Node):
                 "inputs stale or missing (joint state, EE position or goal): not commanding", throttle_duration_sec=2.0
             )
             return
-        js, ee = js or self._js, ee or self._ee
+        js = self._js if js is None else js
+        ee = self._ee if ee is None else ee
         obs = self.builder.build(
             np.asarray(js.position), np.asarray(js.velocity),
             np.array([ee.point.x, ee.point.y, ee.point.z]), self._goal, self._prev_action,

@@ -20,6 +20,12 @@ from iiwa_rl_policy import dds
 from iiwa_rl_sim.config import ConfigError
 
 
+def stamp_seconds(stamp) -> float:
+    """A builtin_interfaces/Time (a header stamp) in seconds; the inverse of
+    :func:`iiwa_rl_sim.sim_core.split_stamp`."""
+    return stamp.sec + stamp.nanosec * 1e-9
+
+
 def make_executor(kind: str, context=None):
     """``events`` (rclpy.experimental.EventsExecutor, default) or ``single``
     (SingleThreadedExecutor); never MultiThreadedExecutor (it starves here, SPEC §4)."""

@@ -12,8 +12,8 @@ from rosutil import Probe, Stack
 
 # The bundled model feeds its own previous action back (smooth profile): its commands are
 # reproduced only if the replay node acts on the very samples the recorded node acted on.
-# Both count them from the first sample after each new goal (policy_node), at the default
-# decimation 4.
+# Both place their actions by stamp from the first sample stamped after each new goal
+# (iiwa_rl_policy/action_grid.py), at the default decimation 4.
 BUNDLED = REPO / "models" / "curriculum_sac_her" / "best_model.zip"
 CLI = [sys.executable, "-m", "iiwa_rl_policy"]
 

@@ -1,5 +1,6 @@
-# Candidate for #5 (a realistic joint speed cap), measured (seed 501, 200k; README "Smooth control": reaches at ~1.2 m/s, hold and chatter short of the targets at 200k): smooth_f's penalties, previous action and
-# run-on, with the joint speed cap at 2 rad/s (the real LBR iiwa 7's axes: 1.7-3.1 rad/s;
+# Candidate for #5 (a realistic joint speed cap), measured (seed 501, 200k; README "Smooth
+# control"): reaches at ~1.2 m/s, hold and chatter short of the targets at 200k; not
+# chosen. It is smooth_f's penalties, previous action and run-on, with the joint speed cap at 2 rad/s (the real LBR iiwa 7's axes: 1.7-3.1 rad/s;
 # PyBullet clamps every joint) instead of the URDF's 10, the observation's velocity scale
 # 0.5 (so a capped speed reads 1), and the per-joint action scale sized for that cap by
 # smooth_f's rule: N·m per unit action = min(300, M_ii(home) x 2 rad/s x 60 Hz), so one
