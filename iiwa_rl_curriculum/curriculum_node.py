@@ -4,7 +4,8 @@ Wraps :class:`~iiwa_rl_curriculum.episodes.EpisodeManager` (scheduler + task + g
 generator). Publishes ``/curriculum/goal`` (geometry_msgs/PointStamped) and
 ``/curriculum/stage`` (std_msgs/Int32), both transient-local so late joiners get the
 current ones, and one ``/curriculum/episode`` (std_msgs/Float64MultiArray, layout
-:attr:`EpisodeResult.FIELDS`) per finished episode.
+:attr:`EpisodeResult.FIELDS`) per finished episode, transient-local with the last 100
+results (``ros_common.EPISODE_QOS``) so a late subscriber misses none.
 
 With ``judge: true`` it judges episodes from ``/ee_position`` (sim-time stamps) and, with
 ``reset_sim: true``, calls ``/sim/reset`` before each new goal; with ``wait_for_commands``
@@ -23,7 +24,7 @@ import numpy as np
 from iiwa_rl_curriculum.episodes import EpisodeManager, EpisodeResult
 from iiwa_rl_curriculum.scheduler import CurriculumError, CurriculumScheduler
 from iiwa_rl_sim.config import HOME_POSE_DEFAULT, ConfigError, SimConfig, TaskConfig
-from iiwa_rl_policy.ros_common import run_node, stamp_seconds
+from iiwa_rl_policy.ros_common import EPISODE_QOS, run_node, stamp_seconds
 from iiwa_rl_sim.simulator import IiwaSimulator
 
 from geometry_msgs.msg import PointStamped  # noqa: E402
@@ -93,7 +94,7 @@ class CurriculumNode(Node):
 
         self.goal_pub = self.create_publisher(PointStamped, "~/goal", LATCHED)
         self.stage_pub = self.create_publisher(Int32, "~/stage", LATCHED)
-        self.episode_pub = self.create_publisher(Float64MultiArray, "~/episode", 10)
+        self.episode_pub = self.create_publisher(Float64MultiArray, "~/episode", EPISODE_QOS)
         self.create_subscription(PointStamped, "ee_position", self.ee_callback, 10)
         self.create_subscription(Bool, "~/outcome", self.outcome_callback, 10)
         self.create_service(Trigger, "~/advance", self.advance_callback)

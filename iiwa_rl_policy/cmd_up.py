@@ -161,7 +161,7 @@ def _monitor(domain: int, args, procs: dict, stop) -> dict:
 
     from iiwa_rl_curriculum.episodes import EpisodeResult
     from iiwa_rl_policy import dds
-    from iiwa_rl_policy.ros_common import make_executor
+    from iiwa_rl_policy.ros_common import EPISODE_QOS, make_executor
 
     dds.apply_ros_environment(domain)
     context = rclpy.Context()
@@ -195,7 +195,7 @@ def _monitor(domain: int, args, procs: dict, stop) -> dict:
                 diag.update({kv.key: kv.value for kv in s.values})
                 reports[0] += 1
 
-    node.create_subscription(Float64MultiArray, "curriculum/episode", episode_callback, 100)
+    node.create_subscription(Float64MultiArray, "curriculum/episode", episode_callback, EPISODE_QOS)
     node.create_subscription(JointState, "joint_states", lambda m: arrivals.append(time.monotonic()), 1000)
     node.create_subscription(DiagnosticArray, "/diagnostics", diagnostics_callback, 10)
     executor = make_executor("events", context)

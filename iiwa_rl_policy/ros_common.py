@@ -14,10 +14,18 @@ import rclpy
 from rclpy.exceptions import ParameterException
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.signals import SignalHandlerOptions
 
 from iiwa_rl_policy import dds
 from iiwa_rl_sim.config import ConfigError
+
+
+#: ``/curriculum/episode``: reliable, transient-local with the last 100 results (a
+#: curriculum window), so a subscriber that joins late — ``iiwa-rl up``'s monitor, a
+#: recorder, a test whose reader the node's writer has not matched yet — still gets every
+#: recent episode. A volatile subscriber is compatible and gets only new ones.
+EPISODE_QOS = QoSProfile(depth=100, durability=DurabilityPolicy.TRANSIENT_LOCAL, reliability=ReliabilityPolicy.RELIABLE)
 
 
 def stamp_seconds(stamp) -> float:

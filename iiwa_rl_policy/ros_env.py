@@ -124,6 +124,7 @@ class RosReachEnv(gym.Env):
         self._node = None
         self._executor = None
         self._replies: list[LockstepState] = []
+        self._stage_seen = False
 
         if domain_id is None:
             env_id = os.environ.get("ROS_DOMAIN_ID", "")
@@ -165,23 +166,36 @@ class RosReachEnv(gym.Env):
         if self.use_curriculum_node:
             latched = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL, reliability=ReliabilityPolicy.RELIABLE)
             self._outcome_pub = self._node.create_publisher(Bool, "/curriculum/outcome", 10)
-            self._node.create_subscription(Int32, "/curriculum/stage", self._stage_callback, latched)
+            self._stage_sub = self._node.create_subscription(Int32, "/curriculum/stage", self._stage_callback, latched)
         self._executor = make_executor("events", self._ctx)
         self._executor.add_node(self._node)
         deadline = time.monotonic() + startup_timeout
-        while not (
-            self._cmd_pub.get_subscription_count() and self._reset_pub.get_subscription_count()
-            and self._state_sub.get_publisher_count()
-        ):
+        while not self._connected():
             if self._proc is not None and self._proc.poll() is not None:
                 raise RosTransportError(f"sim_node exited with status {self._proc.returncode}; see {self.log_path}")
             if time.monotonic() > deadline:
-                raise RosTransportError(
-                    f"no lock-step sim_node found on DDS domain {self.domain_id} within {startup_timeout:g} s"
-                )
+                missing = "a curriculum_node (judge:=false) answering" if self._sim_connected() else "a lock-step sim_node"
+                raise RosTransportError(f"no {missing} found on DDS domain {self.domain_id} within {startup_timeout:g} s")
             self._executor.spin_once(timeout_sec=0.05)
         if self._proc is None:
             self._check_remote_parameters(max(5.0, deadline - time.monotonic()))
+
+    def _sim_connected(self) -> bool:
+        return bool(self._cmd_pub.get_subscription_count() and self._reset_pub.get_subscription_count()
+                    and self._state_sub.get_publisher_count())
+
+    def _connected(self) -> bool:
+        """Every endpoint matched before the first request, so no sample can be lost: our
+        writers see the sim's readers (and the curriculum node's outcome reader), our
+        readers see their writers, and the curriculum node's latched stage has arrived
+        (so the first reset already uses it). Publishing before the match is what lost
+        outcomes (the writer had 0 subscribers)."""
+        if not self._sim_connected():
+            return False
+        if not self.use_curriculum_node:
+            return True
+        return bool(self._outcome_pub.get_subscription_count() and self._stage_sub.get_publisher_count()
+                    and self._stage_seen)
 
     def _check_remote_parameters(self, timeout: float) -> None:
         """A sim node we did not start must run lock-step with our physics and goal boxes."""
@@ -227,6 +241,7 @@ class RosReachEnv(gym.Env):
     def _stage_callback(self, msg) -> None:
         try:
             self.stage = self.task.check_stage(int(msg.data))
+            self._stage_seen = True
         except ValueError:
             pass
 

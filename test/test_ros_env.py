@@ -126,13 +126,19 @@ def test_with_the_curriculum_node_outcomes_and_stage(stack, probe, domain_id):
     from std_msgs.msg import Float64MultiArray
     from std_srvs.srv import Trigger
 
+    from iiwa_rl_policy.ros_common import EPISODE_QOS
     from iiwa_rl_policy.ros_env import RosReachEnv
 
     results = []
-    probe.node.create_subscription(Float64MultiArray, "/curriculum/episode", lambda m: results.append(list(m.data)), 100)
+    # transient-local: results published before the node's writer matched this reader still arrive
+    sub = probe.node.create_subscription(Float64MultiArray, "/curriculum/episode", lambda m: results.append(list(m.data)), EPISODE_QOS)
     stack.start("curriculum", {"judge": False})
+    # the env waits until its outcome writer has matched the node's reader (and the
+    # node's latched stage has arrived); the probe waits for its own reader's match
     env = RosReachEnv(task_config=TaskConfig(max_episode_steps=5), curriculum_node=True, domain_id=domain_id)
     try:
+        assert env._outcome_pub.get_subscription_count() >= 1 and env._stage_seen
+        probe.wait_for(lambda: sub.get_publisher_count() >= 1, 30, "the curriculum node's /curriculum/episode writer")
         env.reset(seed=0)
         outcomes = []
         for _ in range(3):

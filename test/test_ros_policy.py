@@ -96,7 +96,7 @@ def test_policy_stops_commanding_when_inputs_go_stale(stack, probe, tiny_model):
     n = len(cmds)
     probe.spin_for(0.5)
     assert len(cmds) == n, "kept commanding on stale inputs"
-    assert "not commanding" in stack.log("policy") or n == len(cmds)
+    probe.wait_for(lambda: "not commanding" in stack.log("policy"), 10, "the policy node's stale-input warning")
 
 
 def test_policy_diagnostics(stack, probe):

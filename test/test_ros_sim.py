@@ -88,9 +88,8 @@ def test_bad_commands_leave_the_sim_alive_and_torque_clipped(stack, probe):
     assert list(js.msgs[-1].effort) == [5.0] * 7
     log = stack.log("sim")
     assert "command rejected" in log and "clipped" in log
-    t_last = time.monotonic()
     probe.wait_for(lambda: not any(js.msgs[-1].effort), 2.0, "zero torque after the commands stop")
-    assert "applying zero torque" in stack.log("sim") or time.monotonic() - t_last < 1.5
+    probe.wait_for(lambda: "applying zero torque" in stack.log("sim"), 10, "the sim node's stale-command warning")
 
 
 def test_reset_and_pause_services(stack, probe):
