@@ -105,6 +105,7 @@ class RosReachEnv(gym.Env):
         super().__init__()
         self.sim_config = SimConfig.coerce(sim_config)
         self.task_config = TaskConfig.coerce(task_config)
+        _refuse_untransported(self.sim_config, self.task_config)
         self.task = ReachTask(self.task_config)
         self.stage = self.task.check_stage(stage)
         self.terminate_on_success = bool(terminate_on_success)
@@ -371,6 +372,25 @@ class RosReachEnv(gym.Env):
             self.close()
         except Exception:
             pass
+
+
+#: Settings the lock-step transport does not carry yet (the sim node has no parameters
+#: for them): an env with any of them away from its default is refused, never silently
+#: run without it.
+UNTRANSPORTED = (("sim", "damping_scale_range"), ("sim", "actuator_gain_range"), ("sim", "latency_range"),
+                 ("task", "obs_noise_std"), ("task", "action_delay_range"))
+
+
+def _refuse_untransported(sim: SimConfig, task: TaskConfig) -> None:
+    from iiwa_rl_sim.config import ConfigError
+
+    defaults = {"sim": SimConfig(), "task": TaskConfig()}
+    given = {"sim": sim, "task": task}
+    bad = [f"{kind}.{name}" for kind, name in UNTRANSPORTED
+           if getattr(given[kind], name) != getattr(defaults[kind], name)]
+    if bad:
+        raise ConfigError(f"the ROS transport does not support {', '.join(bad)} yet; train in-process "
+                          "(--transport inprocess) or leave them at their defaults")
 
 
 def _raise_rejected(reply: LockstepState, what: str) -> bool:

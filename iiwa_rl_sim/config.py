@@ -77,6 +77,19 @@ class SimConfig:
             its own gravity compensation); the sum is clipped to ±max_torque. A zero
             command then holds the arm up to the ±10 % mass randomization. Off in the
             paper (a torque command there must hold the arm against gravity itself).
+        damping_scale_range: per-joint factor on ``joint_damping`` drawn at each reset,
+            (low, high) (the paper's future work: ×0.3–×1.5); (1, 1) = off.
+        actuator_gain_range: per-joint actuator gain drawn at each reset: the motors
+            apply gain × the commanded torque (before gravity compensation and the
+            clip) (future work: ±20 %); (1, 1) = off.
+        latency_range: control latency, s, drawn at every policy step, (low, high): the
+            new command takes effect ``latency`` after the step starts, the previous
+            one is held until then (within a physics step, the torque is the
+            time-weighted mix of the two) (future work: U[0, 3 ms]); (0, 0) = off.
+
+    A range with low == high is applied as that value and draws nothing, so a config
+    that leaves the new ranges at their defaults consumes the same random numbers as
+    before they existed.
     """
 
     physics_hz: float = 240.0
@@ -94,9 +107,14 @@ class SimConfig:
     mass_scale_per_link: bool = False
     lateral_friction_range: tuple[float, float] = (0.5, 1.2)
     gravity_compensation: bool = False
+    damping_scale_range: tuple[float, float] = (1.0, 1.0)
+    actuator_gain_range: tuple[float, float] = (1.0, 1.0)
+    latency_range: tuple[float, float] = (0.0, 0.0)
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "home_pose", tuple(float(x) for x in self.home_pose))
+        for name in ("damping_scale_range", "actuator_gain_range", "latency_range"):
+            object.__setattr__(self, name, tuple(float(x) for x in getattr(self, name)))
         object.__setattr__(self, "mass_scale_range", tuple(float(x) for x in self.mass_scale_range))
         object.__setattr__(
             self, "lateral_friction_range", tuple(float(x) for x in self.lateral_friction_range)
@@ -122,12 +140,23 @@ class SimConfig:
             len(self.home_pose) == NUM_JOINTS and all(math.isfinite(x) for x in self.home_pose),
             f"home_pose must be 7 finite angles in rad, got {self.home_pose}",
         )
-        for name in ("mass_scale_range", "lateral_friction_range"):
+        for name in ("mass_scale_range", "lateral_friction_range", "actuator_gain_range"):
             lo_hi = getattr(self, name)
             _check(
-                len(lo_hi) == 2 and 0 < lo_hi[0] <= lo_hi[1],
+                len(lo_hi) == 2 and all(math.isfinite(x) for x in lo_hi) and 0 < lo_hi[0] <= lo_hi[1],
                 f"{name} must be (low, high) with 0 < low <= high, got {lo_hi}",
             )
+        for name in ("damping_scale_range", "latency_range"):
+            lo_hi = getattr(self, name)
+            _check(
+                len(lo_hi) == 2 and all(math.isfinite(x) for x in lo_hi) and 0 <= lo_hi[0] <= lo_hi[1],
+                f"{name} must be (low, high) with 0 <= low <= high, got {lo_hi}",
+            )
+
+    @property
+    def perturbs_actuation(self) -> bool:
+        """Actuator gain or latency differ from the ideal motor (the slower torque path)."""
+        return self.actuator_gain_range != (1.0, 1.0) or self.latency_range != (0.0, 0.0)
 
     @property
     def substeps(self) -> int:
@@ -193,6 +222,13 @@ class TaskConfig:
             N consecutive policy steps (1 = the paper: the first touch). The step reward
             stays 0 / −1 by distance; with termination on success the episode ends on
             the step the dwell completes.
+        obs_noise_std: zero-mean Gaussian noise added to the observed joint angles (rad)
+            and joint velocities (rad/s, before ``velocity_scale``), (σ_q, σ_q̇) (the
+            paper's future work: (0.01, 0.05)); the EE position, goals, reward and
+            success stay exact. (0, 0) = off.
+        action_delay_range: the action applied at step t is a_{t−d} (zero before the
+            episode's d-th step), d policy steps drawn per episode from the whole
+            numbers in [low, high]; (0, 0) = off.
     """
 
     goal_center: tuple[float, float, float] = GOAL_CENTER
@@ -206,8 +242,19 @@ class TaskConfig:
     prev_action_in_obs: bool = False
     success_dwell_steps: int = 1
     torque_scale: tuple[float, ...] | None = None
+    obs_noise_std: tuple[float, float] = (0.0, 0.0)
+    action_delay_range: tuple[int, int] = (0, 0)
 
     def __post_init__(self) -> None:
+        noise = tuple(float(x) for x in self.obs_noise_std)
+        _check(len(noise) == 2 and all(math.isfinite(x) and x >= 0 for x in noise),
+               f"obs_noise_std must be (σ rad, σ rad/s), each finite and >= 0, got {self.obs_noise_std}")
+        object.__setattr__(self, "obs_noise_std", noise)
+        delay = tuple(self.action_delay_range)
+        _check(len(delay) == 2 and all(isinstance(x, (int, np.integer)) and not isinstance(x, bool) for x in delay)
+               and 0 <= delay[0] <= delay[1] <= 50,
+               f"action_delay_range must be (low, high) whole policy steps, 0 <= low <= high <= 50, got {self.action_delay_range}")
+        object.__setattr__(self, "action_delay_range", tuple(int(x) for x in delay))
         if self.torque_scale is not None:
             object.__setattr__(self, "torque_scale", tuple(float(x) for x in self.torque_scale))
             _check(

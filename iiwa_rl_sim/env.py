@@ -167,6 +167,8 @@ class IiwaReachEnv(gym.Env):
         self._marker = self.sim.add_goal_marker(self.goal, self.task_config.distance_threshold) if self.sim.gui else None
         self.judge = EpisodeJudge(self.task_config)
         self._last_obs: dict[str, np.ndarray] | None = None
+        self.action_delay = 0  # policy steps, drawn per episode from task.action_delay_range
+        self._pending: list[np.ndarray] = []
 
     # ------------------------------------------------------------------ API
     def set_stage(self, stage: int) -> None:
@@ -199,6 +201,9 @@ class IiwaReachEnv(gym.Env):
         if self._marker is not None:
             self.sim.move_body(self._marker, self.goal)
         self.judge.reset()
+        lo, hi = self.task_config.action_delay_range
+        self.action_delay = lo if lo == hi else int(self.np_random.integers(lo, hi + 1))
+        self._pending = [np.zeros(NUM_JOINTS)] * self.action_delay
         obs = self._observe()
         info = {
             "is_success": self.judge.success_at_reset(self.task.is_success(obs["achieved_goal"], obs["desired_goal"])),
@@ -215,7 +220,11 @@ class IiwaReachEnv(gym.Env):
         if not np.isfinite(a).all():
             raise ValueError(f"action must be finite, got {a.tolist()}")
         a = np.minimum(np.maximum(a, -1.0), 1.0)
-        self.sim.step_normalized(a, self.judge.torque_scale)
+        applied = a
+        if self.action_delay:  # the policy's action reaches the motors d steps later
+            self._pending.append(a)
+            applied = self._pending.pop(0)
+        self.sim.step_normalized(applied, self.judge.torque_scale)
         prev = self.judge.take(a)
         obs = self._observe()
         reward, terminated, truncated, info = self.judge.judge(obs, a, prev, self.terminate_on_success, self.stage)
@@ -238,6 +247,10 @@ class IiwaReachEnv(gym.Env):
     # ------------------------------------------------------------------ internals
     def _observe(self) -> dict[str, np.ndarray]:
         q, qd = self.sim.joint_state()
+        sq, sqd = self.task_config.obs_noise_std
+        if sq or sqd:  # encoder noise: the policy sees it, the reward and success do not
+            q = q + self.np_random.normal(0.0, sq, NUM_JOINTS) if sq else q
+            qd = qd + self.np_random.normal(0.0, sqd, NUM_JOINTS) if sqd else qd
         self._last_obs = self.obs_builder.build(q, qd, self.sim.ee_position(), self.goal, self.judge.prev_action)
         return self._last_obs
 

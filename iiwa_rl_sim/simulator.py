@@ -21,7 +21,7 @@ from __future__ import annotations
 import contextlib
 import os
 import sys
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -68,27 +68,44 @@ class DynamicsSample:
     Attributes:
         mass_scale: per-link mass (and inertia) scale, shape (7,).
         lateral_friction: contact friction coefficient of the arm's links.
+        damping_scale: per-joint factor on ``config.joint_damping``, shape (7,).
+        actuator_gain: per-joint gain on the commanded torque, shape (7,).
     """
 
     mass_scale: np.ndarray
     lateral_friction: float
+    damping_scale: np.ndarray = field(default_factory=lambda: np.ones(NUM_JOINTS))
+    actuator_gain: np.ndarray = field(default_factory=lambda: np.ones(NUM_JOINTS))
 
 
-def draw_dynamics(config: SimConfig, rng: np.random.Generator | None) -> tuple[np.ndarray, float]:
-    """The domain-randomization draw of one reset: (mass scale (7,), contact friction).
+def draw_range(rng: np.random.Generator | None, lo_hi: tuple[float, float], size: int | None = None):
+    """U[low, high] from ``rng``; a degenerate range (low == high) or ``rng=None`` gives
+    ``low`` and draws nothing (so adding a range at its default changes no stream)."""
+    lo, hi = lo_hi
+    if rng is None or lo == hi:
+        return float(lo) if size is None else np.full(size, float(lo))
+    return float(rng.uniform(lo, hi)) if size is None else rng.uniform(lo, hi, size=size)
 
-    The one place the draws are made, in a fixed order (mass scale, then friction), so a
-    process that mirrors a simulator's generator (the ROS env does, see
-    :mod:`iiwa_rl_policy.ros_env`) consumes exactly the same random numbers. With
-    ``rng=None`` or ``config.randomize`` off: nominal dynamics, nothing drawn.
+
+def draw_dynamics(config: SimConfig, rng: np.random.Generator | None) -> DynamicsSample:
+    """The domain-randomization draw of one reset.
+
+    The one place the draws are made, in a fixed order (mass scale, friction, then the
+    damping and gain ranges where they are not degenerate), so a process that mirrors a
+    simulator's generator (the ROS env does, see :mod:`iiwa_rl_policy.ros_env`) consumes
+    exactly the same random numbers. With ``rng=None`` or ``config.randomize`` off:
+    nominal dynamics, nothing drawn, and the damping / gain ranges at their low end.
     """
     if rng is not None and config.randomize:
         lo, hi = config.mass_scale_range
         n = NUM_JOINTS if config.mass_scale_per_link else 1
         scale = np.broadcast_to(rng.uniform(lo, hi, size=n), (NUM_JOINTS,)).copy()
         friction = float(rng.uniform(*config.lateral_friction_range))
-        return scale, friction
-    return np.ones(NUM_JOINTS), 0.5
+        damping = draw_range(rng, config.damping_scale_range, NUM_JOINTS)
+        gain = draw_range(rng, config.actuator_gain_range, NUM_JOINTS)
+        return DynamicsSample(scale, friction, damping, gain)
+    return DynamicsSample(np.ones(NUM_JOINTS), 0.5, draw_range(None, config.damping_scale_range, NUM_JOINTS),
+                          draw_range(None, config.actuator_gain_range, NUM_JOINTS))
 
 
 class IiwaSimulator:
@@ -229,7 +246,10 @@ class IiwaSimulator:
         """
         q = self._home if q is None else as_vector(q, NUM_JOINTS, "q")
         qd = np.zeros(NUM_JOINTS) if qd is None else as_vector(qd, NUM_JOINTS, "qd")
-        self.set_dynamics(*draw_dynamics(self.config, rng))
+        d = draw_dynamics(self.config, rng)
+        self.set_dynamics(d.mass_scale, d.lateral_friction, d.damping_scale, d.actuator_gain)
+        self._rng = rng if self.config.randomize else None  # the per-step latency draws
+        self._command = np.zeros(NUM_JOINTS)
         for j in self.joint_indices:
             p.resetJointState(
                 self.robot_id, j, float(q[j]), float(qd[j]), physicsClientId=self._cid
@@ -237,14 +257,27 @@ class IiwaSimulator:
         self._torque = np.zeros(NUM_JOINTS)
         return self.dynamics
 
-    def set_dynamics(self, mass_scale: np.ndarray | float, lateral_friction: float) -> None:
-        """Scale link masses (and inertias, as for a uniform change of density) and set
-        the contact friction of every link. Used by reset and the robustness tools."""
+    def set_dynamics(self, mass_scale: np.ndarray | float, lateral_friction: float,
+                     damping_scale: np.ndarray | float = 1.0, actuator_gain: np.ndarray | float = 1.0) -> None:
+        """Scale link masses (and inertias, as for a uniform change of density), set the
+        contact friction of every link, scale each joint's damping (``config.joint_damping``
+        × ``damping_scale``) and set each actuator's gain. Used by reset and the
+        robustness tools."""
         scale = np.broadcast_to(np.asarray(mass_scale, dtype=np.float64), (NUM_JOINTS,)).copy()
         if np.any(scale <= 0) or not np.all(np.isfinite(scale)):
             raise ValueError(f"mass_scale must be finite and > 0, got {scale.tolist()}")
         if not np.isfinite(lateral_friction) or lateral_friction < 0:
             raise ValueError(f"lateral_friction must be finite and >= 0, got {lateral_friction}")
+        damping = np.broadcast_to(np.asarray(damping_scale, dtype=np.float64), (NUM_JOINTS,)).copy()
+        gain = np.broadcast_to(np.asarray(actuator_gain, dtype=np.float64), (NUM_JOINTS,)).copy()
+        if np.any(damping < 0) or not np.all(np.isfinite(damping)):
+            raise ValueError(f"damping_scale must be finite and >= 0, got {damping.tolist()}")
+        if np.any(gain <= 0) or not np.all(np.isfinite(gain)):
+            raise ValueError(f"actuator_gain must be finite and > 0, got {gain.tolist()}")
+        if not np.array_equal(damping, self.dynamics.damping_scale):
+            for j in self.joint_indices:  # one property per changeDynamics call (see _configure_joints)
+                p.changeDynamics(self.robot_id, j, jointDamping=float(self.config.joint_damping * damping[j]),
+                                 physicsClientId=self._cid)
         for j in self.joint_indices:
             p.changeDynamics(
                 self.robot_id,
@@ -255,7 +288,7 @@ class IiwaSimulator:
                 physicsClientId=self._cid,
             )
         p.changeDynamics(self.robot_id, -1, lateralFriction=float(lateral_friction), physicsClientId=self._cid)
-        self.dynamics = DynamicsSample(scale, float(lateral_friction))
+        self.dynamics = DynamicsSample(scale, float(lateral_friction), damping, gain)
 
     def clip_torque(self, torque: np.ndarray) -> np.ndarray:
         """Validate a torque command (shape (7,), finite) and clip it to ±max_torque N·m."""
@@ -281,6 +314,9 @@ class IiwaSimulator:
         self._hold(action_torque(action, self.config.max_torque, torque_scale), self.config.substeps)
 
     def _hold(self, tau: np.ndarray, substeps: int) -> None:
+        if self.config.perturbs_actuation:
+            self._hold_perturbed(tau, substeps)
+            return
         # CRUCIAL: a PyBullet torque lasts one stepSimulation only; re-apply it each time.
         rid, joints, cid = self.robot_id, self.joint_indices, self._cid
         if self._model_cid >= 0:  # gravity compensation: command + nominal g(q), every physics step
@@ -296,6 +332,30 @@ class IiwaSimulator:
             for _ in range(substeps):
                 p.setJointMotorControlArray(rid, joints, p.TORQUE_CONTROL, forces=forces, physicsClientId=cid)
                 p.stepSimulation(physicsClientId=cid)
+        self.physics_steps += substeps
+
+    def _hold_perturbed(self, tau: np.ndarray, substeps: int) -> None:
+        """:meth:`_hold` with actuator gain and control latency: the new command ``tau``
+        takes effect ``latency`` s into the step (drawn per call from ``latency_range``),
+        the previous command holds until then; on the physics step the switch falls in,
+        the torque is the time-weighted mix. The motors apply gain × command (+ the
+        nominal gravity torque), clipped to ±max_torque."""
+        rid, joints, cid = self.robot_id, self.joint_indices, self._cid
+        dt, limit = self.config.dt, self.config.max_torque
+        latency = draw_range(self._rng, self.config.latency_range)
+        prev = self._command
+        gain = self.dynamics.actuator_gain
+        for i in range(substeps):
+            new_share = min(1.0, max(0.0, ((i + 1) * dt - latency) / dt))
+            command = tau if new_share == 1.0 else new_share * tau + (1.0 - new_share) * prev
+            total = gain * command
+            if self._model_cid >= 0:
+                total = total + self.gravity_torque(self.joint_state()[0])
+            total = np.clip(total, -limit, limit)
+            p.setJointMotorControlArray(rid, joints, p.TORQUE_CONTROL, forces=total.tolist(), physicsClientId=cid)
+            p.stepSimulation(physicsClientId=cid)
+        self._torque = total
+        self._command = tau
         self.physics_steps += substeps
 
     # ------------------------------------------------------------------ state
