@@ -13,6 +13,7 @@ data_files = [
     (f"share/{PACKAGE}", ["package.xml"]),
     (f"share/{PACKAGE}/config", sorted(glob("config/*.yaml") + glob("config/*.xml"))),
     (f"share/{PACKAGE}/config/train", sorted(glob("config/train/*.yaml"))),
+    (f"share/{PACKAGE}/config/studies", sorted(glob("config/studies/*.yaml"))),
     (f"share/{PACKAGE}/launch", sorted(glob("launch/*.py"))),
 ]
 for pkg in ROS_PACKAGES:
@@ -50,6 +51,7 @@ setup(
     ],
     extras_require={
         "test": ["pytest==9.2.0", "rosbags==0.11.9"],
+        "ray": ["ray==2.61.0"],  # iiwa-rl study run --backend ray
         "colcon": [
             "colcon-core==0.21.3",
             "colcon-ros==0.5.0",

@@ -189,7 +189,8 @@ def build_parser() -> argparse.ArgumentParser:
 #: Modules that add subcommands: each has ``register(subparsers) -> None`` and must keep
 #: its heavy imports (torch, rclpy, ...) inside the command functions, so ``--help`` and
 #: the light commands stay fast.
-COMMAND_MODULES: list[str] = ["iiwa_rl_policy.cmd_train", "iiwa_rl_policy.cmd_bag", "iiwa_rl_policy.cmd_up"]
+COMMAND_MODULES: list[str] = ["iiwa_rl_policy.cmd_train", "iiwa_rl_policy.cmd_bag", "iiwa_rl_policy.cmd_up",
+                             "iiwa_rl_policy.cmd_study"]
 
 
 def main(argv: Sequence[str] | None = None) -> int:

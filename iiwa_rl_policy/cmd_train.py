@@ -104,6 +104,26 @@ def evaluation_policy(model_path: Path):
     return predictor(model), cfg
 
 
+def with_overrides(cfg, sim: list[str] | None, task: list[str] | None):
+    """The model's TrainConfig with ``--sim``/``--task KEY=VALUE`` overrides on top of its
+    own sim and task settings (as ``iiwa-rl rollout`` takes them)."""
+    if not sim and not task:
+        return cfg
+    from iiwa_rl_policy.cli import _parse_overrides
+    from iiwa_rl_policy.train_config import TrainConfig
+    from iiwa_rl_sim.config import ConfigError
+
+    data = cfg.to_dict()
+    data["sim"] = {**data["sim"], **_parse_overrides(sim, "--sim")}
+    data["task"] = {**data["task"], **_parse_overrides(task, "--task")}
+    try:
+        out = TrainConfig.from_dict(data)
+        out.sim_config(), out.task_config()
+    except (ConfigError, TypeError, ValueError) as exc:
+        raise UserError(f"bad --sim/--task override: {exc}") from exc
+    return out
+
+
 def cmd_evaluate(args: argparse.Namespace) -> int:
     from iiwa_rl_policy.evaluation import evaluate
     from iiwa_rl_policy.training import make_env
@@ -114,6 +134,7 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
 
     torch.set_num_threads(1)  # small nets: more threads only fight other processes
     policy, cfg = evaluation_policy(Path(args.model))
+    cfg = with_overrides(cfg, args.sim, args.task)
     env = make_env(cfg, args.stage)
     try:
         res = evaluate(env, policy, args.episodes, args.seed)
@@ -161,6 +182,10 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--episodes", type=int, default=100)
     p.add_argument("--stage", type=int, choices=[1, 2, 3], default=3)
     p.add_argument("--seed", type=int, default=12345)
+    p.add_argument("--sim", action="append", metavar="KEY=VALUE",
+                   help="override a SimConfig field of the model's physics, e.g. --sim mass_scale_range=[0.45,0.55]")
+    p.add_argument("--task", action="append", metavar="KEY=VALUE",
+                   help="override a TaskConfig field, e.g. --task action_delay_range=[1,1]")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(func=cmd_evaluate)
 

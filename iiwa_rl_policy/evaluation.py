@@ -62,6 +62,7 @@ class EvalResult:
     mean_final_distance_runon: float
     dwell_steps: int = 1
     dwell_success_rate: float | None = None
+    inside_at_limit: float | None = None  # share of episodes within δ at the time limit
     successes: list[bool] = field(default_factory=list)
 
     def to_dict(self) -> dict:
@@ -157,19 +158,21 @@ def summarize(records: list[EpisodeRecord], threshold: float, policy_hz: float, 
         mean_final_distance_runon=float(np.mean(final_d_runon)),
         dwell_steps=int(dwell_steps),
         dwell_success_rate=float(np.mean(dwelled)),
+        inside_at_limit=float(np.mean(np.array(final_d_runon) <= threshold)),
         successes=[bool(s) for s in succ],
     )
 
 
-def evaluate(env: IiwaReachEnv, policy: Policy, episodes: int, seed: int) -> EvalResult:
+def evaluate(env: IiwaReachEnv, policy: Policy, episodes: int, seed: int, dwell_steps: int | None = None) -> EvalResult:
     """``episodes`` deterministic run-on episodes; the first reset is seeded with ``seed``
-    (so every evaluation with the same seed sees the same goals and dynamics)."""
+    (so every evaluation with the same seed sees the same goals and dynamics).
+    ``dwell_steps``: N of the dwell success (default: the task's ``success_dwell_steps``)."""
     if episodes < 1:
         raise ValueError(f"episodes must be >= 1, got {episodes}")
     records = [run_episode(env, policy, seed if i == 0 else None) for i in range(episodes)]
     return summarize(
         records, env.task_config.distance_threshold, env.sim_config.policy_hz, env.sim_config.max_joint_velocity,
-        env.task_config.success_dwell_steps,
+        env.task_config.success_dwell_steps if dwell_steps is None else int(dwell_steps),
     )
 
 

@@ -1,0 +1,549 @@
+"""A study: groups of training runs (algorithm × profile × seeds), run to completion
+across interruptions, locally (K processes) or on Ray, then the robustness suite.
+
+A study directory holds::
+
+    study.yaml                          the study file it was started with
+    <profile>/<algo>/seed<N>/           one run (see iiwa_rl_policy.training)
+    <profile>/<algo>/seed<N>.log        its output
+    robustness/<profile>/<algo>/seed<N>.json   the robustness suite on its best model
+    ledger.json                         which runs were started, resumed, reused, moved aside
+
+Rules, per run (:func:`plan`):
+
+* no directory → **start** it;
+* a directory whose ``config.yaml`` equals the config the study asks for → **resume**
+  it from its checkpoint, or **skip** it when it has finished (``final_model.zip`` and
+  the last evaluation at the budget) — a finished run from an earlier revision is
+  *reused* this way, and the ledger says which revision made it;
+* a directory whose config differs (another revision's defaults, another budget) is
+  never mixed in: it is **moved aside** to ``seed<N>.stale-<time>/`` (nothing is
+  deleted) and the run starts afresh.
+
+Every run is the SB3 path of ``iiwa-rl train`` in its own process with one torch thread
+(``OMP/MKL/OPENBLAS_NUM_THREADS=1`` too). Pure Python, no rclpy.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import signal
+import subprocess
+import sys
+import time
+from concurrent.futures import FIRST_COMPLETED, Future, ThreadPoolExecutor, wait
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Callable
+
+import yaml
+
+from iiwa_rl_policy.train_config import ALGOS, TrainConfig, profile_path
+from iiwa_rl_sim.config import ConfigError
+
+LOCK = "study.lock"
+LEDGER = "ledger.json"
+THREAD_ENV = {"OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1"}
+
+
+class StudyError(ValueError):
+    """A study file or directory is unusable; the message says why."""
+
+
+# ---------------------------------------------------------------------- the study file
+@dataclass(frozen=True)
+class Group:
+    name: str
+    algo: str
+    profile: str
+    seeds: tuple[int, ...]
+
+
+@dataclass(frozen=True)
+class Study:
+    """A study file (``config/studies/*.yaml``)."""
+
+    name: str
+    steps: int
+    groups: tuple[Group, ...]
+    comparisons: tuple[tuple[str, str], ...] = ()
+    robustness_groups: tuple[str, ...] = ()
+    robustness_episodes: int = 100
+    robustness_seed: int = 777
+    overrides: dict[str, Any] = field(default_factory=dict)  # TrainConfig keys applied to every run
+
+    @classmethod
+    def load(cls, path: str | Path) -> "Study":
+        path = Path(path)
+        try:
+            data = yaml.safe_load(path.read_text())
+        except FileNotFoundError:
+            raise StudyError(f"study file not found: {path}") from None
+        except yaml.YAMLError as exc:
+            raise StudyError(f"{path}: not valid YAML ({str(exc).splitlines()[0]})") from None
+        if not isinstance(data, dict):
+            raise StudyError(f"{path}: expected a mapping at the top level")
+        return cls.from_dict(data, str(path))
+
+    @classmethod
+    def from_dict(cls, data: dict, where: str = "study") -> "Study":
+        known = {"name", "steps", "groups", "comparisons", "robustness", "overrides"}
+        unknown = sorted(set(data) - known)
+        if unknown:
+            raise StudyError(f"{where}: unknown key(s) {unknown}; valid: {sorted(known)}")
+        steps = data.get("steps", 300_000)
+        if not isinstance(steps, int) or isinstance(steps, bool) or steps < 1:
+            raise StudyError(f"{where}: steps must be a whole number >= 1, got {steps!r}")
+        groups = []
+        for i, g in enumerate(data.get("groups") or []):
+            if not isinstance(g, dict) or not {"name", "algo", "profile", "seeds"} <= set(g):
+                raise StudyError(f"{where}: groups[{i}] needs name, algo, profile and seeds")
+            if g["algo"] not in ALGOS:
+                raise StudyError(f"{where}: groups[{i}].algo must be one of {ALGOS}, got {g['algo']!r}")
+            seeds = g["seeds"]
+            if not isinstance(seeds, list) or not seeds or not all(isinstance(s, int) and s >= 0 for s in seeds):
+                raise StudyError(f"{where}: groups[{i}].seeds must be a list of whole numbers >= 0")
+            groups.append(Group(str(g["name"]), g["algo"], str(g["profile"]), tuple(seeds)))
+        if not groups:
+            raise StudyError(f"{where}: no groups")
+        names = [g.name for g in groups]
+        if len(set(names)) != len(names):
+            raise StudyError(f"{where}: group names must be unique")
+        runs = [(g.profile, g.algo, s) for g in groups for s in g.seeds]
+        if len(set(runs)) != len(runs):
+            raise StudyError(f"{where}: a (profile, algo, seed) run appears twice")
+        comps = []
+        for c in data.get("comparisons") or []:
+            if not (isinstance(c, list) and len(c) == 2 and all(x in names for x in c)):
+                raise StudyError(f"{where}: each comparison must be [group, group] of {names}, got {c!r}")
+            comps.append((c[0], c[1]))
+        rob = data.get("robustness") or {}
+        rob_groups = tuple(rob.get("groups", []))
+        for g in rob_groups:
+            if g not in names:
+                raise StudyError(f"{where}: robustness group {g!r} is not a group ({names})")
+        episodes, seed = rob.get("episodes", 100), rob.get("seed", 777)
+        if not isinstance(episodes, int) or episodes < 1 or not isinstance(seed, int) or seed < 0:
+            raise StudyError(f"{where}: robustness.episodes must be >= 1 and robustness.seed >= 0")
+        overrides = data.get("overrides") or {}
+        if not isinstance(overrides, dict):
+            raise StudyError(f"{where}: overrides must be a mapping of TrainConfig keys")
+        study = cls(str(data.get("name", "study")), steps, tuple(groups), tuple(comps), rob_groups, episodes, seed,
+                    dict(overrides))
+        for run in study.runs():  # every profile exists and every override is valid
+            run.config()
+        return study
+
+    def runs(self) -> list["RunSpec"]:
+        return [RunSpec(g.name, g.algo, g.profile, s, self.steps, self.overrides) for g in self.groups for s in g.seeds]
+
+    def group(self, name: str) -> Group:
+        return next(g for g in self.groups if g.name == name)
+
+
+@dataclass(frozen=True)
+class RunSpec:
+    group: str
+    algo: str
+    profile: str
+    seed: int
+    steps: int
+    overrides: dict[str, Any] = field(default_factory=dict, hash=False, compare=False)
+
+    @property
+    def key(self) -> str:
+        return f"{self.profile}/{self.algo}/seed{self.seed}"
+
+    def dir(self, root: Path) -> Path:
+        return Path(root) / self.profile / self.algo / f"seed{self.seed}"
+
+    def config(self) -> TrainConfig:
+        """The TrainConfig this run must have: the profile's file, this algo, seed and budget."""
+        try:
+            path = profile_path(self.profile)
+            cfg = TrainConfig.load(path, algo=self.algo, seed=self.seed, steps=self.steps)
+            if self.overrides:
+                data = cfg.to_dict()
+                _deep_update(data, self.overrides)
+                cfg = TrainConfig.from_dict(data)
+        except ConfigError as exc:
+            raise StudyError(f"run {self.key}: {exc}") from exc
+        return cfg
+
+
+def _deep_update(base: dict, changes: dict) -> None:
+    for k, v in changes.items():
+        if isinstance(v, dict) and isinstance(base.get(k), dict):
+            _deep_update(base[k], v)
+        else:
+            base[k] = v
+
+
+# ---------------------------------------------------------------------- run state
+@dataclass
+class RunStatus:
+    spec: RunSpec
+    state: str  # done | running | partial | left | stale
+    step: int = 0
+    stage: int | None = None
+    wall_time_s: float | None = None
+    eta_s: float | None = None
+    revision: str | None = None
+    note: str = ""
+
+
+def _read_json(path: Path) -> dict | None:
+    try:
+        return json.loads(path.read_text())
+    except (OSError, ValueError):
+        return None
+
+
+def _pid_alive(pid: int) -> bool:
+    """A process that exists and is not a zombie (an exited child nobody reaped yet)."""
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True
+    try:
+        state = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0]
+    except (OSError, IndexError):
+        return True
+    return state not in ("Z", "X")
+
+
+def lock_owner(run_dir: Path) -> int | None:
+    """PID of the live process training this run, or None: the study's lock file, else
+    any process on this host whose command line trains into this directory (a run
+    started by hand or by ``scripts/train_queue.sh`` is never started twice)."""
+    data = _read_json(run_dir / LOCK)
+    if data:
+        pid = int(data.get("pid", -1))
+        if pid > 0 and _pid_alive(pid):
+            return pid
+    return _training_pid(Path(run_dir))
+
+
+def _training_pid(run_dir: Path) -> int | None:
+    targets = {str(run_dir), str(run_dir.resolve())}
+    for entry in Path("/proc").iterdir() if Path("/proc").is_dir() else ():
+        if not entry.name.isdigit():
+            continue
+        try:
+            argv = (entry / "cmdline").read_bytes().split(b"\0")
+        except OSError:
+            continue
+        args = [a.decode(errors="replace") for a in argv]
+        if "train" in args and "--out" in args:
+            i = args.index("--out")
+            if i + 1 < len(args):
+                out = Path(args[i + 1])
+                if not out.is_absolute():
+                    try:
+                        out = Path(os.readlink(entry / "cwd")) / out
+                    except OSError:
+                        continue
+                if str(out) in targets or str(out.resolve()) in targets:
+                    return int(entry.name)
+    return None
+
+
+def config_matches(run_dir: Path, expected: TrainConfig) -> bool:
+    stored = run_dir / "config.yaml"
+    if not stored.is_file():
+        return False
+    try:
+        return TrainConfig.load(stored).to_dict() == expected.to_dict()
+    except ConfigError:
+        return False
+
+
+def is_finished(run_dir: Path, steps: int) -> bool:
+    ev = _read_json(run_dir / "evaluations.json")
+    if not ev or not (run_dir / "final_model.zip").is_file():
+        return False
+    evs = ev.get("evaluations") or []
+    return bool(evs) and int(evs[-1]["step"]) >= steps
+
+
+def status(spec: RunSpec, root: Path) -> RunStatus:
+    d = spec.dir(root)
+    info = _read_json(d / "run_info.json") or {}
+    st = RunStatus(spec, "left", revision=info.get("git_revision"))
+    if not d.exists():
+        return st
+    if not config_matches(d, spec.config()):
+        st.state, st.note = "stale", "config differs from the study's: moved aside when the study runs"
+        return st
+    ev = _read_json(d / "evaluations.json") or {}
+    evs = ev.get("evaluations") or []
+    ckpt = _read_json(d / "checkpoint" / "state.json") or _read_json(d / "checkpoint.old" / "state.json") or {}
+    st.step = max(int(evs[-1]["step"]) if evs else 0, int(ckpt.get("num_timesteps", 0)))
+    st.stage = evs[-1].get("stage") if evs else None
+    st.wall_time_s = ev.get("wall_time_s")
+    if is_finished(d, spec.steps):
+        st.state, st.step = "done", spec.steps
+        return st
+    st.state = "running" if lock_owner(d) else ("partial" if st.step else "left")
+    if st.wall_time_s and st.step:
+        st.eta_s = (spec.steps - st.step) * st.wall_time_s / st.step
+    return st
+
+
+# ---------------------------------------------------------------------- planning
+def plan(study: Study, root: Path) -> list[tuple[RunSpec, str]]:
+    """(run, action) with action in start | resume | skip | running | restart (stale)."""
+    out = []
+    for spec in study.runs():
+        d = spec.dir(root)
+        if not d.exists():
+            out.append((spec, "start"))
+        elif lock_owner(d):
+            out.append((spec, "running"))
+        elif not config_matches(d, spec.config()):
+            out.append((spec, "restart"))
+        elif is_finished(d, spec.steps):
+            out.append((spec, "skip"))
+        elif (d / "checkpoint" / "state.json").is_file() or (d / "checkpoint.old" / "state.json").is_file():
+            out.append((spec, "resume"))
+        else:
+            out.append((spec, "restart"))  # started but no checkpoint yet: nothing to keep
+    return out
+
+
+def move_aside(run_dir: Path) -> Path:
+    stamp = time.strftime("%Y%m%dT%H%M%S")
+    dest = run_dir.with_name(f"{run_dir.name}.stale-{stamp}")
+    os.replace(run_dir, dest)
+    log = run_dir.with_name(run_dir.name + ".log")
+    if log.exists():
+        os.replace(log, dest.with_name(dest.name + ".log"))
+    return dest
+
+
+def train_command(spec: RunSpec, root: Path, resume: bool, cli: list[str] | None = None) -> list[str]:
+    """argv of one run: ``iiwa-rl train`` (``cli``: another install's, e.g. a snapshot)."""
+    base = list(cli) if cli else [sys.executable, "-m", "iiwa_rl_policy"]
+    out = str(spec.dir(root))
+    if resume:
+        return [*base, "train", "--resume", "--out", out, "--no-progress"]
+    # the exact config the study asks for (profile + algo + seed + budget + overrides)
+    cfg_file = Path(root) / "configs" / f"{spec.profile}-{spec.algo}-seed{spec.seed}.yaml"
+    cfg_file.parent.mkdir(parents=True, exist_ok=True)
+    spec.config().save(cfg_file)
+    return [*base, "train", "--config", str(cfg_file), "--out", out, "--no-progress"]
+
+
+def run_training(argv: list[str], run_dir: str, log: str) -> int:
+    """Run one training process with one thread, holding the run's lock file; returns
+    its exit status. Used by the local pool and as the Ray task body."""
+    run_dir_p = Path(run_dir)
+    run_dir_p.mkdir(parents=True, exist_ok=True)
+    env = {**os.environ, **THREAD_ENV}
+    with open(log, "ab") as f:
+        proc = subprocess.Popen(argv, stdout=f, stderr=subprocess.STDOUT, env=env, start_new_session=True)
+        (run_dir_p / LOCK).write_text(json.dumps({"pid": proc.pid, "host": os.uname().nodename,
+                                                  "started": time.time()}))
+        try:
+            return proc.wait()
+        except BaseException:
+            proc.send_signal(signal.SIGINT)  # the trainer keeps its last checkpoint
+            try:
+                proc.wait(timeout=30)
+            except subprocess.TimeoutExpired:
+                proc.kill()
+            raise
+        finally:
+            try:
+                (run_dir_p / LOCK).unlink()
+            except FileNotFoundError:
+                pass
+
+
+# ---------------------------------------------------------------------- ledger
+def _ledger_add(root: Path, entry: dict) -> None:
+    path = Path(root) / LEDGER
+    data = _read_json(path) or {"entries": []}
+    data["entries"].append({"time": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()), **entry})
+    tmp = path.with_name(path.name + ".tmp")
+    tmp.write_text(json.dumps(data, indent=2))
+    os.replace(tmp, path)
+
+
+def current_revision() -> str | None:
+    from iiwa_rl_sim.paths import repo_root
+
+    root = repo_root() or Path.cwd()
+    try:
+        return subprocess.run(["git", "-C", str(root), "rev-parse", "HEAD"], capture_output=True, text=True,
+                              timeout=10).stdout.strip() or None
+    except (OSError, subprocess.SubprocessError):
+        return None
+
+
+# ---------------------------------------------------------------------- backends
+class LocalBackend:
+    """K runs at once as child processes of this one. Runs of the study that another
+    process is training (``busy``: their directories) hold a slot until they end, so the
+    machine never runs more than K."""
+
+    def __init__(self, jobs: int, busy: list[Path] | None = None, poll_s: float = 30.0) -> None:
+        self.jobs = int(jobs)
+        self.busy = list(busy or [])
+        self.poll_s = float(poll_s)
+
+    def run_all(self, tasks: list[tuple[RunSpec, list[str], Path, Path]], report: Callable[[str], None]) -> dict[str, int]:
+        results: dict[str, int] = {}
+        with ThreadPoolExecutor(max_workers=self.jobs) as pool:
+            pending: dict[Future, RunSpec] = {}
+            queue = list(tasks)
+            while queue or pending:
+                self.busy = [d for d in self.busy if lock_owner(d)]
+                while queue and len(pending) + len(self.busy) < self.jobs:
+                    spec, argv, run_dir, log = queue.pop(0)
+                    report(f"started  {spec.key}")
+                    pending[pool.submit(run_training, argv, str(run_dir), str(log))] = spec
+                if not pending:
+                    time.sleep(self.poll_s)  # only runs of another process hold the slots
+                    continue
+                done, _ = wait(pending, timeout=self.poll_s if self.busy else None, return_when=FIRST_COMPLETED)
+                for fut in done:
+                    spec = pending.pop(fut)
+                    results[spec.key] = fut.result()
+                    report(f"finished {spec.key} (exit {results[spec.key]})")
+        return results
+
+
+class RayBackend:
+    """Each run a Ray task (``num_cpus=1``, one thread); the study directory must be on a
+    path every node shares. ``address=None`` starts a local Ray."""
+
+    def __init__(self, address: str | None, root: Path, jobs: int) -> None:
+        try:
+            import ray
+        except ImportError as exc:
+            raise StudyError("--backend ray needs Ray: pip install '.[ray]'") from exc
+        self.ray = ray
+        if not ray.is_initialized():
+            kwargs: dict[str, Any] = {"include_dashboard": False, "log_to_driver": False}
+            if address:
+                kwargs["address"] = address
+            else:
+                tmp = Path("/tmp") / f"iiwa-rl-ray-{os.getpid()}"  # short: Ray's socket paths are length-limited
+                kwargs.update(num_cpus=int(jobs), _temp_dir=str(tmp))
+            ray.init(**kwargs, runtime_env={"env_vars": THREAD_ENV})
+
+    def run_all(self, tasks, report) -> dict[str, int]:
+        remote = self.ray.remote(num_cpus=1)(run_training)
+        refs = {}
+        for spec, argv, run_dir, log in tasks:
+            report(f"submitted {spec.key}")
+            refs[remote.remote(argv, str(run_dir), str(log))] = spec
+        results = {}
+        pending = list(refs)
+        while pending:
+            done, pending = self.ray.wait(pending, num_returns=1)
+            for ref in done:
+                spec = refs[ref]
+                results[spec.key] = int(self.ray.get(ref))
+                report(f"finished {spec.key} (exit {results[spec.key]})")
+        return results
+
+    def close(self) -> None:
+        self.ray.shutdown()
+
+
+# ---------------------------------------------------------------------- the study
+def run_study(study_path: Path, root: Path, jobs: int, backend: str = "local", address: str | None = None,
+              cli: list[str] | None = None, report: Callable[[str], None] = print) -> dict[str, Any]:
+    """Plan, then run every run that is not finished; returns {key: action/exit}."""
+    study = Study.load(study_path)
+    root = Path(root)
+    root.mkdir(parents=True, exist_ok=True)
+    stored = root / "study.yaml"
+    if stored.exists() and Study.load(stored) != study:
+        raise StudyError(f"{root} holds another study ({stored}); use another directory")
+    if not stored.exists():
+        shutil.copyfile(study_path, stored)
+    revision = current_revision()
+    tasks, summary, busy = [], {}, []
+    for spec, action in plan(study, root):
+        d = spec.dir(root)
+        summary[spec.key] = action
+        if action == "running":
+            report(f"running elsewhere (pid {lock_owner(d)}): {spec.key}")
+            busy.append(d)
+            continue
+        if action == "skip":
+            info = _read_json(d / "run_info.json") or {}
+            rev = info.get("git_revision")
+            reused = rev is not None and revision is not None and not str(rev).startswith(revision)
+            _ledger_add(root, {"run": spec.key, "action": "skip (finished)", "revision": rev, "reused": reused})
+            report(f"finished already{' (reused from revision ' + str(rev) + ')' if reused else ''}: {spec.key}")
+            continue
+        if action == "restart" and d.exists():
+            dest = move_aside(d)
+            _ledger_add(root, {"run": spec.key, "action": "moved aside", "to": dest.name})
+            report(f"config differs or nothing to resume: moved {d.name} aside to {dest.name}")
+        resume = action == "resume"
+        _ledger_add(root, {"run": spec.key, "action": "resume" if resume else "start", "revision": revision})
+        d.parent.mkdir(parents=True, exist_ok=True)
+        tasks.append((spec, train_command(spec, root, resume, cli), d, d.with_name(d.name + ".log")))
+    if not tasks:
+        return summary
+    if backend == "ray":
+        be = RayBackend(address, root, jobs)
+        try:
+            results = be.run_all(tasks, report)
+        finally:
+            be.close()
+    elif backend == "local":
+        results = LocalBackend(jobs, busy).run_all(tasks, report)
+    else:
+        raise StudyError(f"backend must be 'local' or 'ray', got {backend!r}")
+    for key, rc in results.items():
+        summary[key] = f"exit {rc}"
+        _ledger_add(root, {"run": key, "action": f"exit {rc}"})
+    return summary
+
+
+def robustness_path(spec: RunSpec, root: Path) -> Path:
+    return Path(root) / "robustness" / spec.profile / spec.algo / f"seed{spec.seed}.json"
+
+
+def run_robustness(study: Study, root: Path, report: Callable[[str], None] = print,
+                   conditions: list[str] | None = None) -> list[Path]:
+    """The robustness suite on the best model of every finished run of the robustness
+    groups (skipping results newer than their model); returns the files written."""
+    from iiwa_rl_policy.cmd_train import evaluation_policy
+    from iiwa_rl_policy.study.robustness import robustness, select
+
+    written = []
+    for gname in study.robustness_groups:
+        for spec in [r for r in study.runs() if r.group == gname]:
+            d = spec.dir(root)
+            model = d / "best_model.zip"
+            out = robustness_path(spec, root)
+            if not is_finished(d, spec.steps) or not model.is_file():
+                report(f"robustness: {spec.key} not finished, skipped")
+                continue
+            if out.is_file() and out.stat().st_mtime >= model.stat().st_mtime:
+                continue
+            policy, cfg = evaluation_policy(model)
+            t0 = time.perf_counter()
+            res = robustness(policy, cfg, select(conditions), study.robustness_episodes, study.robustness_seed)
+            res = {"model": str(model), "run": spec.key, "group": gname, **res,
+                   "wall_time_s": round(time.perf_counter() - t0, 1)}
+            out.parent.mkdir(parents=True, exist_ok=True)
+            out.write_text(json.dumps(res, indent=2))
+            written.append(out)
+            report(f"robustness: {spec.key} -> {out}")
+    return written
+
+
+__all__ = ["Group", "LocalBackend", "RayBackend", "RunSpec", "RunStatus", "Study", "StudyError", "plan",
+           "run_robustness", "run_study", "status"]

@@ -1,0 +1,213 @@
+"""``iiwa-rl study run/status`` on tiny real runs: start, skip, resume after a kill, move a
+run with another config aside, the local and the Ray backends; the robustness runner."""
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+
+from iiwa_rl_policy.study.runner import Study, StudyError, plan, run_study, status
+
+#: every run tiny: 200 steps, evaluations and checkpoints every 100
+TINY = {
+    "task": {"max_episode_steps": 40},
+    "sac": {"learning_starts": 50, "buffer_size": 2000, "batch_size": 32, "net_arch": [32, 32]},
+    "evaluation": {"freq": 100, "episodes": 1},
+    "checkpoint_freq": 100,
+}
+
+
+def _study(tmp_path: Path, steps: int = 200, groups=None, name: str = "tiny") -> Path:
+    data = {
+        "name": name,
+        "steps": steps,
+        "groups": groups or [
+            {"name": "A", "algo": "curriculum-sac-her", "profile": "default", "seeds": [1]},
+            {"name": "B", "algo": "ddpg", "profile": "default", "seeds": [2]},
+        ],
+        "comparisons": [["A", "B"]] if groups is None else [],
+        "overrides": TINY,
+    }
+    path = tmp_path / f"{name}.yaml"
+    path.write_text(yaml.safe_dump(data))
+    return path
+
+
+def test_study_file_is_validated(tmp_path):
+    Study.load(Path(__file__).resolve().parents[1] / "config" / "studies" / "paper.yaml")  # the shipped one
+    bad = [
+        ({"groups": []}, "no groups"),
+        ({"groups": [{"name": "A", "algo": "ppo", "profile": "default", "seeds": [1]}]}, "algo"),
+        ({"groups": [{"name": "A", "algo": "ddpg", "profile": "nope", "seeds": [1]}]}, "no training profile"),
+        ({"groups": [{"name": "A", "algo": "ddpg", "profile": "default", "seeds": [1, 1]}]}, "twice"),
+        ({"steps": -3, "groups": [{"name": "A", "algo": "ddpg", "profile": "default", "seeds": [1]}]}, "steps"),
+        ({"colour": 1, "groups": []}, "unknown key"),
+    ]
+    for data, match in bad:
+        with pytest.raises(StudyError, match=match):
+            Study.from_dict(data)
+    p = tmp_path / "broken.yaml"
+    p.write_text("groups: [\n")
+    with pytest.raises(StudyError, match="not valid YAML"):
+        Study.load(p)
+
+
+def test_local_backend_start_skip_and_move_aside(tmp_path):
+    path = _study(tmp_path)
+    root = tmp_path / "study"
+    messages = []
+    summary = run_study(path, root, jobs=2, report=messages.append)
+    assert summary == {"default/curriculum-sac-her/seed1": "exit 0", "default/ddpg/seed2": "exit 0"}, messages
+    study = Study.load(path)
+    for spec in study.runs():
+        st = status(spec, root)
+        assert st.state == "done" and st.step == 200
+        ev = json.loads((spec.dir(root) / "evaluations.json").read_text())
+        assert [e["step"] for e in ev["evaluations"]] == [100, 200]
+        cfg = yaml.safe_load((spec.dir(root) / "config.yaml").read_text())
+        assert cfg["seed"] == spec.seed and cfg["steps"] == 200 and cfg["sac"]["net_arch"] == [32, 32]
+        assert cfg["algo"] == spec.algo
+    # run again: nothing to do, both skipped
+    assert [a for _, a in plan(study, root)] == ["skip", "skip"]
+    assert run_study(path, root, jobs=2, report=messages.append) == {k: "skip" for k in summary}
+    # a run whose stored config differs from the study's is moved aside, never mixed in
+    cfg_file = study.runs()[1].dir(root) / "config.yaml"
+    cfg = yaml.safe_load(cfg_file.read_text())
+    cfg["sac"]["gamma"] = 0.9
+    cfg_file.write_text(yaml.safe_dump(cfg))
+    assert status(study.runs()[1], root).state == "stale"
+    assert [a for _, a in plan(study, root)] == ["skip", "restart"]
+    summary = run_study(path, root, jobs=1, report=messages.append)
+    assert summary["default/ddpg/seed2"] == "exit 0" and summary["default/curriculum-sac-her/seed1"] == "skip"
+    aside = [p for p in (root / "default" / "ddpg").glob("seed2.stale-*") if p.is_dir()]
+    assert len(aside) == 1
+    assert yaml.safe_load((aside[0] / "config.yaml").read_text())["sac"]["gamma"] == 0.9  # kept, not deleted
+    ledger = json.loads((root / "ledger.json").read_text())["entries"]
+    assert any(e["action"] == "moved aside" for e in ledger)
+    # another study file in the same directory is refused
+    other = _study(tmp_path, steps=300, name="other")
+    with pytest.raises(StudyError, match="another study"):
+        run_study(other, root, jobs=1, report=messages.append)
+
+
+def test_a_killed_run_resumes_and_is_not_started_twice(tmp_path):
+    path = _study(tmp_path, steps=400, groups=[{"name": "A", "algo": "sac-her", "profile": "default", "seeds": [3]}])
+    root = tmp_path / "study"
+    study = Study.load(path)
+    spec = study.runs()[0]
+    # start the run by hand (as scripts/train_queue.sh would) and kill it after its first checkpoint
+    from iiwa_rl_policy.study.runner import train_command
+
+    root.mkdir()
+    (root / "study.yaml").write_text(path.read_text())
+    proc = subprocess.Popen(train_command(spec, root, resume=False), stdout=subprocess.DEVNULL,
+                            stderr=subprocess.DEVNULL, start_new_session=True)
+    try:
+        deadline = time.monotonic() + 240
+        ckpt = spec.dir(root) / "checkpoint" / "state.json"
+        while not ckpt.is_file():
+            assert proc.poll() is None and time.monotonic() < deadline, "no checkpoint"
+            time.sleep(0.2)
+        # while it runs, the study sees it and does not start it again
+        assert plan(study, root) == [(spec, "running")]
+        assert status(spec, root).state == "running"
+    finally:
+        os.killpg(proc.pid, signal.SIGKILL)
+        proc.wait()
+    st = status(spec, root)
+    assert st.state == "partial" and 100 <= st.step < 400
+    assert plan(study, root) == [(spec, "resume")]
+    assert run_study(path, root, jobs=1, report=lambda m: None) == {spec.key: "exit 0"}
+    ev = json.loads((spec.dir(root) / "evaluations.json").read_text())
+    assert [e["step"] for e in ev["evaluations"]] == [100, 200, 300, 400]  # nothing lost, nothing twice
+
+
+def test_ray_backend_finishes_a_two_run_study(tmp_path):
+    pytest.importorskip("ray", reason="Ray is the optional extra .[ray] (scripts/setup.sh installs it)")
+    path = _study(tmp_path)
+    root = tmp_path / "study"
+    summary = run_study(path, root, jobs=2, backend="ray", report=lambda m: None)
+    assert summary == {"default/curriculum-sac-her/seed1": "exit 0", "default/ddpg/seed2": "exit 0"}
+    assert all(status(s, root).state == "done" for s in Study.load(path).runs())
+
+
+def test_study_status_cli(tmp_path):
+    path = _study(tmp_path)
+    root = tmp_path / "study"
+    cli = [sys.executable, "-m", "iiwa_rl_policy"]
+    out = subprocess.run([*cli, "study", "status", str(root)], capture_output=True, text=True)
+    assert out.returncode == 2 and "not a study directory" in out.stderr and len(out.stderr.strip().splitlines()) == 1
+    root.mkdir()
+    (root / "study.yaml").write_text(path.read_text())
+    out = subprocess.run([*cli, "study", "status", str(root), "--json"], capture_output=True, text=True)
+    assert out.returncode == 0, out.stderr
+    rows = json.loads(out.stdout)
+    assert [(r["run"], r["state"], r["step"]) for r in rows] == [
+        ("default/curriculum-sac-her/seed1", "left", 0), ("default/ddpg/seed2", "left", 0)]
+
+
+def test_robustness_runner_on_a_tiny_model(tmp_path):
+    """Every condition runs and is reported; the perturbations change what the arm does."""
+    from iiwa_rl_policy.study.robustness import CONDITIONS, FAMILIES, robustness, select
+    from iiwa_rl_policy.train_config import TrainConfig
+
+    cfg = TrainConfig.from_dict({"task": {"max_episode_steps": 30}})
+    rng = np.random.default_rng(0)
+    w = rng.normal(0, 0.3, (7, 17))
+    policy = lambda obs: np.tanh(w @ obs["observation"])  # noqa: E731  a fixed, deterministic controller
+    res = robustness(policy, cfg, select(None), episodes=2, seed=5)
+    rows = {r["name"]: r for r in res["conditions"]}
+    assert list(rows) == [c.name for c in CONDITIONS] and {r["family"] for r in rows.values()} == set(FAMILIES)
+    assert res["dwell_steps"] == 30
+    for r in rows.values():
+        for k in ("first_touch_success", "dwell_success", "inside_at_limit", "chatter_max", "mean_final_distance_runon"):
+            assert 0.0 <= r[k] <= 10.0, (r["name"], k)
+    assert rows["nominal"]["sim"] == {} and rows["nominal"]["task"] == {}
+    assert rows["mass_x0.5"]["sim"] == {"mass_scale_range": [0.45, 0.55]}
+    assert rows["goal_box_x1.5"]["task"]["stage_half_extents"][-1] == pytest.approx([0.15, 0.45, 0.225])
+    # a perturbation reaches the physics: the same controller ends elsewhere
+    nominal = rows["nominal"]["mean_final_distance_runon"]
+    assert rows["mass_x0.5"]["mean_final_distance_runon"] != nominal
+    assert rows["action_delay_1"]["mean_final_distance_runon"] != nominal
+    with pytest.raises(ValueError, match="unknown robustness condition"):
+        select(["mass_x9"])
+
+
+def test_robustness_cli_json(tiny_model, tmp_path):
+    """``iiwa-rl robustness`` on a saved SB3 model with its config beside it."""
+    model = tmp_path / "m.zip"
+    model.write_bytes(Path(tiny_model).read_bytes())
+    (tmp_path / "m.config.yaml").write_text(yaml.safe_dump({"task": {"max_episode_steps": 20}}))
+    out = subprocess.run([sys.executable, "-m", "iiwa_rl_policy", "robustness", str(model), "--episodes", "1",
+                          "--conditions", "nominal,gain_x0.8", "--json"], capture_output=True, text=True)
+    assert out.returncode == 0, out.stderr
+    data = json.loads(out.stdout)
+    assert [c["name"] for c in data["models"][0]["conditions"]] == ["nominal", "gain_x0.8"]
+    bad = subprocess.run([sys.executable, "-m", "iiwa_rl_policy", "robustness", str(model), "--conditions", "nope"],
+                         capture_output=True, text=True)
+    assert bad.returncode == 2 and len(bad.stderr.strip().splitlines()) == 1
+
+
+def test_local_backend_counts_runs_of_another_process(tmp_path):
+    """A run trained by another process holds one of the K slots until it ends."""
+    from iiwa_rl_policy.study.runner import LOCK, LocalBackend, RunSpec
+
+    other = tmp_path / "other"
+    other.mkdir()
+    sleeper = subprocess.Popen([sys.executable, "-c", "import time; time.sleep(3)"])
+    (other / LOCK).write_text(json.dumps({"pid": sleeper.pid}))
+    spec = RunSpec("A", "ddpg", "default", 1, 10)
+    marker = tmp_path / "started"
+    argv = [sys.executable, "-c", f"open({str(marker)!r}, 'w').write('x')"]
+    t0 = time.monotonic()
+    LocalBackend(1, busy=[other], poll_s=0.1).run_all([(spec, argv, tmp_path / "run", tmp_path / "run.log")],
+                                                       lambda m: None)
+    sleeper.wait()
+    assert marker.is_file() and time.monotonic() - t0 >= 2.5  # waited for the other run's slot
