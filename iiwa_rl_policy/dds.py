@@ -74,10 +74,50 @@ def profile_path() -> Path:
     )
 
 
+#: Lock files of the domain ids held on this host (one per id, ``flock``-ed by its holder).
+LOCK_DIR = Path(os.environ.get("IIWA_RL_DOMAIN_LOCKS", "/tmp/iiwa-rl-domains"))
+_HELD: dict[int, int] = {}  # domain id -> fd of its locked file
+
+
 def fresh_domain_id() -> int:
-    """A random domain id in ``DOMAIN_ID_RANGE`` (OS entropy, not the seeded ``random``)."""
+    """A domain id in ``DOMAIN_ID_RANGE`` that no other process on this host holds.
+
+    Drawn at random (OS entropy, not the seeded ``random``) and *reserved*: an exclusive
+    ``flock`` on ``LOCK_DIR/<id>.lock``, held by this process until
+    :func:`release_domain_id` or its exit (the kernel drops the lock of a dead process,
+    even after ``kill -9``). So two test runs, a study and ``iiwa-rl up`` on one machine
+    never share a domain — a shared one mixes their topics (a lock-step reply from the
+    other run's sim node, a curriculum node at another stage). Children do not inherit
+    the lock; the parent holds it for them."""
+    import fcntl
+
     lo, hi = DOMAIN_ID_RANGE
-    return random.SystemRandom().randint(lo, hi)
+    LOCK_DIR.mkdir(parents=True, exist_ok=True)
+    try:
+        os.chmod(LOCK_DIR, 0o1777)  # other users' runs share the ids (sticky, like /tmp)
+    except OSError:
+        pass
+    ids = list(range(lo, hi + 1))
+    random.SystemRandom().shuffle(ids)
+    for domain_id in ids:
+        if domain_id in _HELD:
+            continue
+        fd = os.open(LOCK_DIR / f"{domain_id}.lock", os.O_RDWR | os.O_CREAT | os.O_CLOEXEC, 0o666)
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except OSError:
+            os.close(fd)
+            continue
+        _HELD[domain_id] = fd
+        return domain_id
+    raise DdsConfigError(f"every DDS domain id in {lo}..{hi} is held by another process on this host")
+
+
+def release_domain_id(domain_id: int) -> None:
+    """Give back a domain id reserved by :func:`fresh_domain_id` (no-op if not held)."""
+    fd = _HELD.pop(int(domain_id), None)
+    if fd is not None:
+        os.close(fd)  # closing the file drops the flock
 
 
 def _check_domain_id(domain_id: int) -> int:

@@ -126,10 +126,14 @@ class RosReachEnv(gym.Env):
         self._executor = None
         self._replies: list[LockstepState] = []
         self._stage_seen = False
+        self._own_domain = False
 
         if domain_id is None:
             env_id = os.environ.get("ROS_DOMAIN_ID", "")
-            domain_id = dds.fresh_domain_id() if start_sim or not env_id.isdigit() else int(env_id)
+            if start_sim or not env_id.isdigit():
+                domain_id, self._own_domain = dds.fresh_domain_id(), True
+            else:
+                domain_id = int(env_id)
         self.domain_id = int(domain_id)
         try:
             if start_sim:
@@ -366,6 +370,8 @@ class RosReachEnv(gym.Env):
         finally:
             if self._proc is not None:
                 launcher.stop([self._proc])
+            if self._own_domain:
+                dds.release_domain_id(self.domain_id)
 
     def __del__(self) -> None:  # pragma: no cover
         try:

@@ -41,7 +41,9 @@ def domain_id() -> int:
     """A fresh DDS domain per test (loopback-only profile, see iiwa_rl_policy.dds)."""
     from iiwa_rl_policy import dds
 
-    return dds.fresh_domain_id()
+    domain = dds.fresh_domain_id()  # reserved on this host: parallel test runs never share it
+    yield domain
+    dds.release_domain_id(domain)
 
 
 @pytest.fixture

@@ -56,3 +56,26 @@ def test_the_check_would_catch_a_wildcard_bind():
     assert not is_loopback("udp", "00000000:1B58")  # 0.0.0.0
     assert not is_loopback("udp", "020200C0:1B58")  # 192.0.2.2
     assert is_loopback("udp", "0100007F:1B58")
+
+
+def test_domain_ids_are_reserved_on_the_host(subprocess_env):
+    """Two processes never draw the same domain id while the first holds it (parallel
+    test runs shared domains and saw each other's nodes); released, it is free again."""
+    import subprocess
+    import sys
+
+    from iiwa_rl_policy import dds
+
+    mine = dds.fresh_domain_id()
+    code = ("from iiwa_rl_policy import dds; lo, hi = dds.DOMAIN_ID_RANGE; "
+            "ids = set()\n"
+            "try:\n    [ids.add(dds.fresh_domain_id()) for _ in range(hi - lo + 1)]\n"
+            "except dds.DdsConfigError:\n    pass\n"
+            f"print({mine} in ids)")
+    try:
+        out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=subprocess_env)
+        assert out.stdout.strip() == "False", out.stderr
+    finally:
+        dds.release_domain_id(mine)
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=subprocess_env)
+    assert out.stdout.strip() == "True", out.stderr
