@@ -49,6 +49,7 @@ class TrainingCallback(BaseCallback):
         self._last_stage = None if self.num_timesteps == 0 or sched is None else sched.stage
         self._t_last = time.perf_counter()
         self._steps_last = self.num_timesteps
+        self._window = (time.perf_counter(), self.num_timesteps)  # wall clock of the evaluation window
         if self.trainer.progress:
             from tqdm import tqdm
 
@@ -80,7 +81,13 @@ class TrainingCallback(BaseCallback):
                 self.logger.record("rollout/success_last100", sum(self._recent) / len(self._recent))
             self.logger.record("time/fps_recent", self._fps)
         if n % self.cfg.evaluation.freq == 0:
-            entry = self.trainer.run_evaluation()
+            now = time.perf_counter()
+            # throughput over the window since the last evaluation, wall clock (training,
+            # evaluation and checkpoints: what the ETA needs)
+            rate = (n - self._window[1]) / max(now - self._window[0], 1e-9)
+            eta = (self.cfg.steps - n) / rate if rate > 0 else None
+            entry = self.trainer.run_evaluation(extra={"steps_per_s": round(rate, 2),
+                                                       "eta_s": None if eta is None else round(eta, 1)})
             self.logger.record("eval/success_rate", entry["success_rate"])
             self.logger.record("eval/mean_return", entry["mean_return"])
             self.logger.record("eval/mean_length", entry["mean_length"])
@@ -90,16 +97,19 @@ class TrainingCallback(BaseCallback):
             self.logger.record("eval/action_rate", entry["action_rate"])
             self.logger.dump(n)
             msg = (f"[{self.cfg.algo} seed {self.cfg.seed}] step {n}: eval success {entry['success_rate']:.2f} "
-                   f"return {entry['mean_return']:.1f} stage {entry['stage']}")
+                   f"return {entry['mean_return']:.1f} stage {entry['stage']}, {rate:.0f} steps/s, "
+                   f"ETA {_fmt_duration(eta)}")
             (self._bar.write if self._bar else print)(msg)
             self._t_last = time.perf_counter()  # evaluation time is not training fps
         if n % self.cfg.checkpoint_freq == 0:
             self.trainer.checkpoint()
             self._t_last = time.perf_counter()
+        if n % self.cfg.evaluation.freq == 0:
+            self._window = (now, n)  # the next window starts with this evaluation and checkpoint
         if self._bar is not None:
             self._bar.update(n - self._bar.n)
             if n % 500 == 0:
-                post = {"stage": sched.stage if sched else 3, "fps": f"{self._fps:.0f}"}
+                post = {"stage": sched.stage if sched else 3, "steps/s": f"{self._fps:.0f}"}
                 if sched:
                     post["roll"] = f"{sched.rolling_success:.2f}"
                 elif self._recent:
@@ -110,3 +120,11 @@ class TrainingCallback(BaseCallback):
     def close(self) -> None:
         if self._bar is not None:
             self._bar.close()
+
+
+def _fmt_duration(seconds: float | None) -> str:
+    if seconds is None:
+        return "n/a"
+    m, s = divmod(int(seconds), 60)
+    h, m = divmod(m, 60)
+    return f"{h}h{m:02d}m" if h else f"{m}m{s:02d}s"

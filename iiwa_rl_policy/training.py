@@ -363,7 +363,9 @@ class Trainer:
         return model
 
     # ------------------------------------------------------------------ evaluation
-    def run_evaluation(self) -> dict:
+    def run_evaluation(self, extra: Mapping[str, Any] | None = None) -> dict:
+        """Evaluate now (the paper's protocol), keep the best model, write evaluations.json.
+        ``extra``: more fields for this evaluation's entry (the callback's steps/s, ETA)."""
         cfg = self.cfg
         step = int(self.model.num_timesteps)
         t0 = time.perf_counter()
@@ -374,6 +376,7 @@ class Trainer:
         entry["stage"] = self.scheduler.stage if self.scheduler else 3
         entry["rolling_success"] = self.scheduler.rolling_success if self.scheduler else None
         entry["eval_seconds"] = round(time.perf_counter() - t0, 2)
+        entry.update(extra or {})
         self.state.history.append(entry)
         key = best_key(cfg.evaluation.best_by, entry)
         if self.state.best_key is None and self.state.best_step is not None:  # a pre-best_by checkpoint

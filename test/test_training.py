@@ -41,8 +41,10 @@ def test_smoke_run_each_algorithm(tmp_path, algo):
     assert info["seed"] == 3 and info["versions"]["stable_baselines3"]
     e = out["evaluations"][-1]
     for key in ("success_rate", "mean_return", "mean_length", "stage", "hold_fraction", "chatter_per_joint",
-                "action_rate", "mean_ee_speed_at_reach", "mean_steps_to_reach"):
+                "action_rate", "mean_ee_speed_at_reach", "mean_steps_to_reach", "steps_per_s", "eta_s"):
         assert key in e
+    assert e["steps_per_s"] > 0 and e["eta_s"] == 0.0  # the last evaluation: nothing left
+    assert out["evaluations"][0]["eta_s"] == pytest.approx(150 / out["evaluations"][0]["steps_per_s"], abs=0.06)
     assert e["stage"] == 3 if algo != "curriculum-sac-her" else e["stage"] in (1, 2, 3)
 
 

@@ -289,7 +289,9 @@ def status(spec: RunSpec, root: Path) -> RunStatus:
         st.state, st.step = "done", spec.steps
         return st
     st.state = "running" if lock_owner(d) else ("partial" if st.step else "left")
-    if st.wall_time_s and st.step:
+    if evs and evs[-1].get("steps_per_s"):  # the trainer's own wall-clock throughput
+        st.eta_s = (spec.steps - st.step) / float(evs[-1]["steps_per_s"])
+    elif st.wall_time_s and st.step:  # runs of earlier revisions: training time only
         st.eta_s = (spec.steps - st.step) * st.wall_time_s / st.step
     return st
 
