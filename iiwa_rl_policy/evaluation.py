@@ -24,6 +24,7 @@ from typing import Callable
 
 import numpy as np
 
+from iiwa_rl_policy.metrics import convergence_step, final_success  # re-exported
 from iiwa_rl_sim.config import NUM_JOINTS
 from iiwa_rl_sim.env import IiwaReachEnv
 
@@ -174,23 +175,6 @@ def evaluate(env: IiwaReachEnv, policy: Policy, episodes: int, seed: int, dwell_
         records, env.task_config.distance_threshold, env.sim_config.policy_hz, env.sim_config.max_joint_velocity,
         env.task_config.success_dwell_steps if dwell_steps is None else int(dwell_steps),
     )
-
-
-def final_success(history: list[dict], last: int = 5) -> float | None:
-    """Paper's final success: mean success rate of the last ``last`` evaluations."""
-    if not history:
-        return None
-    return float(np.mean([h["success_rate"] for h in history[-last:]]))
-
-
-def convergence_step(history: list[dict], threshold: float = 0.8, consecutive: int = 3) -> int | None:
-    """Paper's convergence step: the step of the first evaluation that starts
-    ``consecutive`` evaluations in a row with success ≥ ``threshold``; None if none."""
-    rates = [h["success_rate"] for h in history]
-    for i in range(len(rates) - consecutive + 1):
-        if all(r >= threshold for r in rates[i : i + consecutive]):
-            return int(history[i]["step"])
-    return None
 
 
 __all__ = [
