@@ -386,3 +386,18 @@ print('PURE-OK')
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60, env=subprocess_env)
     assert out.returncode == 0, out.stderr
     assert "PURE-OK" in out.stdout
+
+
+def test_fig3_uses_a_best_model_of_the_study_when_there_is_one(study, study_dir, tmp_path):
+    import shutil
+
+    from iiwa_rl_policy.study.writer import _fig3
+
+    bundled = REPO / "models" / "curriculum_sac_her"
+    run = study_dir / "default" / "curriculum-sac-her" / "seed2"
+    for name in ("best_model.zip", "best_model.config.yaml"):
+        shutil.copy(bundled / name, run / name)
+    runs = R.load_runs(study, study_dir)
+    info = _fig3(study, runs, tmp_path / "fig3.png")
+    assert info["used"] == ["Cur seed 2"] and "best_model.zip of Cur seed 2" in info["note"]
+    assert _png(tmp_path / "fig3.png")

@@ -54,19 +54,21 @@ def learning_curves(groups: list[tuple[str, list[RunRecord]]], steps: int, path:
     for i, (name, runs) in enumerate(groups):
         color, ls = _style(i)
         done = [r for r in runs if r.complete]
+        partial = sum(1 for r in runs if not r.complete and r.evaluations)
+        extra = f"; {partial} incomplete, dotted" if partial else ""
         if done:
             common = sorted(set.intersection(*({e["step"] for e in r.evaluations} for r in done)))
             y = np.array([[next(e["success_rate"] for e in r.evaluations if e["step"] == s) for s in common]
                           for r in done]) * 100.0
             x = np.asarray(common, dtype=float)
             mean = y.mean(axis=0)
-            ax.plot(x, mean, color=color, ls=ls, lw=2, label=f"{name} (n = {len(done)} of {len(runs)})")
+            ax.plot(x, mean, color=color, ls=ls, lw=2, label=f"{name} (n = {len(done)} of {len(runs)}{extra})")
             if len(done) > 1:
                 sd = y.std(axis=0, ddof=1)
                 ax.fill_between(x, np.clip(mean - sd, 0, 100), np.clip(mean + sd, 0, 100), color=color, alpha=0.18, lw=0)
             used += [_label(r) for r in done]
         else:
-            ax.plot([], [], color=color, ls=ls, lw=2, label=f"{name} (no complete run)")
+            ax.plot([], [], color=color, ls=ls, lw=2, label=f"{name} (no complete run{extra})")
         for r in runs:
             if r.complete:
                 continue
