@@ -1,7 +1,8 @@
-"""``iiwa-rl study ACTION``: a study of many runs (config/studies/<name>.yaml).
+"""``iiwa-rl study report DIR``: Table 3, statistics, robustness summary and figures.
 
-``report`` lives here; the runner's actions (``run``, ``status``) register beside it on
-the same ``study`` subparsers. Heavy imports stay inside the command functions.
+:func:`register_report` adds ``report`` to the ``study`` command's subparsers (built in
+:mod:`iiwa_rl_policy.cmd_study`, beside ``run`` and ``status``). Heavy imports stay
+inside the command function.
 """
 
 from __future__ import annotations
@@ -20,7 +21,9 @@ def _report_command(args: argparse.Namespace) -> str:
     """The command line that reproduces this report (for its README)."""
     from iiwa_rl_policy.study.stats import DEFAULT_RESAMPLES
 
-    words = ["iiwa-rl", "study", "report", args.dir, "--out", args.out, "--study", args.study]
+    words = ["iiwa-rl", "study", "report", args.dir, "--out", args.out]
+    if args.study is not None:
+        words += ["--study", args.study]
     if args.seed != 0:
         words += ["--seed", str(args.seed)]
     if args.resamples != DEFAULT_RESAMPLES:
@@ -30,22 +33,31 @@ def _report_command(args: argparse.Namespace) -> str:
     return shlex.join(words)
 
 
+def study_file(args: argparse.Namespace) -> Path:
+    """--study, else the study.yaml the runs were started with (DIR/study.yaml), else
+    config/studies/paper.yaml."""
+    if args.study is not None:
+        return Path(args.study)
+    stored = Path(args.dir) / "study.yaml"
+    return stored if stored.is_file() else Path(DEFAULT_STUDY)
+
+
 def cmd_study_report(args: argparse.Namespace) -> int:
-    from iiwa_rl_policy.study.spec import StudyError, load_study
+    from iiwa_rl_policy.study.runner import Study, StudyError
     from iiwa_rl_policy.study.writer import write_report
 
-    try:
-        study = load_study(args.study)
-    except StudyError as exc:
-        hint = " (pass --study FILE)" if args.study == DEFAULT_STUDY else ""
-        raise UserError(f"{exc}{hint}") from exc
     study_dir = Path(args.dir)
     if not study_dir.is_dir():
         raise UserError(f"{study_dir}: no such study folder (expected DIR/<profile>/<algo>/seed<N>/ runs)")
+    path = study_file(args)
+    try:
+        study = Study.load(path)
+    except StudyError as exc:
+        raise UserError(f"{exc}{'' if args.study else ' (pass --study FILE)'}") from exc
     if args.resamples < 100:
         raise UserError(f"--resamples must be >= 100, got {args.resamples}")
     m = write_report(study, study_dir, Path(args.out), seed=args.seed, resamples=args.resamples,
-                     render=not args.no_render, command=_report_command(args))
+                     render=not args.no_render, command=_report_command(args), study_file=path)
     print(f"study {study.name}: {m['runs_used']} of {m['runs_total']} runs complete and used -> {args.out}")
     for line in m["runs_not_used"]:
         print(f"  not used: {line}")
@@ -65,9 +77,10 @@ def register_report(study_sub: argparse._SubParsersAction) -> None:
                     "DIR/robustness/...) and write table3.md/.json, stats.json, robustness.json, the figures "
                     "and a README into --out. Only complete runs are averaged; every other run is listed.",
     )
-    p.add_argument("dir", metavar="DIR", help="the study folder (as written by `iiwa-rl study run`)")
+    p.add_argument("dir", metavar="DIR", help="the study folder (as `iiwa-rl study run` writes it)")
     p.add_argument("--out", default=DEFAULT_OUT, help=f"report folder (default {DEFAULT_OUT})")
-    p.add_argument("--study", default=DEFAULT_STUDY, help=f"study file (default {DEFAULT_STUDY})")
+    p.add_argument("--study", default=None,
+                   help=f"study file (default: DIR/study.yaml, the one the runs were started with, else {DEFAULT_STUDY})")
     p.add_argument("--seed", type=int, default=0, help="seed of every bootstrap (default 0)")
     p.add_argument("--resamples", type=int, default=DEFAULT_RESAMPLES,
                    help=f"bootstrap resamples (default {DEFAULT_RESAMPLES:,}, as rliable)")

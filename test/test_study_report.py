@@ -17,7 +17,7 @@ import yaml
 from conftest import REPO
 from iiwa_rl_policy.study import report as R
 from iiwa_rl_policy.study import stats as S
-from iiwa_rl_policy.study.spec import StudyError, load_study, parse_study
+from iiwa_rl_policy.study.runner import Study
 
 FREQ, STEPS = 10_000, 100_000
 
@@ -63,7 +63,9 @@ def _write_run(study_dir: Path, group: dict, seed: int, rates, claimed_seed: int
 
 
 def _condition(name, family, first_touch, hold, sim=None):
-    return {"name": name, "family": family, "sim": sim or {}, "task": {}, "first_touch_success": first_touch,
+    """One condition as iiwa_rl_policy.study.robustness writes it."""
+    return {"name": name, "family": family, "label": name.replace("_", " "), "sim": sim or {}, "task": {},
+            "first_touch_success": first_touch, "chatter_per_joint": [0.01] * 7,
             "dwell_success": first_touch, "hold_fraction": hold, "inside_at_limit": 0.5, "chatter_max": 0.01,
             "ee_speed_at_reach": 1.0}
 
@@ -73,13 +75,15 @@ def _robustness(study_dir: Path, seed: int, ft: float, hold, episodes: int = 100
     path.parent.mkdir(parents=True, exist_ok=True)
     conds = [
         _condition("nominal", "paper", ft, hold),
-        _condition("mass_x1.5", "paper", ft - 0.2, 0.5),
-        _condition("friction_low", "paper", ft, 0.8),
+        _condition("mass_x1.5", "paper", ft - 0.2, 0.5, {"mass_scale_range": [1.35, 1.65]}),
+        _condition("friction_x0.5", "paper", ft, 0.8, {"lateral_friction_range": [0.25, 0.6]}),
         _condition("damping_x0.3", "future", ft - 0.1, 0.7),
-    ] + [_condition(f"mass_sweep_{m:g}", "mass_sweep", max(0.0, ft - abs(m - 1.0) * 0.5), 0.8,
-                    {"mass_scale_range": [m, m]}) for m in (0.5, 1.0, 1.5, 2.0)]
-    path.write_text(json.dumps({"model": f"runs/seed{seed}/best_model.zip", "episodes": episodes, "seed": 777,
-                                "conditions": conds}))
+        _condition("mass_per_link_pm15", "future", ft, 0.9, {"mass_scale_range": [0.85, 1.15]}),
+    ] + [_condition(f"mass_sweep_x{m:g}", "mass_sweep", max(0.0, ft - abs(m - 1.0) * 0.5), 0.8,
+                    {"mass_scale_range": [0.9 * m, 1.1 * m]}) for m in (0.5, 1.0, 1.5, 2.0)]
+    path.write_text(json.dumps({"model": f"runs/seed{seed}/best_model.zip", "run": f"default/curriculum-sac-her/seed{seed}",
+                                "group": "Cur", "episodes": episodes, "seed": 777, "dwell_steps": 30,
+                                "conditions": conds, "wall_time_s": 1.0}))
 
 
 @pytest.fixture
@@ -96,10 +100,15 @@ def study_dir(tmp_path) -> Path:
 
 
 @pytest.fixture
-def study(tmp_path) -> "object":
+def study_path(tmp_path) -> Path:
     path = tmp_path / "study.yaml"
     path.write_text(yaml.safe_dump(STUDY, sort_keys=False))
-    return load_study(path)
+    return path
+
+
+@pytest.fixture
+def study(study_path) -> Study:
+    return Study.load(study_path)
 
 
 def _report(study, study_dir):
@@ -164,7 +173,7 @@ def test_markdown_shows_ours_the_papers_and_every_run_not_used(study, study_dir)
 
 
 def test_a_run_without_evaluations_yet_is_incomplete(tmp_path):
-    study = parse_study({**STUDY, "groups": STUDY["groups"][:1], "comparisons": [], "robustness": None})
+    study = Study.from_dict({**STUDY, "groups": STUDY["groups"][:1], "comparisons": [], "robustness": None})
     run = tmp_path / "default" / "curriculum-sac-her" / "seed1"
     run.mkdir(parents=True)
     rec = R.load_run(study.groups[0], 1, tmp_path, STEPS)
@@ -175,7 +184,7 @@ def test_a_run_without_evaluations_yet_is_incomplete(tmp_path):
 
 
 def test_a_gap_in_the_evaluations_is_incomplete(tmp_path):
-    group = parse_study({**STUDY, "comparisons": [], "robustness": None}).groups[0]
+    group = Study.from_dict({**STUDY, "comparisons": [], "robustness": None}).groups[0]
     run = _write_run(tmp_path, STUDY["groups"][0], 1, [1.0] * 10)
     data = json.loads((run / "evaluations.json").read_text())
     del data["evaluations"][4]  # no evaluation at 50,000
@@ -270,11 +279,13 @@ def test_robustness_summary_over_the_complete_runs_models(study, study_dir):
     hold = nominal["metrics"]["hold_fraction"]
     assert hold["n"] == 1 and hold["mean"] == 0.95 and hold["null_models"] == ["Cur seed 2"]
     assert nominal["paper"]["first_touch_success_pct"] == {"mean": 94.0, "std": 9.5}
-    heavy = next(c for c in rob["conditions"] if c["name"] == "mass_x1.5")
-    assert heavy["paper"]["condition"] == "mass ×1.5"
-    assert next(c for c in rob["conditions"] if c["name"] == "damping_x0.3")["paper"] is None
-    sweep = [c["mass_scale"] for c in rob["conditions"] if c["family"] == "mass_sweep"]
-    assert sweep == [0.5, 1.0, 1.5, 2.0]
+    by_name = {c["name"]: c for c in rob["conditions"]}
+    assert by_name["mass_x1.5"]["paper"]["condition"] == "mass ×1.5"
+    assert by_name["friction_x0.5"]["paper"]["condition"] == "low friction"
+    assert by_name["damping_x0.3"]["paper"] is None
+    assert "chatter_per_joint" not in nominal["metrics"]  # lists are not averaged
+    assert [c["mass_scale"] for c in rob["conditions"] if c["family"] == "mass_sweep"] == [0.5, 1.0, 1.5, 2.0]
+    assert by_name["mass_per_link_pm15"]["mass_scale"] is None  # not a sweep point
 
 
 def test_robustness_with_other_episodes_is_excluded(study, study_dir):
@@ -285,7 +296,9 @@ def test_robustness_with_other_episodes_is_excluded(study, study_dir):
 
 
 def test_condition_names_match_the_papers():
-    for name, key in [("nominal", "nominal"), ("friction_high", "high friction"), ("High friction", "high friction"),
+    # the runner's names (iiwa_rl_policy.study.robustness.CONDITIONS) and a few spellings
+    for name, key in [("nominal", "nominal"), ("friction_x2.0", "high friction"), ("friction_x0.5", "low friction"),
+                      ("mass_x0.5", "mass ×0.5"), ("friction_high", "high friction"), ("High friction", "high friction"),
                       ("low_friction", "low friction"), ("mass_x1.5", "mass ×1.5"), ("mass ×0.5", "mass ×0.5"),
                       ("mass_x1.5_friction_x2.0", "mass ×1.5 + friction ×2.0"),
                       ("Mass ×1.5 + friction ×2", "mass ×1.5 + friction ×2.0")]:
@@ -293,37 +306,18 @@ def test_condition_names_match_the_papers():
     assert R.paper_fig6("damping_x0.3") is None and R.paper_fig6("mass_x1.25") is None
 
 
-# ---------------------------------------------------------------------- the study file
-def test_the_paper_study_file_loads():
-    s = load_study(REPO / "config" / "studies" / "paper.yaml")
-    assert [g.name for g in s.groups][:3] == ["Curriculum-SAC-HER", "SAC+HER", "DDPG"]
-    assert s.steps == 300_000 and s.group("SAC+HER").seeds == (201, 202, 203, 204, 205)
-    assert ("Curriculum-SAC-HER", "SAC+HER") in s.comparisons and s.robustness.episodes == 100
-
-
-@pytest.mark.parametrize("change, words", [
-    ({"comparisons": [["Cur", "Nope"]]}, "'Nope' is not a group"),
-    ({"groups": [{"name": "A", "algo": "ppo", "profile": "default", "seeds": [1]}]}, "algo must be one of"),
-    ({"steps": 0}, "steps must be a positive integer"),
-    ({"extra": 1}, "unknown keys"),
-])
-def test_a_bad_study_file_says_what_is_wrong(change, words):
-    with pytest.raises(StudyError, match=words):
-        parse_study({**STUDY, **change})
-
-
 # ---------------------------------------------------------------------- the command and files
 def _png(path: Path) -> bool:
     return path.is_file() and path.stat().st_size > 1000 and path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
 
-def test_report_command_writes_tables_stats_figures_and_readme(study, study_dir, tmp_path):
+def test_report_command_writes_tables_stats_figures_and_readme(study_path, study_dir, tmp_path):
     from iiwa_rl_policy.cli import main
 
     out = tmp_path / "report"
     out.mkdir()
     (out / "fig3_task.png").write_bytes(b"stale")  # not rendered this time: must not survive
-    rc = main(["study", "report", str(study_dir), "--out", str(out), "--study", str(study.path),
+    rc = main(["study", "report", str(study_dir), "--out", str(out), "--study", str(study_path),
                "--resamples", "1000", "--no-render"])
     assert rc == 0
     for name in ("table3.md", "table3.json", "stats.json", "robustness.json", "README.md"):
@@ -342,8 +336,20 @@ def test_report_command_writes_tables_stats_figures_and_readme(study, study_dir,
 def test_report_command_errors_are_one_line(tmp_path, capsys):
     from iiwa_rl_policy.cli import main
 
-    assert main(["study", "report", str(tmp_path / "nowhere"), "--study", str(tmp_path / "none.yaml")]) == 2
-    assert "no such study file" in capsys.readouterr().err
+    assert main(["study", "report", str(tmp_path / "nowhere")]) == 2
+    assert "no such study folder" in capsys.readouterr().err
+    assert main(["study", "report", str(tmp_path), "--study", str(tmp_path / "none.yaml")]) == 2
+    assert "study file not found" in capsys.readouterr().err
+
+
+def test_report_reads_the_study_file_the_runs_were_started_with(study_path, study_dir, tmp_path):
+    from iiwa_rl_policy.cli import main
+
+    (study_dir / "study.yaml").write_text(study_path.read_text())  # as `iiwa-rl study run` leaves it
+    assert main(["study", "report", str(study_dir), "--out", str(tmp_path / "r"), "--resamples", "200",
+                 "--no-render"]) == 0
+    table = json.loads((tmp_path / "r" / "table3.json").read_text())
+    assert table["study"] == "synthetic" and table["study_file"] == str(study_dir / "study.yaml")
 
 
 def test_figures_with_no_robustness_results_are_not_written(study, tmp_path):
@@ -380,7 +386,7 @@ class Block:
         if name.split('.')[0] in ('pybullet', 'matplotlib', 'torch', 'rclpy'):
             raise ImportError(name + ' is blocked in this test')
 sys.meta_path.insert(0, Block())
-import iiwa_rl_policy.study.report, iiwa_rl_policy.study.stats, iiwa_rl_policy.study.spec, iiwa_rl_policy.metrics
+import iiwa_rl_policy.study.report, iiwa_rl_policy.study.stats, iiwa_rl_policy.metrics
 print('PURE-OK')
 """
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60, env=subprocess_env)
@@ -401,3 +407,13 @@ def test_fig3_uses_a_best_model_of_the_study_when_there_is_one(study, study_dir,
     info = _fig3(study, runs, tmp_path / "fig3.png")
     assert info["used"] == ["Cur seed 2"] and "best_model.zip of Cur seed 2" in info["note"]
     assert _png(tmp_path / "fig3.png")
+
+
+def test_every_paper_condition_of_the_runner_has_the_papers_number():
+    from iiwa_rl_policy.study.robustness import CONDITIONS
+
+    paper = [c.name for c in CONDITIONS if c.family == "paper"]
+    assert all(R.paper_fig6(n) for n in paper), paper
+    assert {R.paper_fig6(n)[0] for n in paper} == set(R.PAPER_FIG6)
+    sweep = [c for c in CONDITIONS if c.family == "mass_sweep"]
+    assert all(R.mass_scale({"name": c.name, "family": c.family}) is not None for c in sweep)

@@ -173,56 +173,61 @@ def _metric(c: dict, key: str, scale: float) -> tuple[float | None, float | None
 
 
 def robustness(rob: dict, path: Path) -> dict:
-    """Fig. 6: first-touch success (%) and hold fraction per condition (the paper's six and
-    the future-work set; the mass sweep has its own figure), mean ± std over the best
-    models, dots per model, the paper's Fig. 6 values as markers. Nothing is written
-    when there are no conditions (the return says why)."""
+    """Fig. 6: per condition, first-touch success and hold fraction side by side (both in
+    %; the paper's six conditions, then joint friction and the future-work set; the mass
+    sweep has its own figure): bars = mean ± std over the best models, dots = models,
+    diamonds = the paper's Fig. 6. Nothing is written when there are no conditions (the
+    return says why)."""
     used, not_used = _models(rob)
     conds = [c for c in rob["conditions"] if c["family"] != "mass_sweep"]
     if not conds:
         return {"file": None, "used": used, "not_used": not_used,
                 "note": "not written: no robustness conditions (outside the mass sweep) in the results"}
-    order = {"paper": 0, "future": 2}
-    conds.sort(key=lambda c: order.get(c["family"], 1))  # stable: the runner's order inside a family
-    fig, axes = plt.subplots(1, 2, figsize=(max(10.0, 1.15 * len(conds) + 4), 5.6), sharex=True)
-    xs = np.arange(len(conds))
+    order = {"paper": 0, "joint_friction": 1, "future": 3}
+    conds.sort(key=lambda c: order.get(c["family"], 2))  # stable: the runner's order inside a family
+    fig, ax = plt.subplots(figsize=(max(9.0, 0.8 * len(conds) + 3), 6.0))
     rng = np.random.default_rng(0)
-    fam_color = {"paper": "tab:blue", "future": "tab:green"}
-    for ax, key, scale, ylabel in ((axes[0], "first_touch_success", 100.0, "first-touch success, %"),
-                                   (axes[1], "hold_fraction", 1.0, "hold fraction (share of steps inside after the first touch)")):
-        for i, c in enumerate(conds):
-            mean, std, vals = _metric(c, key, scale)
-            color = fam_color.get(c["family"], "tab:grey")
-            if mean is not None:
-                ax.bar(i, mean, width=0.62, color=color, alpha=0.5, edgecolor=color, yerr=std, capsize=4)
-                ax.scatter(i + rng.uniform(-0.14, 0.14, len(vals)), vals, s=14, color="k", zorder=3)
-            else:
-                ax.text(i, 0.02 * scale, "n/a", ha="center", fontsize=7)
-            if key == "first_touch_success" and c.get("paper"):
-                pp = c["paper"]["first_touch_success_pct"]
-                ax.errorbar(i + 0.36, pp["mean"], yerr=pp["std"], fmt="D", color="k", mfc="white", ms=5, capsize=3, lw=1,
-                            zorder=4)
-        fam = [c["family"] for c in conds]
-        for i in range(1, len(conds)):
-            if fam[i] != fam[i - 1]:
-                ax.axvline(i - 0.5, color="k", lw=0.6, ls="--", alpha=0.6)
-        ax.set_ylabel(ylabel)
-        ax.set_ylim(0, 1.08 * scale)
-        ax.set_xticks(xs)
-        ax.set_xticklabels([_wrap(c["name"], 14) for c in conds], rotation=60, ha="right", fontsize=7)
-        ax.grid(axis="y", alpha=0.3)
-    handles = [mpatches.Patch(color=fam_color[f], alpha=0.5, label=f"ours: {f} conditions, mean ± std")
-               for f in ("paper", "future") if f in fam]
-    handles += [mlines.Line2D([], [], ls="", marker="o", color="k", ms=4, label="per model"),
+    fam_color = {"paper": "tab:blue", "joint_friction": "tab:orange", "future": "tab:green"}
+    w = 0.36
+    for i, c in enumerate(conds):
+        color = fam_color.get(c["family"], "tab:grey")
+        for dx, key, style in ((-w / 2, "first_touch_success", {"alpha": 0.55}),
+                               (w / 2, "hold_fraction", {"alpha": 0.25, "hatch": "///"})):
+            mean, std, vals = _metric(c, key, 100.0)
+            if mean is None:
+                ax.text(i + dx, 1, "n/a", ha="center", fontsize=6, rotation=90)
+                continue
+            ax.bar(i + dx, mean, width=w, color=color, edgecolor=color, yerr=std, capsize=3,
+                   error_kw={"lw": 1}, **style)
+            ax.scatter(i + dx + rng.uniform(-0.07, 0.07, len(vals)), vals, s=9, color="k", zorder=3)
+        if c.get("paper"):
+            pp = c["paper"]["first_touch_success_pct"]
+            ax.errorbar(i - w / 2, pp["mean"], yerr=pp["std"], fmt="D", color="k", mfc="white", ms=6, capsize=4,
+                        lw=1.2, zorder=4, alpha=0.9)
+    fam = [c["family"] for c in conds]
+    for i in range(1, len(conds)):
+        if fam[i] != fam[i - 1]:
+            ax.axvline(i - 0.5, color="k", lw=0.6, ls="--", alpha=0.6)
+    ax.set_xlim(-0.6, len(conds) - 0.4)
+    ax.set_ylim(0, 110)
+    ax.set_ylabel("%  (first touch: of episodes; hold: of steps after the touch)",
+                  fontsize=8)
+    ax.set_xticks(np.arange(len(conds)))
+    ax.set_xticklabels([_wrap(c.get("label") or c["name"], 18) for c in conds], rotation=60, ha="right", fontsize=7)
+    ax.grid(axis="y", alpha=0.3)
+    handles = [mpatches.Patch(facecolor="lightgrey", edgecolor="grey", label="first-touch success (solid)"),
+               mpatches.Patch(facecolor="white", edgecolor="grey", hatch="///", label="hold fraction (hatched)")]
+    handles += [mpatches.Patch(color=fam_color.get(f, "tab:grey"), alpha=0.55, label=f"{f.replace('_', ' ')} conditions")
+                for f in dict.fromkeys(fam)]
+    handles += [mlines.Line2D([], [], ls="", marker="o", color="k", ms=3, label="per model"),
                 mlines.Line2D([], [], ls="", marker="D", color="k", mfc="white", ms=5,
-                                        label="paper Fig. 6 (mean ± std)")]
-    fig.legend(handles=handles, loc="lower center", ncol=len(handles), fontsize=8, frameon=False)
-    axes[0].set_title("first-touch success (the paper's success)", fontsize=9)
-    axes[1].set_title("hold fraction (no paper value)", fontsize=9)
-    fig.suptitle(f"Fig. 6 — zero-shot robustness of the best models (n = {len(used)}; "
-                 f"{rob['episodes']} episodes per condition per model)", fontsize=10)
-    fig.tight_layout(rect=(0, 0.06, 1, 1))
-    fig.savefig(path, dpi=DPI)
+                              label="paper Fig. 6, first-touch (mean ± std)")]
+    ax.legend(handles=handles, loc="upper center", bbox_to_anchor=(0.5, -0.32), ncol=min(4, len(handles)),
+              fontsize=8, frameon=False)
+    ax.set_title(f"Fig. 6 — zero-shot robustness of the best models: mean ± std over {len(used)} models, "
+                 f"{rob['episodes']} episodes per condition each", fontsize=10)
+    fig.tight_layout()
+    fig.savefig(path, dpi=DPI, bbox_inches="tight")
     plt.close(fig)
     return {"file": str(path), "used": used, "not_used": not_used,
             "note": "conditions: " + ", ".join(c["name"] for c in conds)}

@@ -1,6 +1,6 @@
 """The numbers of a study report: Table 3, the statistics, the robustness summary.
 
-Reads a study directory (see :mod:`iiwa_rl_policy.study.spec`) and returns plain dicts
+Reads a study directory (the layout of :mod:`iiwa_rl_policy.study.runner`) and returns plain dicts
 (written as ``table3.json``, ``stats.json``, ``robustness.json``) plus their Markdown.
 
 Every run of the study is accounted for. A run is *complete* when it has an evaluation
@@ -32,7 +32,7 @@ import yaml
 
 from iiwa_rl_policy.metrics import convergence_step, final_success
 from iiwa_rl_policy.study import stats as S
-from iiwa_rl_policy.study.spec import Group, Study
+from iiwa_rl_policy.study.runner import Group, RunSpec, Study, robustness_path
 from iiwa_rl_policy.train_config import EvalConfig
 
 #: Evaluations averaged for final success and final return (the paper's last five).
@@ -98,8 +98,8 @@ PAPER_MASS_PLATEAU_PCT = 13.0
 #: normalized condition names (see :func:`condition_key`) -> the key of PAPER_FIG6
 _FIG6_ALIASES = {
     "nominal": "nominal",
-    "highfriction": "high friction", "frictionhigh": "high friction",
-    "lowfriction": "low friction", "frictionlow": "low friction",
+    "highfriction": "high friction", "frictionhigh": "high friction", "friction2": "high friction",
+    "lowfriction": "low friction", "frictionlow": "low friction", "friction0.5": "low friction",
     "mass1.5": "mass ×1.5", "mass0.5": "mass ×0.5",
     "mass1.5friction2": "mass ×1.5 + friction ×2.0", "friction2mass1.5": "mass ×1.5 + friction ×2.0",
 }
@@ -166,9 +166,13 @@ def _eval_freq(run_dir: Path) -> tuple[int, str]:
     return freq, ""
 
 
+def _spec(group: Group, seed: int, steps: int) -> RunSpec:
+    return RunSpec(group.name, group.algo, group.profile, seed, steps)
+
+
 def load_run(group: Group, seed: int, study_dir: Path, steps: int) -> RunRecord:
     """Read ``DIR/<profile>/<algo>/seed<N>/evaluations.json`` and classify the run."""
-    run_dir = group.run_dir(study_dir, seed)
+    run_dir = _spec(group, seed, steps).dir(study_dir)
     freq, freq_note = _eval_freq(run_dir)
     expected = steps // freq
     rec = RunRecord(group.name, seed, str(run_dir), "missing", "missing: no run folder", freq, expected)
@@ -267,11 +271,11 @@ def group_row(group: Group, runs: list[RunRecord], seed: int, resamples: int) ->
 
 
 def table3(study: Study, study_dir: Path, runs: dict[str, list[RunRecord]], seed: int = 0,
-           resamples: int = S.DEFAULT_RESAMPLES) -> dict:
-    """Table 3 as a dict (``table3.json``)."""
+           resamples: int = S.DEFAULT_RESAMPLES, study_file: str | Path | None = None) -> dict:
+    """Table 3 as a dict (``table3.json``); ``study_file``: where ``study`` was read from."""
     return {
         "study": study.name,
-        "study_file": str(study.path) if study.path else None,
+        "study_file": str(study_file) if study_file else None,
         "study_dir": str(study_dir),
         "steps": study.steps,
         "definitions": {
@@ -358,7 +362,7 @@ def study_stats(study: Study, table: dict, runs: dict[str, list[RunRecord]], see
 #: Per-condition figures of a robustness result (fractions, except chatter and speed).
 ROBUSTNESS_METRICS = ("first_touch_success", "dwell_success", "hold_fraction", "inside_at_limit",
                       "chatter_max", "ee_speed_at_reach")
-_CONDITION_KEYS = {"name", "family", "sim", "task"}
+_CONDITION_KEYS = {"name", "family", "label", "sim", "task"}
 
 
 def _number(v: Any) -> bool:
@@ -369,23 +373,22 @@ def robustness_summary(study: Study, study_dir: Path, runs: dict[str, list[RunRe
     """``robustness.json``: each condition's mean ± std over the robustness groups' best
     models, per metric, with every model's value. A model is used when its result file
     reads, matches the study's episodes and seed, and its training run is complete."""
-    spec = study.robustness
-    out: dict[str, Any] = {"groups": list(spec.groups) if spec else [], "episodes": spec.episodes if spec else None,
-                           "seed": spec.seed if spec else None, "models": [], "metrics": [], "conditions": [],
+    out: dict[str, Any] = {"groups": list(study.robustness_groups), "episodes": study.robustness_episodes,
+                           "seed": study.robustness_seed, "models": [], "metrics": [], "conditions": [],
                            "paper_fig6_pct": PAPER_FIG6, "paper_mass_plateau_pct": PAPER_MASS_PLATEAU_PCT,
                            "definitions": {"std": "sample std over models (ddof = 1)",
                                            "null": "a model's null value is left out of mean and std and "
                                                    "listed in null_models"}}
-    if spec is None:
-        out["note"] = "the study has no robustness section"
+    if not study.robustness_groups:
+        out["note"] = "the study names no robustness groups"
         return out
     used: list[tuple[str, list[dict]]] = []
-    for name in spec.groups:
+    for name in study.robustness_groups:
         g = study.group(name)
         by_seed = {r.seed: r for r in runs[name]}
         for s in g.seeds:
             label = f"{name} seed {s}"
-            path = g.robustness_file(study_dir, s)
+            path = robustness_path(_spec(g, s, study.steps), study_dir)
             m = {"label": label, "group": name, "seed": s, "file": str(path), "status": "used", "note": "",
                  "model": None, "training": by_seed[s].note}
             if not path.is_file():
@@ -399,8 +402,10 @@ def robustness_summary(study: Study, study_dir: Path, runs: dict[str, list[RunRe
                     m.update(status="unreadable", note=f"unreadable: {type(exc).__name__}: {exc}")
                 else:
                     m["model"] = data.get("model")
-                    bad = [f"{k}={data.get(k)!r} (study: {v!r})" for k, v in (("episodes", spec.episodes),
-                                                                            ("seed", spec.seed)) if data.get(k) != v]
+                    m["dwell_steps"] = data.get("dwell_steps")
+                    bad = [f"{k}={data.get(k)!r} (study: {v!r})" for k, v in (("episodes", study.robustness_episodes),
+                                                                            ("seed", study.robustness_seed))
+                           if data.get(k) != v]
                     if bad:
                         m.update(status="excluded", note="excluded: " + ", ".join(bad))
                     elif not by_seed[s].complete:
@@ -421,7 +426,8 @@ def robustness_summary(study: Study, study_dir: Path, runs: dict[str, list[RunRe
     out["metrics"] = metrics
     for name in names:
         c0 = first[name]
-        entry: dict[str, Any] = {"name": name, "family": c0.get("family"), "sim": c0.get("sim"), "task": c0.get("task"),
+        entry: dict[str, Any] = {"name": name, "family": c0.get("family"), "label": c0.get("label") or name,
+                                 "sim": c0.get("sim"), "task": c0.get("task"),
                                  "models": [], "missing_models": [], "settings_differ": False, "metrics": {}}
         have = []
         for label, conds in used:
@@ -440,14 +446,18 @@ def robustness_summary(study: Study, study_dir: Path, runs: dict[str, list[RunRe
                                    "null_models": [lb for lb, v in per.items() if v is None]}
         match = paper_fig6(name)
         entry["paper"] = {"condition": match[0], "first_touch_success_pct": match[1]} if match else None
-        entry["mass_scale"] = mass_scale(c0)
+        entry["mass_scale"] = mass_scale(c0) if c0.get("family") == "mass_sweep" else None
         out["conditions"].append(entry)
     return out
 
 
 def mass_scale(condition: dict) -> float | None:
-    """A condition's link-mass factor: ``sim.mass_scale`` / a fixed ``sim.mass_scale_range``,
-    else the number after "mass" in its name; None if neither."""
+    """A condition's link-mass factor: the number after "mass" in its name (the runner
+    scales the model's training range by it: ``mass_sweep_x1.5``), else ``sim.mass_scale``
+    or a fixed ``sim.mass_scale_range``; None if none of these."""
+    m = re.search(r"mass[^0-9]*([0-9]+(?:\.[0-9]+)?)", str(condition.get("name", "")).lower())
+    if m:
+        return float(m.group(1))
     sim = condition.get("sim") or {}
     v = sim.get("mass_scale")
     if _number(v):
@@ -455,8 +465,7 @@ def mass_scale(condition: dict) -> float | None:
     r = sim.get("mass_scale_range")
     if isinstance(r, (list, tuple)) and len(r) == 2 and all(_number(x) for x in r) and r[0] == r[1]:
         return float(r[0])
-    m = re.search(r"mass[^0-9]*([0-9]+(?:\.[0-9]+)?)", str(condition.get("name", "")).lower())
-    return float(m.group(1)) if m else None
+    return None
 
 
 # ---------------------------------------------------------------------- Markdown

@@ -15,7 +15,7 @@ import numpy as np
 
 from iiwa_rl_policy.study import report as R
 from iiwa_rl_policy.study import stats as S
-from iiwa_rl_policy.study.spec import Study
+from iiwa_rl_policy.study.runner import Study
 
 FILES = {
     "table3_md": "table3.md",
@@ -60,15 +60,16 @@ def _compact(labels: list[str]) -> str:
 
 
 def write_report(study: Study, study_dir: Path, out: Path, seed: int = 0, resamples: int = S.DEFAULT_RESAMPLES,
-                 render: bool = True, command: str | None = None) -> dict:
+                 render: bool = True, command: str | None = None, study_file: str | Path | None = None) -> dict:
     """Compute and write everything into ``out``; returns a manifest (what was written,
-    from which runs). ``render=False`` skips Fig. 3 (PyBullet, a model load)."""
+    from which runs). ``render=False`` skips Fig. 3 (PyBullet, a model load);
+    ``study_file``: where ``study`` was read from (named in the tables)."""
     from iiwa_rl_policy.study import figures
 
     study_dir, out = Path(study_dir), Path(out)
     out.mkdir(parents=True, exist_ok=True)
     runs = R.load_runs(study, study_dir)
-    table = R.table3(study, study_dir, runs, seed, resamples)
+    table = R.table3(study, study_dir, runs, seed, resamples, study_file)
     stats = R.study_stats(study, table, runs, seed, resamples)
     rob = R.robustness_summary(study, study_dir, runs)
     _write_json(out / FILES["table3_json"], table)
@@ -111,7 +112,7 @@ def _fig3(study: Study, runs: dict[str, list[R.RunRecord]], path: Path) -> dict:
     from iiwa_rl_policy.errors import UserError
     from iiwa_rl_policy.study import figures, render
 
-    prefer = list(study.robustness.groups) if study.robustness else []
+    prefer = list(study.robustness_groups)
     rec = render.choose_model(runs, prefer)
     note = ""
     frames = None
@@ -149,7 +150,7 @@ def readme(study: Study, table: dict, rob: dict, manifest: dict) -> str:
         f"# Study `{study.name}`: report",
         "",
         f"Written by `{manifest['command'] or 'iiwa-rl study report'}` from the runs in `{manifest['study_dir']}`"
-        + (f" (study file `{study.path}`)" if study.path else "") + ".",
+        + (f" (study file `{table['study_file']}`)" if table["study_file"] else "") + ".",
         f"{manifest['runs_used']} of {manifest['runs_total']} runs are complete and used; "
         f"{len(manifest['runs_not_used'])} are not (listed below — none is dropped silently). "
         f"Bootstraps: {table['bootstrap']['resamples']:,} resamples, seed {table['bootstrap']['seed']}.",
