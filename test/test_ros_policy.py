@@ -92,11 +92,13 @@ def test_policy_stops_commanding_when_inputs_go_stale(stack, probe, tiny_model):
     _latched_goal_pub(probe, (0.6, 0.0, 0.35))
     probe.wait_for(lambda: len(cmds) > 10, 30, "commands once the goal is known")
     probe.call(SetBool, "/sim/pause", SetBool.Request(data=True))  # no more joint states
-    probe.spin_for(0.3)
-    n = len(cmds)
-    probe.spin_for(0.5)
-    assert len(cmds) == n, "kept commanding on stale inputs"
     probe.wait_for(lambda: "not commanding" in stack.log("policy"), 10, "the policy node's stale-input warning")
+    # commands still in flight to this (possibly slow, loaded) probe drain; then none for 1 s.
+    # A policy that kept commanding at 60 Hz never leaves a 0.5 s gap.
+    probe.wait_for(lambda: time.monotonic() - cmds[-1] > 0.5, 10, "a gap in the commands after the pause")
+    n = len(cmds)
+    probe.spin_for(1.0)
+    assert len(cmds) == n, "kept commanding on stale inputs"
 
 
 def test_policy_diagnostics(stack, probe):

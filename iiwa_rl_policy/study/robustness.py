@@ -47,6 +47,7 @@ class Condition:
     sim: Callable[[SimConfig], dict[str, Any]] = field(default=lambda s: {})
     task: Callable[[TaskConfig], dict[str, Any]] = field(default=lambda t: {})
     label: str = ""
+    factor: float | None = None  # the mass or friction factor, where the condition has one
 
     def configs(self, sim: SimConfig, task: TaskConfig) -> tuple[SimConfig, TaskConfig]:
         return sim.replace(**self.sim(sim)), task.replace(**self.task(task))
@@ -87,7 +88,7 @@ CONDITIONS: tuple[Condition, ...] = (
               label="joint (Coulomb) friction 1 N·m"),
     Condition("joint_friction_5Nm", "joint_friction", sim=lambda s: {"joint_friction": 5.0},
               label="joint (Coulomb) friction 5 N·m"),
-    *(Condition(f"mass_sweep_x{f:g}", "mass_sweep", sim=_mass(f), label=f"mass ×{f:g}") for f in MASS_SWEEP),
+    *(Condition(f"mass_sweep_x{f:g}", "mass_sweep", sim=_mass(f), label=f"mass ×{f:g}", factor=f) for f in MASS_SWEEP),
     Condition("mass_per_link_pm15", "future", sim=lambda s: {"mass_scale_range": (0.85, 1.15), "mass_scale_per_link": True},
               label="per-link mass ±15 %"),
     Condition("damping_x0.3", "future", sim=lambda s: {"damping_scale_range": (0.3, 0.3)}, label="joint damping ×0.3"),
@@ -144,6 +145,7 @@ def run_condition(policy, train_cfg, condition: Condition, episodes: int, seed: 
         "name": condition.name,
         "family": condition.family,
         "label": condition.label,
+        "factor": condition.factor,
         "sim": changed_sim,
         "task": changed_task,
         "first_touch_success": res.success_rate,
