@@ -21,21 +21,22 @@ import sys
 
 import numpy as np
 
-from iiwa_rl_curriculum.episodes import EpisodeManager, EpisodeResult
+from iiwa_rl_curriculum.episodes import CURRICULUM_NODE_PARAMS, EpisodeManager, EpisodeResult
 from iiwa_rl_curriculum.scheduler import CurriculumError, CurriculumScheduler
-from iiwa_rl_sim.config import HOME_POSE_DEFAULT, ConfigError, SimConfig, TaskConfig
-from iiwa_rl_policy.ros_common import EPISODE_QOS, run_node, stamp_seconds
+from iiwa_rl_sim.config import ConfigError, SimConfig, TaskConfig
+from iiwa_rl_sim.params import check_update
+from iiwa_rl_policy.ros_common import EPISODE_QOS, declare_parameters, run_node, stamp_seconds
 from iiwa_rl_sim.simulator import IiwaSimulator
 
 from geometry_msgs.msg import PointStamped  # noqa: E402
-from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
+from rcl_interfaces.msg import SetParametersResult
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from std_msgs.msg import Bool, Float64MultiArray, Int32
 from std_srvs.srv import Trigger
 
 LATCHED = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL, reliability=ReliabilityPolicy.RELIABLE)
-RUNTIME_PARAMS = ("threshold", "reset_sim")
+RUNTIME_PARAMS = tuple(s.name for s in CURRICULUM_NODE_PARAMS if s.runtime and not s.builtin)
 
 
 class CurriculumNode(Node):
@@ -43,27 +44,8 @@ class CurriculumNode(Node):
 
     def __init__(self) -> None:
         super().__init__("curriculum")
-        ro = ParameterDescriptor(read_only=True)
-        task = TaskConfig()
-        self.declare_parameter("goal_center", list(task.goal_center), ro)
-        self.declare_parameter("stage_half_extents", [float(x) for r in task.stage_half_extents for x in r], ro)
-        self.declare_parameter("distance_threshold", task.distance_threshold, ro)
-        self.declare_parameter("min_start_distance", task.min_start_distance, ro)
-        self.declare_parameter("max_episode_steps", task.max_episode_steps, ro)
-        self.declare_parameter("policy_hz", 60.0, ro)
-        self.declare_parameter("home_pose", list(HOME_POSE_DEFAULT), ro)
-        self.declare_parameter("window", 100, ro)
-        self.declare_parameter("threshold", 0.8)
-        self.declare_parameter("stage", 1, ro)
-        self.declare_parameter("seed", -1, ro)
-        self.declare_parameter("hold_time", 0.0, ro)  # s of sim time an episode runs on after the first reach
-        self.declare_parameter("judge", True, ro)
-        self.declare_parameter("reset_sim", True)
-        self.declare_parameter("sim_reset_service", "/sim/reset", ro)
-        self.declare_parameter("wait_for_commands", True, ro)
-        self.declare_parameter("frame_id", "world", ro)
-        self.declare_parameter("executor", "events", ro)
-
+        # every parameter from the table: declared, then checked (ParamError -> main() exits 2)
+        values = declare_parameters(self, CURRICULUM_NODE_PARAMS)
         g = lambda n: self.get_parameter(n).value  # noqa: E731
         extents = list(g("stage_half_extents"))
         if len(extents) == 0 or len(extents) % 3:
@@ -75,6 +57,9 @@ class CurriculumNode(Node):
             min_start_distance=g("min_start_distance"),
             max_episode_steps=g("max_episode_steps"),
         )
+        if values["stage"] > task.num_stages:
+            raise ConfigError(f"parameter stage must be an integer in [1, {task.num_stages}] (the stages of "
+                              f"stage_half_extents), got {values['stage']}")
         try:
             scheduler = CurriculumScheduler(task.num_stages, g("window"), g("threshold"), g("stage"))
         except CurriculumError as exc:
@@ -117,15 +102,9 @@ class CurriculumNode(Node):
 
     # ------------------------------------------------------------------ parameters
     def parameters_callback(self, params) -> SetParametersResult:
-        for p in params:
-            if p.name == "threshold":
-                if not isinstance(p.value, float) or not 0.0 < p.value <= 1.0:
-                    return SetParametersResult(successful=False, reason=f"threshold must be in (0, 1], got {p.value!r}")
-            elif p.name == "reset_sim":
-                if not isinstance(p.value, bool):
-                    return SetParametersResult(successful=False, reason="reset_sim must be true or false")
-            else:
-                return SetParametersResult(successful=False, reason=f"{p.name} is read-only; restart the node to change it")
+        reason = check_update(CURRICULUM_NODE_PARAMS, [(p.name, p.value) for p in params])
+        if reason is not None:
+            return SetParametersResult(successful=False, reason=reason)
         for p in params:
             if p.name == "threshold":
                 self.manager.scheduler.threshold = float(p.value)

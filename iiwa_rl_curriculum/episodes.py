@@ -14,6 +14,9 @@ seeded generator (goals), and judges each episode from time-stamped EE positions
   within ``distance_threshold`` — a reach that holds, or one that flies through.
 
 A trainer that judges episodes itself reports outcomes with :meth:`EpisodeManager.finish`.
+
+:data:`CURRICULUM_NODE_PARAMS` is the curriculum node's parameter table (see
+:mod:`iiwa_rl_sim.params`).
 """
 
 from __future__ import annotations
@@ -25,6 +28,7 @@ from gymnasium.utils import seeding
 
 from iiwa_rl_curriculum.scheduler import CurriculumError, CurriculumScheduler
 from iiwa_rl_sim.config import TaskConfig, as_vector
+from iiwa_rl_sim.params import EXECUTOR, GOAL_PARAMS, HOME_POSE_PARAM, ROS_BUILTIN_PARAMS, SEED, ParamSpec
 from iiwa_rl_sim.task import ReachTask, point_distance
 
 
@@ -191,3 +195,37 @@ class EpisodeManager:
             f"curriculum reset from stage {before} to stage 1 (window cleared; "
             f"{self.scheduler.episodes} episodes recorded so far)"
         )
+
+
+def _curriculum_node_params() -> tuple[ParamSpec, ...]:
+    task = TaskConfig()
+    center, extents, min_start = GOAL_PARAMS
+    return (
+        center,
+        extents,
+        ParamSpec("distance_threshold", "float", task.distance_threshold, "(0, 1]", "m", doc="success radius δ"),
+        min_start,
+        ParamSpec("max_episode_steps", "int", task.max_episode_steps, "[1, 1000000]", "policy steps",
+                  doc="an episode fails after max_episode_steps / policy_hz s of sim time"),
+        ParamSpec("policy_hz", "float", 60.0, "(0, 1000]", "Hz", doc="policy rate (the time limit's unit)"),
+        HOME_POSE_PARAM,
+        ParamSpec("window", "int", 100, "[1, 1000000]", "episodes", doc="rolling success window"),
+        ParamSpec("threshold", "float", 0.8, "(0, 1]", read_only=False,
+                  doc="mean success in a full window that advances the stage"),
+        ParamSpec("stage", "int", 1, "[1, 100]", doc="starting stage (at most the number of stages)"),
+        ParamSpec("seed", **SEED, doc="goal generator seed"),
+        ParamSpec("hold_time", "float", 0.0, "[0, 3600]", "s", doc="sim time an episode runs on after the first reach"),
+        ParamSpec("judge", "bool", True, doc="judge episodes from /ee_position; false: outcomes on /curriculum/outcome"),
+        ParamSpec("reset_sim", "bool", True, read_only=False, doc="call sim_reset_service before each new goal"),
+        ParamSpec("sim_reset_service", "str", "/sim/reset", pattern=r"~?/?[A-Za-z_][A-Za-z0-9_]*(/[A-Za-z_][A-Za-z0-9_]*)*",
+                  pattern_doc="a ROS service name like /sim/reset", doc="the sim's reset service"),
+        ParamSpec("wait_for_commands", "bool", True, doc="judge nothing until the first /effort_controller/commands"),
+        ParamSpec("frame_id", "str", "world", nonempty=True, doc="frame of /curriculum/goal"),
+        ParamSpec("executor", **EXECUTOR),
+        *ROS_BUILTIN_PARAMS,
+    )
+
+
+#: The curriculum node's parameters, in declaration order; ``threshold`` and ``reset_sim``
+#: may change while it runs.
+CURRICULUM_NODE_PARAMS: tuple[ParamSpec, ...] = _curriculum_node_params()

@@ -1,7 +1,10 @@
 """``iiwa-rl``: the command-line entry point (subcommands).
 
 Each subcommand is a small function that parses its arguments, calls the pure core and
-prints; errors the user can fix end with a one-line message and exit status 2.
+prints; errors the user can fix end with a one-line message and exit status 2. Numeric
+options are checked while parsing against a :class:`~iiwa_rl_sim.params.ParamSpec`
+(``--episodes nan`` -> ``iiwa-rl up: error: argument --episodes: must be an integer in
+[1, 100000], got 'nan'``), and argparse's own errors are one line too.
 """
 
 from __future__ import annotations
@@ -16,6 +19,18 @@ import numpy as np
 
 
 from iiwa_rl_policy.errors import UserError
+from iiwa_rl_sim.params import ParamSpec, cli_type
+
+#: Numeric options several subcommands share (argparse ``type=cli_type(...)``).
+EPISODES = ParamSpec("episodes", "int", 10, "[1, 100000]")
+SEED = ParamSpec("seed", "int", 0, "[0, 4294967295]")
+
+
+class OneLineParser(argparse.ArgumentParser):
+    """An ArgumentParser (and subparsers) whose errors are one line on stderr, exit status 2."""
+
+    def error(self, message: str):
+        self.exit(2, f"{self.prog}: error: {' '.join(message.split())} (see {self.prog} --help)\n")
 
 
 def _json_default(o):
@@ -39,7 +54,12 @@ def _parse_overrides(items: Sequence[str] | None, flag: str) -> dict:
         key, sep, value = item.partition("=")
         if not sep or not key:
             raise UserError(f"{flag} expects KEY=VALUE, got {item!r}")
-        out[key.strip()] = yaml.safe_load(value)
+        try:
+            out[key.strip()] = yaml.safe_load(value)
+        except yaml.YAMLError as exc:
+            from iiwa_rl_policy.train_config import yaml_error_text
+
+            raise UserError(f"{flag} {key.strip()}: not a plain YAML value ({yaml_error_text(exc)})") from None
     return out
 
 
@@ -161,7 +181,7 @@ def cmd_rollout(args: argparse.Namespace) -> int:
 
 # ---------------------------------------------------------------------- parser
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
+    parser = OneLineParser(
         prog="iiwa-rl", description="Train, evaluate and run the KUKA iiwa reaching stack."
     )
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
@@ -174,8 +194,8 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("rollout", help="run a scripted policy and measure the arm")
     p.add_argument("--policy", choices=["random", "zero"], default="random")
     p.add_argument("--stage", type=int, choices=[1, 2, 3], default=1)
-    p.add_argument("--episodes", type=int, default=20)
-    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--episodes", type=cli_type(EPISODES), default=20)
+    p.add_argument("--seed", type=cli_type(SEED), default=0)
     _add_config_args(p)
     p.add_argument("--no-terminate", action="store_true", help="run every episode to the time limit")
     p.add_argument("--json", action="store_true", help="print one JSON object")

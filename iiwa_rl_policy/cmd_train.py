@@ -6,9 +6,12 @@ import argparse
 import zipfile
 from pathlib import Path
 
-from iiwa_rl_policy.cli import _print_json
+from iiwa_rl_policy.cli import EPISODES, SEED, _print_json
 from iiwa_rl_policy.errors import UserError
 from iiwa_rl_policy.train_config import ALGOS
+from iiwa_rl_sim.params import ParamSpec, cli_type
+
+STEPS = ParamSpec("steps", "int", 300_000, "[1, 1000000000]", "env steps")
 
 
 def cmd_train(args: argparse.Namespace) -> int:
@@ -143,13 +146,13 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
 def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("train", help="train Curriculum-SAC-HER or a baseline (resumable)")
     p.add_argument("--algo", choices=ALGOS, default=None, help="default: the config's (curriculum-sac-her)")
-    p.add_argument("--seed", type=int, default=None)
+    p.add_argument("--seed", type=cli_type(SEED), default=None)
     g = p.add_mutually_exclusive_group()
     g.add_argument("--profile", default="default",
                    help="training profile: config/train/<profile>.yaml (default, paper, smooth_*, ...)")
     g.add_argument("--config", help="a training config YAML instead of a profile")
     p.add_argument("--out", required=True, help="run directory")
-    p.add_argument("--steps", type=int, default=None, help="budget in env steps (default: the config's, 300000)")
+    p.add_argument("--steps", type=cli_type(STEPS), default=None, help="budget in env steps (default: the config's, 300000)")
     p.add_argument("--resume", action="store_true", help="continue the run in --out from its last checkpoint")
     p.add_argument("--transport", choices=["inprocess", "ros"], default="inprocess",
                    help="in-process env, or a running sim_node in lock-step over ROS 2")
@@ -158,9 +161,9 @@ def register(sub: argparse._SubParsersAction) -> None:
 
     p = sub.add_parser("evaluate", help="deterministic evaluation of a trained model")
     p.add_argument("model", help="SB3 .zip (with its .config.yaml or config.yaml beside it)")
-    p.add_argument("--episodes", type=int, default=100)
+    p.add_argument("--episodes", type=cli_type(EPISODES), default=100)
     p.add_argument("--stage", type=int, choices=[1, 2, 3], default=3)
-    p.add_argument("--seed", type=int, default=12345)
+    p.add_argument("--seed", type=cli_type(SEED), default=12345)
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(func=cmd_evaluate)
 

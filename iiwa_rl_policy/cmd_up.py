@@ -17,9 +17,16 @@ import importlib.util
 import time
 from pathlib import Path
 
-from iiwa_rl_policy.cli import UserError
+from iiwa_rl_curriculum.episodes import CURRICULUM_NODE_PARAMS
+from iiwa_rl_policy.cli import EPISODES, SEED, UserError
+from iiwa_rl_sim.params import ParamSpec, cli_type, table
 
 DEFAULT_MODEL = Path("models/curriculum_sac_her/best_model.zip")
+
+#: ``--hold`` becomes the curriculum node's ``hold_time`` (same range as its table).
+HOLD = table(CURRICULUM_NODE_PARAMS)["hold_time"]
+DOMAIN_ID = ParamSpec("domain_id", "int", 0, "[0, 232]")
+TIMEOUT = ParamSpec("timeout", "float", 60.0, "(0, 86400]", "s")
 
 
 def default_model() -> Path | None:
@@ -35,16 +42,16 @@ def register(subparsers) -> None:
     p = subparsers.add_parser("up", help="start the sim, curriculum and policy nodes and report on the episodes")
     p.add_argument("--model", help=f"SB3 SAC .zip (default: {DEFAULT_MODEL} if it exists, else the scripted controller)")
     p.add_argument("--scripted", action="store_true", help="run the scripted IK + computed-torque controller")
-    p.add_argument("--episodes", type=int, default=10, help="episodes to run (default 10)")
+    p.add_argument("--episodes", type=cli_type(EPISODES), default=10, help="episodes to run (default 10)")
     p.add_argument("--stage", type=int, choices=[1, 2, 3], default=3, help="curriculum stage of the goals (default 3)")
-    p.add_argument("--seed", type=int, default=0, help="seed of the goals and the domain randomization")
-    p.add_argument("--hold", type=float, default=0.0, metavar="S",
+    p.add_argument("--seed", type=cli_type(SEED), default=0, help="seed of the goals and the domain randomization")
+    p.add_argument("--hold", type=cli_type(HOLD), default=0.0, metavar="S",
                    help="run each episode on for S s of sim time after the first reach and report the share "
                         "of it spent within 0.05 m (default 0: an episode ends at the reach, as in the paper)")
     p.add_argument("--record", metavar="DIR", help="record every topic to an MCAP bag in DIR (needs iiwa-rl record)")
     p.add_argument("--log-dir", metavar="DIR", help="write each node's output to DIR/<node>.log (default: a temp folder)")
-    p.add_argument("--domain-id", type=int, help="DDS domain id (default: a fresh random one)")
-    p.add_argument("--timeout", type=float, default=60.0, help="give up if an episode takes longer than this, s of wall time")
+    p.add_argument("--domain-id", type=cli_type(DOMAIN_ID), help="DDS domain id (default: a fresh random one)")
+    p.add_argument("--timeout", type=cli_type(TIMEOUT), default=60.0, help="give up if an episode takes longer than this, s of wall time")
     p.set_defaults(func=cmd_up)
 
 

@@ -55,6 +55,10 @@ def _param_text(value: object) -> str:
     if isinstance(value, (list, tuple)):
         return "[" + ",".join(_param_text(v) for v in value) + "]"
     if isinstance(value, float):
+        if value != value:
+            return ".nan"  # YAML's spelling; repr's "nan" would arrive as a string
+        if value in (float("inf"), float("-inf")):
+            return ".inf" if value > 0 else "-.inf"
         return repr(value)
     return str(value)
 

@@ -31,13 +31,15 @@ import numpy as np
 from iiwa_rl_policy.action_grid import ActionGrid
 from iiwa_rl_policy.actor import ModelFormatError, load_actor, model_task_config
 from iiwa_rl_sim.observation import action_torque
-from iiwa_rl_policy.ros_common import run_node, stamp_seconds
+from iiwa_rl_policy.policy_params import POLICY_NODE_PARAMS
+from iiwa_rl_policy.ros_common import declare_parameters, run_node, stamp_seconds
+from iiwa_rl_sim.params import check_update
 from iiwa_rl_sim.config import NUM_JOINTS, ConfigError, TaskConfig
 from iiwa_rl_sim.observation import ObservationBuilder
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue  # noqa: E402
 from geometry_msgs.msg import PointStamped
-from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
+from rcl_interfaces.msg import SetParametersResult
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
@@ -69,19 +71,8 @@ class PolicyNode(Node):
     def __init__(self, model_override: str | None = None) -> None:
         overrides = [Parameter("model", value=model_override)] if model_override else []
         super().__init__("policy", parameter_overrides=overrides)
-        ro = ParameterDescriptor(read_only=True)
-        self.declare_parameter("model", "", ro)
-        self.declare_parameter("policy", "sac", ro)
-        self.declare_parameter("velocity_scale", -1.0, ro)
-        self.declare_parameter("max_torque", 300.0, ro)
-        self.declare_parameter("decimation", 4, ro)
-        self.declare_parameter("physics_hz", 240.0, ro)
-        self.declare_parameter("trigger", "samples", ro)
-        self.declare_parameter("rate", 60.0, ro)
-        self.declare_parameter("input_timeout", 0.1)
-        self.declare_parameter("diagnostics_period", 1.0, ro)
-        self.declare_parameter("torch_threads", 1, ro)
-        self.declare_parameter("executor", "events", ro)
+        # every parameter from the table: declared, then checked (ParamError -> main() exits 2)
+        values = declare_parameters(self, POLICY_NODE_PARAMS)
         g = lambda n: self.get_parameter(n).value  # noqa: E731
 
         kind = g("policy")
@@ -116,12 +107,10 @@ class PolicyNode(Node):
         # with it; zeroed at every new goal, as the env zeroes it at every reset
         self.builder = ObservationBuilder(vs, prev_action)
         self._prev_action = np.zeros(7)
-        self.max_torque = float(g("max_torque"))
-        self.decimation = int(g("decimation"))
-        self.physics_hz = float(g("physics_hz"))
-        self.input_timeout = float(g("input_timeout"))
-        if self.max_torque <= 0 or self.decimation < 1 or self.input_timeout <= 0 or not self.physics_hz > 0:
-            raise ConfigError("max_torque (N·m), input_timeout (s) and physics_hz must be > 0 and decimation >= 1")
+        self.max_torque = float(values["max_torque"])
+        self.decimation = int(values["decimation"])
+        self.physics_hz = float(values["physics_hz"])
+        self.input_timeout = float(values["input_timeout"])
         self.torque_scale = None if torque_scale is None else np.array(torque_scale, dtype=np.float64)
         self.add_on_set_parameters_callback(self.parameters_callback)
 
@@ -156,12 +145,10 @@ class PolicyNode(Node):
 
     # ------------------------------------------------------------------ parameters
     def parameters_callback(self, params) -> SetParametersResult:
-        for p in params:
-            if p.name != "input_timeout":
-                return SetParametersResult(successful=False, reason=f"{p.name} is read-only; restart the node to change it")
-            if not isinstance(p.value, float) or not p.value > 0:
-                return SetParametersResult(successful=False, reason=f"input_timeout must be > 0 s, got {p.value!r}")
-        for p in params:
+        reason = check_update(POLICY_NODE_PARAMS, [(p.name, p.value) for p in params])
+        if reason is not None:
+            return SetParametersResult(successful=False, reason=reason)
+        for p in params:  # input_timeout, the only runtime parameter
             self.input_timeout = float(p.value)
         return SetParametersResult(successful=True)
 

@@ -1,4 +1,5 @@
-"""What every node of the stack shares: DDS setup, the executor, the ``main()`` skeleton.
+"""What every node of the stack shares: DDS setup, the executor, the ``main()`` skeleton,
+declaring and checking parameters from a node's table (:mod:`iiwa_rl_sim.params`).
 
 Executors follow SPEC §4: ``rclpy.experimental.EventsExecutor`` (default) or
 ``SingleThreadedExecutor``, driven by a ``spin_once`` loop (an EventsExecutor ``spin()``
@@ -7,18 +8,23 @@ stopped from another thread hung here); never ``MultiThreadedExecutor``.
 
 from __future__ import annotations
 
+import re
 import signal
 import sys
+from typing import Any, Iterable
 
 import rclpy
-from rclpy.exceptions import ParameterException
+from rcl_interfaces.msg import ParameterDescriptor
+from rclpy.exceptions import InvalidParameterTypeException, ParameterException
 from rclpy.executors import ExternalShutdownException
+from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.signals import SignalHandlerOptions
 
 from iiwa_rl_policy import dds
 from iiwa_rl_sim.config import ConfigError
+from iiwa_rl_sim.params import ParamError, ParamSpec
 
 
 #: ``/curriculum/episode``: reliable, transient-local with the last 100 results (a
@@ -32,6 +38,52 @@ def stamp_seconds(stamp) -> float:
     """A builtin_interfaces/Time (a header stamp) in seconds; the inverse of
     :func:`iiwa_rl_sim.sim_core.split_stamp`."""
     return stamp.sec + stamp.nanosec * 1e-9
+
+
+def declare_parameters(node: Node, specs: Iterable[ParamSpec]) -> dict[str, Any]:
+    """Declare every parameter of a node's table and check its value; returns name -> value.
+
+    Each is declared with the table's default and read-only flag, its allowed range as the
+    descriptor's ``additional_constraints`` (``ros2 param describe`` shows it), and checked
+    at once, so the first bad one ends the start with the table's one-line message
+    (:class:`~iiwa_rl_sim.params.ParamError`, a ConfigError: exit status 2). A value of
+    the wrong ROS type (``seed:=abc``, ``physics_hz:=240``) gets the same message.
+    Parameters rclpy declares itself (``use_sim_time``) are only checked.
+    """
+    values: dict[str, Any] = {}
+    for spec in specs:
+        if spec.builtin:
+            value = node.get_parameter(spec.name).value
+        else:
+            descriptor = ParameterDescriptor(description=spec.doc, additional_constraints=spec.describe(),
+                                             read_only=spec.read_only)
+            try:
+                value = node.declare_parameter(spec.name, spec.default, descriptor).value
+            except InvalidParameterTypeException:
+                # not declared; read what was given through a dynamically typed declaration
+                given = node.declare_parameter(spec.name, None, ParameterDescriptor(dynamic_typing=True)).value
+                problem = spec.problem(given) or f"must be {spec.describe()}, got {given!r}"
+                raise ParamError(f"parameter {spec.name} {problem}") from None
+        values[spec.name] = spec.check(value)
+    return values
+
+
+_WRONG_TYPE = re.compile(r"Trying to set parameter '([^']*)' to '(.*)' of type '(\w+)', expecting type '(\w+)'")
+
+
+def parameter_exception_text(exc: ParameterException) -> str:
+    """One line for a ParameterException that escaped :func:`declare_parameters` (e.g. a
+    parameter rclpy declares itself); the decimal-point hint only when it applies: an
+    integer given for a floating-point parameter."""
+    text = " ".join(str(exc).split())
+    m = _WRONG_TYPE.search(text)
+    if m is None:
+        return text
+    name, given, given_type, expected = m.groups()
+    text = f"parameter {name} must be of type {expected.lower()}, got {given!r} ({given_type.lower()})"
+    if given_type == "INTEGER" and expected == "DOUBLE" or given_type == "INTEGER_ARRAY" and expected == "DOUBLE_ARRAY":
+        text += "; write floating-point values with a decimal point, e.g. 240.0"
+    return text
 
 
 def make_executor(kind: str, context=None):
@@ -92,7 +144,12 @@ def run_node(factory, name: str, args=None) -> int:
     """
     dds.apply_ros_environment()
     stop = StopFlag()
-    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    try:
+        rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    except _rclpy.RCLError as exc:  # a malformed -p rule or --params-file (rcl logs its own line first)
+        detail = " ".join(str(exc).split(", at ")[0].split())
+        print(f"{name}: error: the ROS arguments could not be parsed: {detail}", file=sys.stderr, flush=True)
+        return 2
     stop.install()
     node = None
     try:
@@ -101,11 +158,10 @@ def run_node(factory, name: str, args=None) -> int:
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except (ConfigError, ValueError, FileNotFoundError) as exc:
-        print(f"{name}: error: {exc}", file=sys.stderr, flush=True)
+        print(f"{name}: error: {' '.join(str(exc).split())}", file=sys.stderr, flush=True)  # one line
         return 2
-    except ParameterException as exc:  # e.g. 240 given for a double: say which and how
-        print(f"{name}: error: {exc} (write floating-point parameters with a decimal point, e.g. 240.0)",
-              file=sys.stderr, flush=True)
+    except ParameterException as exc:  # one rclpy declared itself, e.g. use_sim_time:=abc
+        print(f"{name}: error: {parameter_exception_text(exc)}", file=sys.stderr, flush=True)
         return 2
     finally:
         if node is not None:

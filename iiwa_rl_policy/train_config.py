@@ -19,6 +19,26 @@ from iiwa_rl_sim.config import ConfigError, SimConfig, TaskConfig
 ALGOS = ("curriculum-sac-her", "sac-her", "ddpg", "ddpg-her")
 PROFILES = ("paper", "default")
 
+#: Largest run seed: SB3 seeds NumPy's legacy generator, which takes 32 bits.
+MAX_SEED = 2**32 - 1
+
+
+def _whole(x: Any) -> bool:
+    """An integer (not a bool, not a float that happens to be whole)."""
+    return isinstance(x, int) and not isinstance(x, bool)
+
+
+def yaml_error_text(exc: Exception) -> str:
+    """A YAML syntax or tag error in one line: where, and what (PyYAML's own text spans
+    several lines, with the offending source quoted)."""
+    mark = getattr(exc, "problem_mark", None) or getattr(exc, "context_mark", None)
+    where = f"line {mark.line + 1}, column {mark.column + 1}: " if mark is not None else ""
+    what = ": ".join(str(part) for part in (getattr(exc, "context", None), getattr(exc, "problem", None)) if part)
+    text = " ".join((what or str(exc)).split())
+    if "constructor for the tag" in text:
+        text += " (only plain YAML is read: no tags)"
+    return where + text
+
 
 @dataclass
 class SacConfig:
@@ -121,13 +141,16 @@ class TrainConfig:
 
         need(self.algo in ALGOS, f"algo must be one of {ALGOS}, got {self.algo!r}")
         need(self.profile in PROFILES, f"profile must be one of {PROFILES}, got {self.profile!r}")
-        need(int(self.steps) >= 1, f"steps must be >= 1, got {self.steps}")
+        need(_whole(self.steps) and self.steps >= 1, f"steps must be an integer >= 1, got {self.steps!r}")
+        need(_whole(self.seed) and 0 <= self.seed <= MAX_SEED,
+             f"seed must be an integer in [0, {MAX_SEED}], got {self.seed!r}")
         s = self.sac
         need(s.learning_rate > 0, f"sac.learning_rate must be > 0, got {s.learning_rate}")
         need(s.batch_size >= 1 and s.buffer_size >= s.batch_size, "sac.buffer_size must be >= sac.batch_size >= 1")
         need(0 < s.gamma <= 1, f"sac.gamma must be in (0, 1], got {s.gamma}")
         need(0 < s.tau <= 1, f"sac.tau must be in (0, 1], got {s.tau}")
-        need(len(s.net_arch) >= 1 and all(int(n) >= 1 for n in s.net_arch), "sac.net_arch must list layer sizes >= 1")
+        need(isinstance(s.net_arch, list) and len(s.net_arch) >= 1 and all(_whole(n) and n >= 1 for n in s.net_arch),
+             f"sac.net_arch must list layer sizes (integers >= 1), got {s.net_arch!r}")
         need(s.learning_starts >= 0, "sac.learning_starts must be >= 0")
         need(s.ent_coef == "auto" or (isinstance(s.ent_coef, (int, float)) and s.ent_coef > 0)
              or (isinstance(s.ent_coef, str) and s.ent_coef.startswith("auto")),
@@ -147,7 +170,8 @@ class TrainConfig:
         need(self.run_on_from_stage in (None, 1, 2, 3), "run_on_from_stage must be null or 1, 2, 3")
         need(self.torch_threads >= 1, "torch_threads must be >= 1")
         need(self.penalty_from_stage in (1, 2, 3), "penalty_from_stage must be 1, 2 or 3")
-        need(int(self.penalty_ramp_steps) >= 0, "penalty_ramp_steps must be >= 0")
+        need(_whole(self.penalty_ramp_steps) and self.penalty_ramp_steps >= 0,
+             f"penalty_ramp_steps must be an integer >= 0, got {self.penalty_ramp_steps!r}")
         self.sim_config(), self.task_config()  # the overrides must be valid too
 
     # ------------------------------------------------------------------ derived
@@ -194,7 +218,9 @@ class TrainConfig:
         except FileNotFoundError:
             raise ConfigError(f"config file not found: {path}") from None
         except yaml.YAMLError as exc:
-            raise ConfigError(f"{path}: not valid YAML: {exc}") from None
+            raise ConfigError(f"{path}: not valid YAML: {yaml_error_text(exc)}") from None
+        except (OSError, UnicodeDecodeError) as exc:
+            raise ConfigError(f"{path}: cannot be read ({exc})") from None
         if not isinstance(data, dict):
             raise ConfigError(f"{path}: expected a mapping at the top level")
         data.update({k: v for k, v in overrides.items() if v is not None})

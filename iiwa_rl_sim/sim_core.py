@@ -3,6 +3,8 @@
 :mod:`iiwa_rl_sim.sim_node` only converts messages and owns timers; everything it decides
 is decided here and unit-tested without rclpy (``test/test_sim_core.py``).
 
+* :data:`SIM_NODE_PARAMS`: the node's parameter table (name, type, range, unit,
+  read-only; see :mod:`iiwa_rl_sim.params`), used to declare and to check them.
 * :func:`sim_config_from_params` / :func:`params_from_sim_config`: the node's ROS
   parameters <-> :class:`~iiwa_rl_sim.config.SimConfig` (one name per field).
 * :class:`CommandGate`: validates effort commands (7 finite values, N·m), clips them to
@@ -28,6 +30,7 @@ import numpy as np
 from gymnasium.utils import seeding
 
 from iiwa_rl_sim.config import NUM_JOINTS, ConfigError, SimConfig
+from iiwa_rl_sim.params import EXECUTOR, GOAL_PARAMS, HOME_POSE_PARAM, ROS_BUILTIN_PARAMS, SEED, ParamSpec
 from iiwa_rl_sim.simulator import IiwaSimulator
 from iiwa_rl_sim.task import ReachTask
 
@@ -91,6 +94,51 @@ def sim_config_from_params(params: Mapping[str, Any]) -> SimConfig:
         return SimConfig(**kwargs)
     except (TypeError, ValueError) as exc:
         raise ConfigError(str(exc)) from exc
+
+
+def _sim_node_params() -> tuple[ParamSpec, ...]:
+    d = params_from_sim_config(SimConfig())
+    physics = (
+        ParamSpec("physics_hz", "float", d["physics_hz"], "(0, 10000]", "Hz", doc="physics rate"),
+        ParamSpec("policy_hz", "float", d["policy_hz"], "(0, 1000]", "Hz",
+                  doc="policy rate; physics_hz / policy_hz substeps per lock-step command"),
+        ParamSpec("max_torque", "float", d["max_torque"], "(0, 1000]", "N·m", doc="every command is clipped to ±max_torque"),
+        ParamSpec("joint_damping", "float", d["joint_damping"], "[0, 100]", "N·m·s/rad", doc="viscous joint damping"),
+        ParamSpec("max_joint_velocity", "float", d["max_joint_velocity"], "(0, 1000]", "rad/s", doc="joint speed cap"),
+        ParamSpec("joint_limit_force", "float", d["joint_limit_force"], "[0, 100000]", "N·m",
+                  doc="force of the joint-limit constraint; 0 = PyBullet's default"),
+        ParamSpec("joint_friction", "float", d["joint_friction"], "[0, 1000]", "N·m", doc="Coulomb joint friction; 0 = none"),
+        HOME_POSE_PARAM,
+        ParamSpec("gravity", "float", d["gravity"], "[-100, 100]", "m/s²", doc="gravity along z"),
+        ParamSpec("load_floor", "bool", d["load_floor"], doc="load plane.urdf"),
+        ParamSpec("randomize", "bool", d["randomize"], doc="domain randomization at every reset"),
+        ParamSpec("mass_scale_range", "floats", d["mass_scale_range"], "(0, 10]", length=2,
+                  doc="link-mass scale U[low, high]"),
+        ParamSpec("mass_scale_per_link", "bool", d["mass_scale_per_link"], doc="one mass scale per link"),
+        ParamSpec("lateral_friction_range", "floats", d["lateral_friction_range"], "(0, 10]", length=2,
+                  doc="contact friction U[low, high]"),
+        ParamSpec("gravity_compensation", "bool", d["gravity_compensation"],
+                  doc="add the nominal arm's gravity torque to every command"),
+    )
+    assert tuple(s.name for s in physics) == SIM_PARAM_FIELDS
+    return physics + (
+        ParamSpec("mode", "str", "free_run", choices=MODES, doc="free_run (240 Hz timer) or lockstep"),
+        ParamSpec("command_timeout", "float", 0.05, "(0, 10]", "s", read_only=False,
+                  doc="a command older than this is replaced by zero torque"),
+        ParamSpec("seed", **SEED, read_only=False, doc="free-run domain-randomization seed"),
+        ParamSpec("max_catch_up", "int", 8, "[1, 1000]", "steps", doc="physics steps one late timer tick may catch up"),
+        ParamSpec("frame_id", "str", "world", nonempty=True, doc="frame of /ee_position"),
+        ParamSpec("gui", "bool", False, doc="open PyBullet's GUI"),
+        ParamSpec("executor", **EXECUTOR),
+        ParamSpec("lockstep_topics", "bool", True, doc="lock-step: also publish /joint_states, /ee_position, /clock"),
+        *GOAL_PARAMS,
+        *ROS_BUILTIN_PARAMS,
+    )
+
+
+#: The sim node's parameters, in declaration order; all read-only but ``command_timeout``
+#: and ``seed``.
+SIM_NODE_PARAMS: tuple[ParamSpec, ...] = _sim_node_params()
 
 
 # ---------------------------------------------------------------------- commands

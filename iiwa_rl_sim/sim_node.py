@@ -37,17 +37,17 @@ import time
 
 import numpy as np
 
-from iiwa_rl_policy.ros_common import run_node
-from iiwa_rl_sim.config import JOINT_NAMES, ConfigError, SimConfig, TaskConfig
+from iiwa_rl_policy.ros_common import declare_parameters, run_node
+from iiwa_rl_sim.config import JOINT_NAMES, ConfigError, TaskConfig
+from iiwa_rl_sim.params import check_update
 from iiwa_rl_sim.sim_core import (
-    MODES,
+    SIM_NODE_PARAMS,
     SIM_PARAM_FIELDS,
     STATE_FIELDS,
     CommandError,
     CommandGate,
     LockstepSim,
     RealTimePacer,
-    params_from_sim_config,
     parse_reset_request,
     sim_config_from_params,
     split_stamp,
@@ -56,7 +56,7 @@ from iiwa_rl_sim.simulator import IiwaSimulator
 from iiwa_rl_sim.task import ReachTask
 
 from geometry_msgs.msg import PointStamped
-from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
+from rcl_interfaces.msg import SetParametersResult
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.qos import QoSProfile
@@ -66,7 +66,7 @@ from std_msgs.msg import Float64MultiArray, MultiArrayDimension
 from std_srvs.srv import SetBool, Trigger
 
 #: Parameters that may change while the node runs; all others are read-only.
-RUNTIME_PARAMS = ("command_timeout", "seed")
+RUNTIME_PARAMS = tuple(s.name for s in SIM_NODE_PARAMS if s.runtime and not s.builtin)
 
 
 class SimNode(Node):
@@ -74,31 +74,13 @@ class SimNode(Node):
 
     def __init__(self) -> None:
         super().__init__("sim")
-        ro = ParameterDescriptor(read_only=True)
-        defaults = params_from_sim_config(SimConfig())
-        for name in SIM_PARAM_FIELDS:
-            self.declare_parameter(name, defaults[name], ro)
-        self.declare_parameter("mode", "free_run", ro)
-        self.declare_parameter("command_timeout", 0.05)
-        self.declare_parameter("seed", -1)
-        self.declare_parameter("max_catch_up", 8, ro)
-        self.declare_parameter("frame_id", "world", ro)
-        self.declare_parameter("gui", False, ro)
-        self.declare_parameter("executor", "events", ro)
-        self.declare_parameter("lockstep_topics", True, ro)
-        task = TaskConfig()
-        # lock-step mode draws the goals (as IiwaReachEnv does); the curriculum node has the same settings
-        self.declare_parameter("goal_center", list(task.goal_center), ro)
-        self.declare_parameter("stage_half_extents", [float(x) for r in task.stage_half_extents for x in r], ro)
-        self.declare_parameter("min_start_distance", task.min_start_distance, ro)
-
-        params = {n: self.get_parameter(n).value for n in SIM_PARAM_FIELDS}
-        self.config = sim_config_from_params(params)  # ConfigError -> main() exits 2
-        self.mode = self.get_parameter("mode").value
-        if self.mode not in MODES:
-            raise ConfigError(f"mode must be one of {MODES}, got {self.mode!r}")
-        timeout = self.get_parameter("command_timeout").value
-        self.gate = CommandGate(self.config.max_torque, _check_timeout(timeout))
+        # every parameter from the table: declared, then checked (ParamError -> main() exits 2)
+        values = declare_parameters(self, SIM_NODE_PARAMS)
+        params = {n: values[n] for n in SIM_PARAM_FIELDS}
+        self.config = sim_config_from_params(params)  # cross-field rules; ConfigError -> main() exits 2
+        self.mode = values["mode"]
+        timeout = values["command_timeout"]
+        self.gate = CommandGate(self.config.max_torque, timeout)
         self.frame_id = self.get_parameter("frame_id").value
         self.add_on_set_parameters_callback(self.parameters_callback)
 
@@ -155,17 +137,9 @@ class SimNode(Node):
 
     # ------------------------------------------------------------------ parameters
     def parameters_callback(self, params) -> SetParametersResult:
-        for p in params:
-            if p.name == "command_timeout":
-                try:
-                    _check_timeout(p.value)
-                except ValueError as exc:
-                    return SetParametersResult(successful=False, reason=str(exc))
-            elif p.name == "seed":
-                if not isinstance(p.value, int) or p.value < -1:
-                    return SetParametersResult(successful=False, reason="seed must be an integer >= 0, or -1 for random")
-            elif p.name not in RUNTIME_PARAMS:
-                return SetParametersResult(successful=False, reason=f"{p.name} is read-only; restart the node to change it")
+        reason = check_update(SIM_NODE_PARAMS, [(p.name, p.value) for p in params])
+        if reason is not None:
+            return SetParametersResult(successful=False, reason=reason)
         for p in params:
             if p.name == "command_timeout":
                 self.gate.timeout = float(p.value)
@@ -293,12 +267,6 @@ class SimNode(Node):
     def destroy_node(self) -> None:
         self.sim.close()
         super().destroy_node()
-
-
-def _check_timeout(value) -> float:
-    if not isinstance(value, (int, float)) or not value > 0 or value != value:
-        raise ValueError(f"command_timeout must be > 0 s, got {value!r}")
-    return float(value)
 
 
 def _rng(seed: int) -> np.random.Generator:

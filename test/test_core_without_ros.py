@@ -14,6 +14,8 @@ CORE_MODULES = [
     "iiwa_rl_policy.rollout",
     "iiwa_rl_policy.cli",
     "iiwa_rl_sim.sim_core",
+    "iiwa_rl_sim.params",
+    "iiwa_rl_policy.policy_params",
     "iiwa_rl_curriculum.episodes",
     "iiwa_rl_policy.actor",
     "iiwa_rl_policy.scripted",

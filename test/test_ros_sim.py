@@ -181,13 +181,19 @@ def test_runtime_parameter_validation(stack, probe):
     stack.start("sim")
 
     def set_param(name, value):
-        v = ParameterValue(type=ParameterType.PARAMETER_DOUBLE, double_value=value)
+        if isinstance(value, int):
+            v = ParameterValue(type=ParameterType.PARAMETER_INTEGER, integer_value=value)
+        else:
+            v = ParameterValue(type=ParameterType.PARAMETER_DOUBLE, double_value=value)
         res = probe.call(SetParameters, "/sim/set_parameters", SetParameters.Request(parameters=[Parameter(name=name, value=v)]), timeout=60)
         return res.results[0]
 
-    bad = set_param("command_timeout", -1.0)
-    assert not bad.successful and "command_timeout must be > 0" in bad.reason
+    for value in (-1.0, 0.0, float("nan"), float("inf"), 60.0):
+        bad = set_param("command_timeout", value)
+        assert not bad.successful and "parameter command_timeout must be a finite number in (0, 10] s" in bad.reason, bad.reason
+    bad_seed = set_param("seed", -5)
+    assert not bad_seed.successful and "parameter seed must be -1 (random) or an integer" in bad_seed.reason
     ro = set_param("physics_hz", 120.0)
     assert not ro.successful and "read-only" in ro.reason.lower()
-    ok = set_param("command_timeout", 0.1)
-    assert ok.successful
+    assert set_param("command_timeout", 0.1).successful
+    assert set_param("seed", 5).successful
