@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import argparse
-import zipfile
 from pathlib import Path
 
 from iiwa_rl_policy.cli import EPISODES, SEED, _print_json
@@ -57,14 +56,20 @@ def cmd_train(args: argparse.Namespace) -> int:
 
 
 def load_for_evaluation(model_path: Path):
-    """(model, TrainConfig) for a model file, with a one-line error if it is unusable."""
+    """(model, TrainConfig) for a model file, with a one-line error if it is unusable.
+
+    SB3's loader reads every member (and unpickles ``data``: only for files you trust), so
+    the zip is checked first as a whole: sound directory, no member over
+    ``actor.MAX_MEMBER_BYTES``, all of them under ``actor.MAX_ZIP_BYTES``."""
+    from iiwa_rl_policy.actor import ModelFormatError, open_model_zip
+
     if not model_path.is_file():
         raise UserError(f"model file not found: {model_path}")
-    if not zipfile.is_zipfile(model_path):
-        raise UserError(f"{model_path} is not an SB3 model (not a zip file)")
-    from iiwa_rl_policy.train_config import config_for_model
-
-    cfg = config_for_model(model_path)
+    try:
+        open_model_zip(model_path, whole=True).close()
+    except ModelFormatError as exc:
+        raise UserError(str(exc)) from exc
+    cfg = _config_for_model(model_path)
     if cfg is None:
         raise UserError(f"no config beside {model_path} ({model_path.stem}.config.yaml or config.yaml): "
                         "cannot know the sim/task settings it was trained with")
@@ -87,11 +92,10 @@ def evaluation_policy(model_path: Path):
     """(obs -> action, TrainConfig). SAC models run through the safe actor (the policy
     node's loader: weights only, nothing unpickled); DDPG models through SB3."""
     from iiwa_rl_policy.actor import ModelFormatError, load_actor
-    from iiwa_rl_policy.train_config import config_for_model
 
     if not model_path.is_file():
         raise UserError(f"model file not found: {model_path}")
-    cfg = config_for_model(model_path)
+    cfg = _config_for_model(model_path)
     if cfg is not None and not cfg.is_ddpg:
         from iiwa_rl_sim.observation import ObservationBuilder
 
@@ -105,6 +109,17 @@ def evaluation_policy(model_path: Path):
 
     model, cfg = load_for_evaluation(model_path)
     return predictor(model), cfg
+
+
+def _config_for_model(model_path: Path):
+    """train_config.config_for_model, its errors (bad YAML, bad values) as UserError."""
+    from iiwa_rl_policy.train_config import config_for_model
+    from iiwa_rl_sim.config import ConfigError
+
+    try:
+        return config_for_model(model_path)
+    except ConfigError as exc:
+        raise UserError(f"{model_path}: its training config is unusable: {exc}") from exc
 
 
 def cmd_evaluate(args: argparse.Namespace) -> int:

@@ -76,3 +76,11 @@ def tiny_model(tmp_path_factory) -> Path:
     model.save(path)
     env.close()
     return path
+
+
+@pytest.fixture(scope="session")
+def zip_bomb(tmp_path_factory) -> Path:
+    """A ~4.7 MB zip whose ``policy.pth`` inflates to 1 GiB of zeros (see zipbombs.py)."""
+    from zipbombs import make_zip_bomb
+
+    return make_zip_bomb(tmp_path_factory.mktemp("bomb") / "bomb.zip")

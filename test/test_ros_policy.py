@@ -22,14 +22,27 @@ def _latched_goal_pub(probe, goal):
     return pub
 
 
-@pytest.mark.parametrize("kind", ["missing", "not_zip", "wrong_shape"])
-def test_bad_model_exits_nonzero_with_reason(tmp_path, domain_id, kind):
+class _Evil:
+    def __reduce__(self):
+        return (print, ("unpickled!",))
+
+
+@pytest.mark.parametrize("kind", ["missing", "not_zip", "wrong_shape", "zip_bomb", "evil_global"])
+def test_bad_model_exits_nonzero_with_reason(tmp_path, domain_id, kind, request):
     import io
+    import shutil
 
     import torch
 
     path = tmp_path / "bad.zip"
-    if kind == "not_zip":
+    if kind == "zip_bomb":  # policy.pth inflates to 1 GiB: refused from the zip directory
+        shutil.copy(request.getfixturevalue("zip_bomb"), path)
+    elif kind == "evil_global":
+        buf = io.BytesIO()
+        torch.save({"x": _Evil()}, buf)
+        with zipfile.ZipFile(path, "w") as zf:
+            zf.writestr("policy.pth", buf.getvalue())
+    elif kind == "not_zip":
         path.write_text("not a model")
     elif kind == "wrong_shape":
         buf = io.BytesIO()
@@ -41,9 +54,12 @@ def test_bad_model_exits_nonzero_with_reason(tmp_path, domain_id, kind):
     proc = launcher.start(argv, domain_id)
     out, _ = proc.communicate(timeout=60)
     assert proc.returncode == 2, out
-    reason = {"missing": "model file not found", "not_zip": "not a zip file", "wrong_shape": "expected (*, 23)"}[kind]
+    reason = {"missing": "model file not found", "not_zip": "not a zip file", "wrong_shape": "expected (*, 23)",
+              "zip_bomb": "policy.pth would inflate to 1073741824 bytes, over the 128 MiB cap",
+              "evil_global": "asks for the Python global builtins.print"}[kind]
     errors = [line for line in out.splitlines() if line.startswith("policy_node: error:")]
     assert len(errors) == 1 and reason in errors[0], out
+    assert out.strip().splitlines() == errors, out  # the only output
     assert "Traceback" not in out
 
 
