@@ -3,12 +3,14 @@
 from __future__ import annotations
 
 import argparse
-import zipfile
 from pathlib import Path
 
-from iiwa_rl_policy.cli import _print_json
+from iiwa_rl_policy.cli import EPISODES, SEED, _print_json
 from iiwa_rl_policy.errors import UserError
 from iiwa_rl_policy.train_config import ALGOS
+from iiwa_rl_sim.params import ParamSpec, cli_type
+
+STEPS = ParamSpec("steps", "int", 300_000, "[1, 1000000000]", "env steps")
 
 
 def cmd_train(args: argparse.Namespace) -> int:
@@ -54,14 +56,20 @@ def cmd_train(args: argparse.Namespace) -> int:
 
 
 def load_for_evaluation(model_path: Path):
-    """(model, TrainConfig) for a model file, with a one-line error if it is unusable."""
+    """(model, TrainConfig) for a model file, with a one-line error if it is unusable.
+
+    SB3's loader reads every member (and unpickles ``data``: only for files you trust), so
+    the zip is checked first as a whole: sound directory, no member over
+    ``actor.MAX_MEMBER_BYTES``, all of them under ``actor.MAX_ZIP_BYTES``."""
+    from iiwa_rl_policy.actor import ModelFormatError, open_model_zip
+
     if not model_path.is_file():
         raise UserError(f"model file not found: {model_path}")
-    if not zipfile.is_zipfile(model_path):
-        raise UserError(f"{model_path} is not an SB3 model (not a zip file)")
-    from iiwa_rl_policy.train_config import config_for_model
-
-    cfg = config_for_model(model_path)
+    try:
+        open_model_zip(model_path, whole=True).close()
+    except ModelFormatError as exc:
+        raise UserError(str(exc)) from exc
+    cfg = _config_for_model(model_path)
     if cfg is None:
         raise UserError(f"no config beside {model_path} ({model_path.stem}.config.yaml or config.yaml): "
                         "cannot know the sim/task settings it was trained with")
@@ -84,11 +92,10 @@ def evaluation_policy(model_path: Path):
     """(obs -> action, TrainConfig). SAC models run through the safe actor (the policy
     node's loader: weights only, nothing unpickled); DDPG models through SB3."""
     from iiwa_rl_policy.actor import ModelFormatError, load_actor
-    from iiwa_rl_policy.train_config import config_for_model
 
     if not model_path.is_file():
         raise UserError(f"model file not found: {model_path}")
-    cfg = config_for_model(model_path)
+    cfg = _config_for_model(model_path)
     if cfg is not None and not cfg.is_ddpg:
         from iiwa_rl_sim.observation import ObservationBuilder
 
@@ -122,6 +129,17 @@ def with_overrides(cfg, sim: list[str] | None, task: list[str] | None):
     except (ConfigError, TypeError, ValueError) as exc:
         raise UserError(f"bad --sim/--task override: {exc}") from exc
     return out
+
+
+def _config_for_model(model_path: Path):
+    """train_config.config_for_model, its errors (bad YAML, bad values) as UserError."""
+    from iiwa_rl_policy.train_config import config_for_model
+    from iiwa_rl_sim.config import ConfigError
+
+    try:
+        return config_for_model(model_path)
+    except ConfigError as exc:
+        raise UserError(f"{model_path}: its training config is unusable: {exc}") from exc
 
 
 def cmd_evaluate(args: argparse.Namespace) -> int:
@@ -164,13 +182,13 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
 def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("train", help="train Curriculum-SAC-HER or a baseline (resumable)")
     p.add_argument("--algo", choices=ALGOS, default=None, help="default: the config's (curriculum-sac-her)")
-    p.add_argument("--seed", type=int, default=None)
+    p.add_argument("--seed", type=cli_type(SEED), default=None)
     g = p.add_mutually_exclusive_group()
     g.add_argument("--profile", default="default",
                    help="training profile: config/train/<profile>.yaml (default, paper, smooth_*, ...)")
     g.add_argument("--config", help="a training config YAML instead of a profile")
     p.add_argument("--out", required=True, help="run directory")
-    p.add_argument("--steps", type=int, default=None, help="budget in env steps (default: the config's, 300000)")
+    p.add_argument("--steps", type=cli_type(STEPS), default=None, help="budget in env steps (default: the config's, 300000)")
     p.add_argument("--resume", action="store_true", help="continue the run in --out from its last checkpoint")
     p.add_argument("--transport", choices=["inprocess", "ros"], default="inprocess",
                    help="in-process env, or a running sim_node in lock-step over ROS 2")
@@ -179,9 +197,9 @@ def register(sub: argparse._SubParsersAction) -> None:
 
     p = sub.add_parser("evaluate", help="deterministic evaluation of a trained model")
     p.add_argument("model", help="SB3 .zip (with its .config.yaml or config.yaml beside it)")
-    p.add_argument("--episodes", type=int, default=100)
+    p.add_argument("--episodes", type=cli_type(EPISODES), default=100)
     p.add_argument("--stage", type=int, choices=[1, 2, 3], default=3)
-    p.add_argument("--seed", type=int, default=12345)
+    p.add_argument("--seed", type=cli_type(SEED), default=12345)
     p.add_argument("--sim", action="append", metavar="KEY=VALUE",
                    help="override a SimConfig field of the model's physics, e.g. --sim mass_scale_range=[0.45,0.55]")
     p.add_argument("--task", action="append", metavar="KEY=VALUE",
