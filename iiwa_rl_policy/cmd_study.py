@@ -120,13 +120,18 @@ def cmd_robustness(args: argparse.Namespace) -> int:
 
 
 def register(sub: argparse._SubParsersAction) -> None:
+    from iiwa_rl_policy.cli import EPISODES, SEED
+    from iiwa_rl_sim.params import ParamSpec, cli_type
+
+    jobs = ParamSpec("jobs", "int", 1, "[1, 1024]")
+    dwell = ParamSpec("dwell-steps", "int", 30, "[1, 500]")
     p = sub.add_parser("study", help="run, watch and report a multi-seed study (the paper's Table 3 and figures)")
     ss = p.add_subparsers(dest="study_command", required=True, metavar="ACTION")
 
     r = ss.add_parser("run", help="run (or resume) every run of a study, then the robustness suite")
     r.add_argument("study", help="study file, e.g. config/studies/paper.yaml")
     r.add_argument("--dir", help="study directory (default runs/<study name>)")
-    r.add_argument("--jobs", type=int, default=None, help="runs at once (default: one per core, one thread each)")
+    r.add_argument("--jobs", type=cli_type(jobs), default=None, help="runs at once (default: one per core, one thread each)")
     r.add_argument("--backend", choices=["local", "ray"], default="local")
     r.add_argument("--address", default=None, help="Ray cluster address (default: a local Ray)")
     r.add_argument("--no-robustness", action="store_true", help="train only")
@@ -146,11 +151,11 @@ def register(sub: argparse._SubParsersAction) -> None:
 
     p = sub.add_parser("robustness", help="zero-shot robustness of trained models under perturbations")
     p.add_argument("model", nargs="+", help="model .zip files (each with its config beside it)")
-    p.add_argument("--episodes", type=int, default=100, help="per condition per model")
-    p.add_argument("--seed", type=int, default=777)
+    p.add_argument("--episodes", type=cli_type(EPISODES), default=100, help="per condition per model")
+    p.add_argument("--seed", type=cli_type(SEED), default=777)
     p.add_argument("--conditions", default=None,
                    help="comma-separated condition names or families (paper, joint_friction, mass_sweep, future); default all")
-    p.add_argument("--dwell-steps", type=int, default=None,
+    p.add_argument("--dwell-steps", type=cli_type(dwell), default=None,
                    help="N of the dwell success (default: the model's own if > 1, else 30 = 0.5 s)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(func=cmd_robustness)
