@@ -12,7 +12,8 @@ With ``judge: true`` it judges episodes from ``/ee_position`` (sim-time stamps) 
 the first episode starts (from a sim reset) when the first ``/effort_controller/commands``
 arrives, so a policy that is still loading does not lose episodes. With ``judge: false`` a
 trainer reports outcomes on ``/curriculum/outcome`` (std_msgs/Bool). Services
-``/curriculum/advance`` and ``/curriculum/reset`` (std_srvs/Trigger).
+``/curriculum/advance`` and ``/curriculum/reset`` (std_srvs/Trigger, ``ros_common.SERVICE_QOS``:
+keep-last 1000, so a burst of concurrent calls is answered in full).
 """
 
 from __future__ import annotations
@@ -24,7 +25,7 @@ import numpy as np
 from iiwa_rl_curriculum.episodes import EpisodeManager, EpisodeResult
 from iiwa_rl_curriculum.scheduler import CurriculumError, CurriculumScheduler
 from iiwa_rl_sim.config import HOME_POSE_DEFAULT, ConfigError, SimConfig, TaskConfig
-from iiwa_rl_policy.ros_common import EPISODE_QOS, run_node, stamp_seconds
+from iiwa_rl_policy.ros_common import EPISODE_QOS, SERVICE_QOS, run_node, stamp_seconds
 from iiwa_rl_sim.simulator import IiwaSimulator
 
 from geometry_msgs.msg import PointStamped  # noqa: E402
@@ -97,9 +98,9 @@ class CurriculumNode(Node):
         self.episode_pub = self.create_publisher(Float64MultiArray, "~/episode", EPISODE_QOS)
         self.create_subscription(PointStamped, "ee_position", self.ee_callback, 10)
         self.create_subscription(Bool, "~/outcome", self.outcome_callback, 10)
-        self.create_service(Trigger, "~/advance", self.advance_callback)
-        self.create_service(Trigger, "~/reset", self.reset_callback)
-        self.sim_reset = self.create_client(Trigger, g("sim_reset_service"))
+        self.create_service(Trigger, "~/advance", self.advance_callback, qos_profile=SERVICE_QOS)
+        self.create_service(Trigger, "~/reset", self.reset_callback, qos_profile=SERVICE_QOS)
+        self.sim_reset = self.create_client(Trigger, g("sim_reset_service"), qos_profile=SERVICE_QOS)
         self._resetting = False
         # judge nothing until a controller commands: the first episode then starts from a
         # sim reset, not from an arm that fell while the policy was still loading

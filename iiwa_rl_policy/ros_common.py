@@ -14,7 +14,7 @@ import rclpy
 from rclpy.exceptions import ParameterException
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
-from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.signals import SignalHandlerOptions
 
 from iiwa_rl_policy import dds
@@ -26,6 +26,19 @@ from iiwa_rl_sim.config import ConfigError
 #: recorder, a test whose reader the node's writer has not matched yet — still gets every
 #: recent episode. A volatile subscriber is compatible and gets only new ones.
 EPISODE_QOS = QoSProfile(depth=100, durability=DurabilityPolicy.TRANSIENT_LOCAL, reliability=ReliabilityPolicy.RELIABLE)
+
+#: Every service of the three nodes (and the curriculum node's ``/sim/reset`` client):
+#: reliable, volatile, keep-last **1000**, as ROS's own parameter services
+#: (``qos_profile_parameters``). A service's request reader keeps only ``depth`` requests
+#: that the node has not taken yet; with the default (``qos_profile_services_default``,
+#: depth 10) the 11th of a burst of concurrent calls pushed the oldest out, silently, and
+#: its caller waited forever (1 client x 50 calls: 10 answered). 1000 answers any burst a
+#: trainer, a test or a person sends (100 concurrent calls are tested) at a bounded cost;
+#: keep-last rather than keep-all, so a client that stops reading its replies can never
+#: block the node's callbacks (the sim's physics tick). A *client* with many calls in flight
+#: needs the same depth for its replies: use this profile for it too.
+SERVICE_QOS = QoSProfile(depth=1000, history=HistoryPolicy.KEEP_LAST, reliability=ReliabilityPolicy.RELIABLE,
+                         durability=DurabilityPolicy.VOLATILE)
 
 
 def stamp_seconds(stamp) -> float:

@@ -27,7 +27,8 @@ Modes (parameter ``mode``):
     ``min_start_distance``), and answers with the state, goal included.
 
 Services: ``/sim/reset`` (std_srvs/Trigger; home pose at rest, next domain-randomization
-draw) and ``/sim/pause`` (std_srvs/SetBool).
+draw) and ``/sim/pause`` (std_srvs/SetBool), both ``ros_common.SERVICE_QOS`` (keep-last
+1000: a burst of concurrent calls is answered in full).
 """
 
 from __future__ import annotations
@@ -37,7 +38,7 @@ import time
 
 import numpy as np
 
-from iiwa_rl_policy.ros_common import run_node
+from iiwa_rl_policy.ros_common import SERVICE_QOS, run_node
 from iiwa_rl_sim.config import JOINT_NAMES, ConfigError, SimConfig, TaskConfig
 from iiwa_rl_sim.sim_core import (
     MODES,
@@ -109,8 +110,8 @@ class SimNode(Node):
         self.joint_pub = self.create_publisher(JointState, "joint_states", 10)
         self.ee_pub = self.create_publisher(PointStamped, "ee_position", 10)
         self.clock_pub = self.create_publisher(ClockMsg, "/clock", 10)
-        self.create_service(Trigger, "~/reset", self.reset_callback)
-        self.create_service(SetBool, "~/pause", self.pause_callback)
+        self.create_service(Trigger, "~/reset", self.reset_callback, qos_profile=SERVICE_QOS)
+        self.create_service(SetBool, "~/pause", self.pause_callback, qos_profile=SERVICE_QOS)
         self._joint_msg = JointState()
         self._joint_msg.name = list(JOINT_NAMES)
 
