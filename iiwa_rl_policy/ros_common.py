@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import signal
 import sys
+import time
 
 import rclpy
 from rclpy.exceptions import ParameterException
@@ -39,6 +40,55 @@ EPISODE_QOS = QoSProfile(depth=100, durability=DurabilityPolicy.TRANSIENT_LOCAL,
 #: needs the same depth for its replies: use this profile for it too.
 SERVICE_QOS = QoSProfile(depth=1000, history=HistoryPolicy.KEEP_LAST, reliability=ReliabilityPolicy.RELIABLE,
                          durability=DurabilityPolicy.VOLATILE)
+
+
+class LatestSample:
+    """A subscription that no executor serves: its owner takes the newest sample when it
+    wants one (the sim node: once per physics tick).
+
+    Keep-last depth 1, reliable: DDS keeps only the newest sample and overwrites older
+    ones in the middleware's own thread, so however fast messages come they cost nothing
+    in Python until taken; an executor-served subscription instead runs (GIL, take,
+    deserialize, callback) per message, and its events queue up in front of the timer's:
+    a 10 kHz command flood cost the sim node 40-70 % of a core and, with rclpy's throttled
+    logging on each bad command, starved its 240 Hz timer to 27 Hz (``benchmarks/sim_flood.py``).
+
+    Args:
+        node: the owner; the subscription is created on it (so it is its endpoint in the
+            graph, with its remappings) and then taken out of ``node.subscriptions``, the
+            list every executor serves, so no callback is ever registered for it. The
+            owner must call :meth:`destroy` before the node is destroyed.
+        msg_type, topic: as for ``create_subscription``.
+    """
+
+    QOS = QoSProfile(depth=1, history=HistoryPolicy.KEEP_LAST, reliability=ReliabilityPolicy.RELIABLE)
+
+    def __init__(self, node: Node, msg_type, topic: str) -> None:
+        self._sub = node.create_subscription(msg_type, topic, _never_called, self.QOS)
+        # CRUCIAL: out of the node's list, or the executor would serve it message by message.
+        # rclpy 7.1 (pinned in setup.py) keeps it in Node._subscriptions, which both
+        # executors read through Node.subscriptions; test_ros_sim's flood test fails if not.
+        node._subscriptions.remove(self._sub)
+        self.msg_type = msg_type
+
+    def take(self):
+        """``(message, age s)`` of the newest sample not taken yet, or None. The age is
+        from the middleware's reception time stamp (system clock) to now, >= 0."""
+        # as rclpy.wait_for_message takes its sample
+        taken = self._sub.handle.take_message(self.msg_type, False)
+        if taken is None:
+            return None
+        msg, info = taken
+        received = info.get("received_timestamp") or 0
+        age = max(0.0, (time.time_ns() - received) * 1e-9) if received else 0.0
+        return msg, age
+
+    def destroy(self) -> None:
+        self._sub.destroy()
+
+
+def _never_called(msg) -> None:  # pragma: no cover - LatestSample's subscription has no executor
+    raise AssertionError("LatestSample is polled, not spun")
 
 
 def stamp_seconds(stamp) -> float:

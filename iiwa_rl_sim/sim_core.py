@@ -7,6 +7,9 @@ is decided here and unit-tested without rclpy (``test/test_sim_core.py``).
   parameters <-> :class:`~iiwa_rl_sim.config.SimConfig` (one name per field).
 * :class:`CommandGate`: validates effort commands (7 finite values, N·m), clips them to
   ±max_torque, and replaces a command older than ``command_timeout`` by zero torque.
+* :class:`LogThrottle`: at most one log line per period, counting the ones held back (far
+  cheaper than rclpy's ``throttle_duration_sec``, which inspects the caller's frame and
+  source file on every call, ~0.1-0.4 ms here).
 * :class:`RealTimePacer`: how many 240 Hz physics steps are due at a given steady time,
   so a late timer tick catches up instead of slowing the simulation down.
 * :class:`LockstepSim`: the lock-step protocol. Each command advances exactly one policy
@@ -182,6 +185,31 @@ class CommandGate:
     def clear(self) -> None:
         """Forget the held command (after a reset)."""
         self._tau, self._stamp = np.zeros(NUM_JOINTS), None
+
+
+class LogThrottle:
+    """Lets one log line through per ``period`` s and counts the ones it held back.
+
+    ``due(now)`` returns None while a line would be too soon (and counts it), else the
+    number held back since the last line that went out (0 the first time)::
+
+        if (held := throttle.due(time.monotonic())) is not None:
+            log(f"command rejected ({held} more since the last report)")
+    """
+
+    def __init__(self, period: float = 1.0) -> None:
+        if not period >= 0:
+            raise ValueError(f"period must be >= 0 s, got {period!r}")
+        self.period = float(period)
+        self._last = -math.inf
+        self._held = 0
+
+    def due(self, now: float) -> int | None:
+        if now - self._last < self.period:
+            self._held += 1
+            return None
+        held, self._last, self._held = self._held, now, 0
+        return held
 
 
 # ---------------------------------------------------------------------- pacing
@@ -447,6 +475,7 @@ __all__ = [
     "CommandGate",
     "LockstepSim",
     "LockstepState",
+    "LogThrottle",
     "MODES",
     "RESET_FIELDS",
     "RealTimePacer",

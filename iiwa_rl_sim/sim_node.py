@@ -10,10 +10,14 @@ Modes (parameter ``mode``):
     A steady 240 Hz timer does one physics substep per tick (late ticks catch up, see
     :class:`~iiwa_rl_sim.sim_core.RealTimePacer`) and publishes ``/joint_states``,
     ``/ee_position`` and ``/clock`` after each one, stamped with sim time. The torque is
-    the latest ``/effort_controller/commands`` (7 values, N·m, clipped to ±max_torque);
-    NaN/inf or wrong-length commands are rejected and logged (the previous command stays
-    in force), and a command older than ``command_timeout`` is replaced by zero torque
-    with a throttled warning.
+    the latest ``/effort_controller/commands`` (7 values, N·m, clipped to ±max_torque):
+    each tick takes the newest command that arrived since the last one (keep-last 1, taken
+    by the tick itself, no per-message callback: a flood costs what one command per tick
+    costs, see :class:`~iiwa_rl_policy.ros_common.LatestSample`). A NaN/inf or
+    wrong-length newest command is rejected (the previous accepted command stays in force)
+    and logged at most once a second with the count held back; a command older than
+    ``command_timeout`` (from its DDS reception) is replaced by zero torque, with a
+    throttled warning.
 ``lockstep``
     Nothing moves without a command: each ``/effort_controller/commands`` message
     advances exactly one policy step (4 substeps) and is answered on
@@ -38,7 +42,7 @@ import time
 
 import numpy as np
 
-from iiwa_rl_policy.ros_common import SERVICE_QOS, run_node
+from iiwa_rl_policy.ros_common import SERVICE_QOS, LatestSample, run_node
 from iiwa_rl_sim.config import JOINT_NAMES, ConfigError, SimConfig, TaskConfig
 from iiwa_rl_sim.sim_core import (
     MODES,
@@ -47,6 +51,7 @@ from iiwa_rl_sim.sim_core import (
     CommandError,
     CommandGate,
     LockstepSim,
+    LogThrottle,
     RealTimePacer,
     params_from_sim_config,
     parse_reset_request,
@@ -129,7 +134,8 @@ class SimNode(Node):
         else:
             self.lockstep = None
             self.sim.reset(self.rng)
-            self.create_subscription(Float64MultiArray, "effort_controller/commands", self.command_callback, 10)
+            self.commands = LatestSample(self, Float64MultiArray, "effort_controller/commands")  # taken per tick
+            self.reject_log, self.clip_log, self.stale_log = LogThrottle(1.0), LogThrottle(1.0), LogThrottle(1.0)
             self.pacer = RealTimePacer(
                 self.config.physics_hz, time.monotonic(), self.get_parameter("max_catch_up").value
             )
@@ -175,16 +181,22 @@ class SimNode(Node):
         return SetParametersResult(successful=True)
 
     # ------------------------------------------------------------------ free-running
-    def command_callback(self, msg: Float64MultiArray) -> None:
-        try:
-            clipped = self.gate.submit(msg.data, time.monotonic())
-        except CommandError as exc:
-            self.get_logger().error(f"command rejected: {exc}; keeping the previous command", throttle_duration_sec=1.0)
+    def take_command(self, now: float) -> None:
+        """Validate the newest command that arrived since the last tick, if any (older ones
+        are gone: keep-last 1), as a ros2_control forward controller reads its realtime
+        buffer once per update. Its age counts from its DDS reception."""
+        taken = self.commands.take()
+        if taken is None:
             return
-        if clipped:
-            self.get_logger().warning(
-                f"command clipped to ±{self.config.max_torque:g} N·m", throttle_duration_sec=1.0
-            )
+        msg, age = taken
+        try:
+            clipped = self.gate.submit(msg.data, now - age)
+        except CommandError as exc:
+            if (held := self.reject_log.due(now)) is not None:
+                self.get_logger().error(f"command rejected: {exc}; keeping the previous command{_held(held)}")
+            return
+        if clipped and (held := self.clip_log.due(now)) is not None:
+            self.get_logger().warning(f"command clipped to ±{self.config.max_torque:g} N·m{_held(held)}")
 
     def timer_callback(self) -> None:
         if self.paused:
@@ -193,15 +205,16 @@ class SimNode(Node):
         n = self.pacer.due(now)
         if n == 0:
             return
+        self.take_command(now)
         # CRUCIAL: judge staleness at the end of the substep about to run, so no command is
         # ever applied longer than command_timeout after it arrived (not timeout + 1 tick).
         horizon = now + self.config.dt
         if self.gate.is_stale(horizon):
             age = self.gate.age(horizon)
-            if self.gate.accepted:
+            if self.gate.accepted and self.stale_log.due(now) is not None:
                 self.get_logger().warning(
                     f"no command for {age * 1e3:.0f} ms (> command_timeout {self.gate.timeout * 1e3:.0f} ms): "
-                    "applying zero torque", throttle_duration_sec=1.0,
+                    "applying zero torque"
                 )
         tau = self.gate.torque(horizon)
         for _ in range(n):
@@ -292,8 +305,14 @@ class SimNode(Node):
         self.clock_pub.publish(clk)
 
     def destroy_node(self) -> None:
+        if self.lockstep is None:
+            self.commands.destroy()
         self.sim.close()
         super().destroy_node()
+
+
+def _held(count: int) -> str:
+    return f" ({count} more since the last report)" if count else ""
 
 
 def _check_timeout(value) -> float:

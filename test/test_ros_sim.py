@@ -191,3 +191,57 @@ def test_runtime_parameter_validation(stack, probe):
     assert not ro.successful and "read-only" in ro.reason.lower()
     ok = set_param("command_timeout", 0.1)
     assert ok.successful
+
+
+@pytest.mark.timing
+def test_rate_holds_under_a_10khz_command_flood(stack, probe, domain_id, tmp_path):
+    """A flood of valid, then invalid commands from another process (10 kHz) neither slows
+    the 240 Hz timer nor the sim clock (bounds relative to the unflooded rate of the same
+    run, so they hold under load), the newest valid command is applied, the node survives,
+    and its warnings stay throttled. Before the fix: 27-100 Hz and gaps of 0.5-2.5 s under
+    the invalid flood (rclpy throttled logging and per-message callbacks starved the timer)."""
+    import json
+    import sys
+    from pathlib import Path
+
+    from sensor_msgs.msg import JointState
+
+    from iiwa_rl_policy import launcher
+
+    got = []  # (arrival, stamp, effort[0])
+    probe.node.create_subscription(
+        JointState, "joint_states", lambda m: got.append((time.monotonic(), _stamp(m), m.effort[0])), 5000)
+    sim = stack.start("sim", {"command_timeout": 30.0})  # the last valid command holds through the invalid flood
+    probe.wait_for(lambda: len(got) > 0, 60, "first /joint_states")
+    probe.spin_for(0.5)
+    flood = Path(__file__).parent / "ros_helpers" / "command_flood.py"
+    argv = [sys.executable, str(flood), "--rate", "10000", "--value", "7.0",
+            "--phase", "idle:3", "--phase", "valid:3", "--phase", "invalid:3"]
+    proc = launcher.start(argv, domain_id, tmp_path / "flood.log")
+    end = time.monotonic() + 60
+    while proc.poll() is None and time.monotonic() < end:
+        probe.spin_for(0.2)
+    probe.spin_for(0.3)
+    assert proc.poll() == 0, (tmp_path / "flood.log").read_text()
+    assert sim.poll() is None, "the sim node died under the flood:\n" + stack.log("sim")
+    phases = [json.loads(line) for line in (tmp_path / "flood.log").read_text().splitlines() if line.startswith("{")]
+    a = np.array(got)
+    figures = {}
+    for ph in phases:
+        sel = a[(a[:, 0] >= ph["t0"] + 0.3) & (a[:, 0] <= ph["t1"])]
+        span = sel[-1, 0] - sel[0, 0]
+        figures[ph["phase"]] = dict(rate=(len(sel) - 1) / span, gap=np.diff(sel[:, 0]).max(),
+                                    sim_wall=(sel[-1, 1] - sel[0, 1]) / span, effort=sel[:, 2], flood=ph["rate_hz"])
+    print({k: {n: v for n, v in f.items() if n != "effort"} for k, f in figures.items()})
+    base = figures["idle"]["rate"]
+    for kind in ("valid", "invalid"):
+        f = figures[kind]
+        assert f["flood"] >= 2000, f"the flood only reached {f['flood']:.0f} Hz; the test needs a flood"
+        assert f["rate"] >= 0.9 * base, f"{kind} flood: {f['rate']:.1f} Hz against {base:.1f} Hz unflooded"
+        assert f["sim_wall"] >= 0.9, f"{kind} flood: sim time ran at {f['sim_wall']:.3f} x the wall clock"
+        assert f["gap"] <= 0.5, f"{kind} flood: a {f['gap'] * 1e3:.0f} ms gap between /joint_states"
+    valid_effort = figures["valid"]["effort"]
+    assert (valid_effort[len(valid_effort) // 2:] == 7.0).all()  # the newest valid command is applied ...
+    assert (figures["invalid"]["effort"] == 7.0).all()  # ... and stays in force through the invalid flood
+    rejected = stack.log("sim").count("command rejected")
+    assert 1 <= rejected <= 3 + 2, f"{rejected} 'command rejected' lines in 3 s: not throttled"

@@ -19,6 +19,7 @@ from iiwa_rl_sim.sim_core import (
     CommandGate,
     LockstepSim,
     LockstepState,
+    LogThrottle,
     RealTimePacer,
     ResetRequest,
     params_from_sim_config,
@@ -67,6 +68,15 @@ def test_command_gate_keeps_previous_on_reject_and_zeroes_when_stale():
     assert gate.accepted == 1 and gate.rejected == 1
     with pytest.raises(ValueError):
         gate.timeout = 0.0
+
+
+def test_log_throttle_counts_what_it_holds_back():
+    t = LogThrottle(1.0)
+    assert t.due(10.0) == 0
+    assert [t.due(10.0 + i * 0.1) for i in range(1, 10)] == [None] * 9
+    assert t.due(11.0) == 9 and t.due(11.5) is None and t.due(12.2) == 1
+    with pytest.raises(ValueError):
+        LogThrottle(-1.0)
 
 
 def test_pacer_catches_up_and_caps():
