@@ -9,8 +9,10 @@ results (``ros_common.EPISODE_QOS``) so a late subscriber misses none.
 
 With ``judge: true`` it judges episodes from ``/ee_position`` (sim-time stamps) and, with
 ``reset_sim: true``, calls ``/sim/reset`` before each new goal; with ``wait_for_commands``
-the first episode starts (from a sim reset) when the first ``/effort_controller/commands``
-arrives, so a policy that is still loading does not lose episodes. With ``judge: false`` a
+the first episode starts (from a sim reset) when the first valid
+``/effort_controller/commands`` arrives (7 finite values: the sim's own
+:func:`~iiwa_rl_sim.sim_core.validate_command`; a NaN or wrong-length command starts
+nothing), so a policy that is still loading does not lose episodes. With ``judge: false`` a
 trainer reports outcomes on ``/curriculum/outcome`` (std_msgs/Bool). Services
 ``/curriculum/advance`` and ``/curriculum/reset`` (std_srvs/Trigger, ``ros_common.SERVICE_QOS``:
 keep-last 1000, so a burst of concurrent calls is answered in full).
@@ -19,6 +21,7 @@ keep-last 1000, so a burst of concurrent calls is answered in full).
 from __future__ import annotations
 
 import sys
+import time
 
 import numpy as np
 
@@ -26,6 +29,7 @@ from iiwa_rl_curriculum.episodes import EpisodeManager, EpisodeResult
 from iiwa_rl_curriculum.scheduler import CurriculumError, CurriculumScheduler
 from iiwa_rl_sim.config import HOME_POSE_DEFAULT, ConfigError, SimConfig, TaskConfig
 from iiwa_rl_policy.ros_common import EPISODE_QOS, SERVICE_QOS, run_node, stamp_seconds
+from iiwa_rl_sim.sim_core import CommandError, LogThrottle, validate_command
 from iiwa_rl_sim.simulator import IiwaSimulator
 
 from geometry_msgs.msg import PointStamped  # noqa: E402
@@ -105,8 +109,9 @@ class CurriculumNode(Node):
         # judge nothing until a controller commands: the first episode then starts from a
         # sim reset, not from an arm that fell while the policy was still loading
         self._armed = not (self.judge and g("wait_for_commands"))
-        if not self._armed:
-            self._cmd_sub = self.create_subscription(Float64MultiArray, "effort_controller/commands", self.command_callback, 10)
+        if not self._armed:  # depth 1: only the newest command matters
+            self._cmd_sub = self.create_subscription(Float64MultiArray, "effort_controller/commands", self.command_callback, 1)
+            self._reject_log = LogThrottle(1.0)
 
         self.publish_stage()
         self.publish_goal()
@@ -137,6 +142,15 @@ class CurriculumNode(Node):
     # ------------------------------------------------------------------ inputs
     def command_callback(self, msg: Float64MultiArray) -> None:
         if self._armed:
+            return
+        # only a command the sim accepts is a controller commanding: the sim's own check
+        # (7 finite values; clipping is no rejection), so NaN or wrong-length ones start nothing
+        try:
+            validate_command(msg.data, float("inf"))
+        except CommandError as exc:
+            if (held := self._reject_log.due(time.monotonic())) is not None:
+                self.get_logger().warning(f"waiting for a controller: ignored a command the sim rejects too ({exc})"
+                                          + (f"; {held} more since the last report" if held else ""))
             return
         self._armed = True
         self.destroy_subscription(self._cmd_sub)

@@ -1,5 +1,7 @@
 """curriculum_node over real DDS: advance/reset at every stage, outcomes, judged episodes."""
 
+import time
+
 import numpy as np
 
 from iiwa_rl_sim.config import TaskConfig
@@ -86,3 +88,31 @@ def test_judged_episodes_with_sim_and_scripted_policy(stack, probe):
     assert all(_in_box(g, 3) for g in seen["goal"])
     # a new goal per episode (the first one is published twice: at start and when the policy starts)
     assert len({tuple(g) for g in seen["goal"]}) >= 3
+
+
+def test_rejected_commands_do_not_start_episodes(stack, probe):
+    """wait_for_commands arms on the first command the sim would accept, not on NaN or
+    wrong-length ones (a real publisher of bad commands, then a good one)."""
+    from std_msgs.msg import Float64MultiArray
+
+    seen = _listen(probe)
+    stack.start("sim", {"seed": 0})
+    stack.start("curriculum", {"seed": 0, "stage": 1})
+    pub = probe.node.create_publisher(Float64MultiArray, "effort_controller/commands", 10)
+    probe.wait_for(lambda: pub.get_subscription_count() >= 2 and seen["goal"], 60, "sim and curriculum subscribed")
+
+    def send_for(values, seconds):
+        end = time.monotonic() + seconds
+        while time.monotonic() < end:
+            pub.publish(Float64MultiArray(data=values))
+            probe.spin_for(1 / 60)
+
+    for bad in ([float("nan")] * 7, [1.0] * 6, [float("inf")] + [0.0] * 6):
+        send_for(bad, 0.5)
+    log = stack.log("curriculum")
+    assert "a controller is commanding" not in log, log
+    assert "ignored a command the sim rejects too" in log, log
+    assert not seen["episode"]
+    send_for([0.0] * 7, 0.2)  # zero torque is a valid command: a controller holding still
+    probe.wait_for(lambda: "a controller is commanding: episode 1 starts" in stack.log("curriculum"), 10,
+                   "the curriculum node arming on the valid command")
