@@ -152,7 +152,6 @@ def cmd_up(args: argparse.Namespace) -> int:
 
 def _monitor(domain: int, args, procs: dict, stop) -> dict:
     """Watch the stack from a node of our own until enough episodes are done."""
-    import numpy as np
     import rclpy
     from diagnostic_msgs.msg import DiagnosticArray
     from rclpy.signals import SignalHandlerOptions
@@ -162,27 +161,29 @@ def _monitor(domain: int, args, procs: dict, stop) -> dict:
     from iiwa_rl_curriculum.episodes import EpisodeResult
     from iiwa_rl_policy import dds
     from iiwa_rl_policy.ros_common import EPISODE_QOS, make_executor
+    from iiwa_rl_policy.run_stats import ArrivalStats, EpisodeTally
 
     dds.apply_ros_environment(domain)
     context = rclpy.Context()
     rclpy.init(context=context, signal_handler_options=SignalHandlerOptions.NO)
     node = rclpy.create_node("iiwa_rl_up", context=context)
-    results: list = []
-    arrivals: list[float] = []
+    # bounded state however long the run: running totals, not lists of results or arrivals
+    tally = EpisodeTally()
+    arrivals = ArrivalStats(warmup=1.0)  # skip the first second (discovery, start-up)
     diag: dict[str, str] = {}
 
     def episode_callback(msg):
-        if len(results) >= args.episodes:
+        if tally.episodes >= args.episodes:
             return
         try:
             r = EpisodeResult.from_vector(msg.data)
         except ValueError:
             return
-        results.append(r)
+        tally.add(r)
         took = f"{r.duration:.2f} s" if r.duration == r.duration else "?"
         held = f", held {r.hold_fraction:.2f} of {args.hold:g} s" if r.hold_fraction == r.hold_fraction else ""
         print(
-            f"episode {len(results):3d}: {'SUCCESS' if r.success else 'failure'} after {took} of sim time "
+            f"episode {tally.episodes:3d}: {'SUCCESS' if r.success else 'failure'} after {took} of sim time "
             f"(stage {r.stage}, distance {r.final_distance * 100:.1f} cm, rolling success {r.rolling_success:.2f}{held})",
             flush=True,
         )
@@ -196,22 +197,23 @@ def _monitor(domain: int, args, procs: dict, stop) -> dict:
                 reports[0] += 1
 
     node.create_subscription(Float64MultiArray, "curriculum/episode", episode_callback, EPISODE_QOS)
-    node.create_subscription(JointState, "joint_states", lambda m: arrivals.append(time.monotonic()), 1000)
+    # raw: only the arrival time matters, so the message is never deserialized
+    node.create_subscription(JointState, "joint_states", lambda m: arrivals.add(time.monotonic()), 1000, raw=True)
     node.create_subscription(DiagnosticArray, "/diagnostics", diagnostics_callback, 10)
     executor = make_executor("events", context)
     executor.add_node(node)
     start = time.monotonic()
     last_progress, last_count, failed = start, 0, None
     try:
-        while len(results) < args.episodes and not stop:
+        while tally.episodes < args.episodes and not stop:
             executor.spin_once(timeout_sec=0.1)
             dead = [n for n, p in procs.items() if p.poll() is not None]
             if dead:
                 failed = f"{', '.join(dead)} exited early (see the logs)"
                 break
             now = time.monotonic()
-            if len(results) != last_count:
-                last_progress, last_count = now, len(results)
+            if tally.episodes != last_count:
+                last_progress, last_count = now, tally.episodes
             # the first episode also waits for start-up and discovery
             limit = args.timeout + (30.0 if last_count == 0 else 0.0)
             if now - last_progress > limit:
@@ -225,19 +227,15 @@ def _monitor(domain: int, args, procs: dict, stop) -> dict:
         executor.shutdown(timeout_sec=1.0)
         node.destroy_node()
         rclpy.try_shutdown(context=context)
-    a = np.array(arrivals)
-    a = a[a > a[0] + 1.0] if a.size else a  # skip the first second (discovery, start-up)
-    sim_rate = (a.size - 1) / (a[-1] - a[0]) if a.size > 10 else float("nan")
-    jitter = np.percentile(np.diff(a) * 1e3, [50, 99]) if a.size > 10 else [float("nan")] * 2
     if failed:
         print(f"iiwa-rl up: {failed}")
     return {
-        "episodes": len(results),
-        "results": results,
+        "episodes": tally.episodes,
+        "tally": tally,
         "interrupted": bool(stop),
         "wall_s": time.monotonic() - start,
-        "sim_rate_hz": sim_rate,
-        "interarrival_ms": list(jitter),
+        "sim_rate_hz": arrivals.rate,
+        "interarrival_ms": arrivals.percentiles((50, 99)),
         "diag": diag,
         "failed": failed,
     }
@@ -246,20 +244,17 @@ def _monitor(domain: int, args, procs: dict, stop) -> dict:
 def _print_report(r: dict) -> None:
     import math
 
-    res = r["results"]
-    n = len(res)
+    t = r["tally"]
+    n = t.episodes
     print("\n== iiwa-rl up: summary" + (" (interrupted)" if r["interrupted"] else ""))
     if n == 0:
         print("no episode finished")
     else:
-        succ = [x for x in res if x.success]
-        mean_t = sum(x.duration for x in succ) / len(succ) if succ else math.nan
         print(f"episodes          {n}")
-        print(f"success rate      {len(succ) / n:.3f} ({len(succ)}/{n})")
-        print(f"mean time to goal {mean_t:.3f} s of sim time (successful episodes)")
-        holds = [x.hold_fraction for x in succ if x.hold_fraction == x.hold_fraction]
-        if holds:
-            print(f"hold fraction     {sum(holds) / len(holds):.3f} (share of the hold within 0.05 m, successful episodes)")
+        print(f"success rate      {t.success_rate:.3f} ({t.successes}/{n})")
+        print(f"mean time to goal {t.mean_time_to_goal:.3f} s of sim time (successful episodes)")
+        if not math.isnan(t.mean_hold_fraction):
+            print(f"hold fraction     {t.mean_hold_fraction:.3f} (share of the hold within 0.05 m, successful episodes)")
     print(f"sim rate          {r['sim_rate_hz']:.1f} Hz (/joint_states as received here; target 240)")
     print(f"  inter-arrival   p50 {r['interarrival_ms'][0]:.2f} ms, p99 {r['interarrival_ms'][1]:.2f} ms")
     d = r["diag"]

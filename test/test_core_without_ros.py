@@ -21,6 +21,7 @@ CORE_MODULES = [
     "iiwa_rl_policy.dds",
     "iiwa_rl_policy.launcher",
     "iiwa_rl_policy.cmd_up",
+    "iiwa_rl_policy.run_stats",
 ]
 
 SCRIPT = """

@@ -1,0 +1,119 @@
+"""Streaming statistics for long runs (``iiwa-rl up``): constant memory however long it runs.
+
+* :class:`ArrivalStats`: a topic's rate and inter-arrival percentiles from arrival times,
+  without keeping them (a fixed histogram of 10 µs bins up to 100 ms, exact max beyond).
+* :class:`EpisodeTally`: success rate, mean time to goal and mean hold fraction from
+  episode results, without keeping them.
+
+Pure Python, no rclpy. Times in seconds.
+"""
+
+from __future__ import annotations
+
+import math
+
+
+class ArrivalStats:
+    """Rate and inter-arrival percentiles of a stream of arrival times (monotonic s).
+
+    Arrivals in the first ``warmup`` s after the first one are ignored (discovery,
+    start-up). Memory is fixed: inter-arrival times go into ``bins`` bins of ``bin_s``
+    (10 µs by default, up to 100 ms); longer gaps are counted in an overflow bin whose
+    percentile reads as the largest gap seen.
+
+    Args:
+        warmup: seconds after the first arrival to skip.
+        bin_s: histogram bin width, s.
+        bins: number of bins (the histogram covers ``bins * bin_s`` s).
+    """
+
+    def __init__(self, warmup: float = 1.0, bin_s: float = 1e-5, bins: int = 10_000) -> None:
+        if not (warmup >= 0 and bin_s > 0 and bins >= 1):
+            raise ValueError(f"need warmup >= 0, bin_s > 0, bins >= 1; got {warmup}, {bin_s}, {bins}")
+        self.warmup = float(warmup)
+        self.bin_s = float(bin_s)
+        self._hist = [0] * (int(bins) + 1)  # the last bin: overflow
+        self._start: float | None = None  # first arrival of all
+        self.first: float | None = None  # first arrival counted
+        self.last: float | None = None
+        self.count = 0  # arrivals counted (after the warm-up)
+        self.max_gap = 0.0
+
+    def add(self, t: float) -> None:
+        """One arrival at ``t`` s."""
+        if self._start is None:
+            self._start = t
+        if t < self._start + self.warmup:
+            return
+        if self.last is not None:
+            gap = t - self.last
+            self._hist[min(int(gap / self.bin_s), len(self._hist) - 1)] += 1
+            if gap > self.max_gap:
+                self.max_gap = gap
+        else:
+            self.first = t
+        self.last = t
+        self.count += 1
+
+    @property
+    def rate(self) -> float:
+        """Arrivals per second over the counted span (NaN with fewer than 11 arrivals)."""
+        if self.count <= 10 or self.last == self.first:
+            return math.nan
+        return (self.count - 1) / (self.last - self.first)
+
+    def percentiles(self, qs=(50, 99)) -> list[float]:
+        """Inter-arrival percentiles, ms (the upper edge of the bin; NaN without data)."""
+        total = sum(self._hist)
+        if total == 0:
+            return [math.nan] * len(qs)
+        out = []
+        for q in qs:
+            rank = max(1, math.ceil(total * q / 100.0))
+            seen = 0
+            for i, n in enumerate(self._hist):
+                seen += n
+                if seen >= rank:
+                    edge = self.max_gap if i == len(self._hist) - 1 else (i + 1) * self.bin_s
+                    out.append(min(edge, self.max_gap) * 1e3)
+                    break
+        return out
+
+
+class EpisodeTally:
+    """Running totals of episode results (anything with ``success``, ``duration`` s and
+    ``hold_fraction``, NaN when not measured, e.g. ``EpisodeResult``)."""
+
+    def __init__(self) -> None:
+        self.episodes = 0
+        self.successes = 0
+        self._duration_sum = 0.0
+        self._hold_sum = 0.0
+        self._holds = 0
+
+    def add(self, result) -> None:
+        self.episodes += 1
+        if not result.success:
+            return
+        self.successes += 1
+        self._duration_sum += result.duration
+        if result.hold_fraction == result.hold_fraction:
+            self._hold_sum += result.hold_fraction
+            self._holds += 1
+
+    @property
+    def success_rate(self) -> float:
+        return self.successes / self.episodes if self.episodes else math.nan
+
+    @property
+    def mean_time_to_goal(self) -> float:
+        """Mean duration of the successful episodes, s (NaN if none)."""
+        return self._duration_sum / self.successes if self.successes else math.nan
+
+    @property
+    def mean_hold_fraction(self) -> float:
+        """Mean hold fraction of the successful episodes that measured one (NaN if none)."""
+        return self._hold_sum / self._holds if self._holds else math.nan
+
+
+__all__ = ["ArrivalStats", "EpisodeTally"]
