@@ -4,11 +4,15 @@ Used by ``iiwa-rl up``, the ROS env, the benchmarks and the tests, so all of the
 the *installed* executables (``<prefix>/lib/<pkg>/<exe>``, what ``ros2 run`` runs) with
 their ``config/*.yaml``, the loopback-only DDS environment of :mod:`iiwa_rl_policy.dds`,
 and a parent-death signal, so no child outlives its parent even if the parent is killed.
+An editable install (``pip install -e .``) installs no ``lib/`` executables; the node's
+module is run instead (``python -m iiwa_rl_sim.sim_node``: the same ``main()``), see
+:func:`node_program`.
 """
 
 from __future__ import annotations
 
 import ctypes
+import importlib.util
 import signal
 import subprocess
 import sys
@@ -38,12 +42,39 @@ def executable(node: str, prefix: str | None = None) -> Path:
     return path
 
 
+def node_module(node: str) -> str:
+    """The module whose ``main()`` is ``node``'s executable, e.g. ``iiwa_rl_sim.sim_node``."""
+    pkg, exe, _ = NODES[node]
+    return f"{pkg}.{exe}"
+
+
+def node_program(node: str, prefix: str | None = None) -> list[str]:
+    """The start of ``node``'s argv: ``[python, <prefix>/lib/<pkg>/<exe>]`` when that is
+    installed (a regular install: what ``ros2 run`` runs), else ``[python, -m, <module>]``
+    when the module is importable (an editable install, ``pip install -e .``, puts no
+    executables under ``lib/``; the module runs the same ``main()``).
+
+    Raises FileNotFoundError (saying what to do) when neither is there.
+    """
+    try:
+        return [sys.executable, str(executable(node, prefix))]
+    except FileNotFoundError as missing:
+        module = node_module(node)
+        try:
+            spec = importlib.util.find_spec(module)
+        except ModuleNotFoundError:  # its package is missing too
+            spec = None
+        if spec is None:
+            raise FileNotFoundError(f"{missing}; nor is its module {module} importable") from None
+        return [sys.executable, "-m", module]
+
+
 def node_command(node: str, params: Mapping[str, object] | None = None, params_file: str | Path | None = None,
                  extra: Sequence[str] = (), prefix: str | None = None) -> list[str]:
-    """argv for ``node`` with its config YAML (or ``params_file``), ``-p`` overrides and
-    ``extra`` program arguments (e.g. ``--model``)."""
+    """argv for ``node`` (:func:`node_program`) with its config YAML (or ``params_file``),
+    ``-p`` overrides and ``extra`` program arguments (e.g. ``--model``)."""
     cfg = Path(params_file) if params_file else config_dir() / NODES[node][2]
-    argv = [sys.executable, str(executable(node, prefix)), *extra, "--ros-args", "--params-file", str(cfg)]
+    argv = [*node_program(node, prefix), *extra, "--ros-args", "--params-file", str(cfg)]
     for key, value in (params or {}).items():
         argv += ["-p", f"{key}:={_param_text(value)}"]
     return argv
@@ -115,4 +146,4 @@ def pid_alive(pid: int) -> bool:
         return False
 
 
-__all__ = ["NODES", "executable", "node_command", "pid_alive", "start", "stop"]
+__all__ = ["NODES", "executable", "node_command", "node_module", "node_program", "pid_alive", "start", "stop"]
