@@ -113,6 +113,9 @@ def cmd_up(args: argparse.Namespace) -> int:
     log_dir = Path(args.log_dir or tempfile.mkdtemp(prefix="iiwa-rl-up-"))
     log_dir.mkdir(parents=True, exist_ok=True)
     print(f"iiwa-rl up: DDS domain {domain}, loopback only ({dds.profile_path()}); logs in {log_dir}")
+    stale = dds.clean_stale_shm()  # of earlier runs that were killed (a live process's files are never touched)
+    if stale:
+        print(f"iiwa-rl up: removed {len(stale)} shared-memory files of dead DDS processes from {dds.SHM_DIR}")
     print(f"iiwa-rl up: policy = {policy_text}")
 
     sim_params, sim_text = _sim_params(model)

@@ -13,16 +13,20 @@ test therefore runs with
 
 ``ros_environment()`` gives these variables, ``child_environment()`` a whole environment
 for a child process; ``apply_ros_environment()`` sets them in this process (call it before
-``rclpy.init``). This module does not import rclpy.
+``rclpy.init``). ``clean_stale_shm()`` removes the shared-memory files of dead Fast DDS
+processes (a ``kill -9`` leaves them in ``/dev/shm``). This module does not import rclpy.
 """
 
 from __future__ import annotations
 
+import fcntl
 import os
 import random
+import re
 import sys
+import time
 from pathlib import Path
-from typing import Mapping, MutableMapping
+from typing import Iterable, Mapping, MutableMapping
 from xml.etree import ElementTree
 
 PROFILE_NAME = "fastdds_loopback.xml"
@@ -159,3 +163,148 @@ def _ament_prefix_path() -> str:
     if sys.prefix not in parts:
         parts.insert(0, sys.prefix)
     return os.pathsep.join(parts)
+
+
+# ---------------------------------------------------------------------- shared memory
+#: Where Fast DDS keeps its shared memory on Linux (boost.interprocess: POSIX shm).
+SHM_DIR = Path("/dev/shm")
+
+#: A lock file younger than this is never probed: Fast DDS creates a lock file and takes
+#: its lock in one go, so an old unlocked one is a dead owner's, never one being set up.
+SHM_MIN_AGE_S = 10.0
+
+_SEGMENT_LOCK = re.compile(r"^fastrtps_[0-9a-z]{16}_el$")  # + the segment fastrtps_<id>
+_PORT_LOCK = re.compile(r"^fastrtps_port\d{1,5}_(el|sl)$")  # + fastrtps_port<N>, sem.fastrtps_port<N>_mutex
+_DATASHARING = re.compile(r"^fast_datasharing_[0-9a-f.]+_[0-9a-f.]+$")  # no lock file
+
+
+def _files_in_use(shm_dir: Path) -> tuple[set[str], bool]:
+    """Names of the files in ``shm_dir`` that a live process has open or mapped (from
+    /proc/<pid>/fd and /proc/<pid>/maps), and whether every process could be read."""
+    used: set[str] = set()
+    complete = True
+    prefix = str(shm_dir).rstrip("/") + "/"
+    for entry in os.scandir("/proc"):
+        if not entry.name.isdigit():
+            continue
+        try:
+            for fd in os.scandir(f"/proc/{entry.name}/fd"):
+                try:
+                    target = os.readlink(fd.path)
+                except OSError:
+                    continue
+                if target.startswith(prefix):
+                    used.add(target[len(prefix):].split(" ", 1)[0])
+            with open(f"/proc/{entry.name}/maps") as maps:
+                for line in maps:
+                    at = line.find(prefix)
+                    if at >= 0:
+                        used.add(line[at + len(prefix):].rstrip("\n").split(" ", 1)[0])
+        except FileNotFoundError:
+            continue  # exited meanwhile
+        except PermissionError:
+            complete = False
+    return used, complete
+
+
+def _unlocked(path: Path) -> bool:
+    """True if nobody holds a flock on ``path`` (Fast DDS's owner and listeners do, for as
+    long as they live: the kernel drops it when they die). Probes with a non-blocking
+    exclusive lock, released at once, as ``fastdds shm clean`` does."""
+    try:
+        fd = os.open(path, os.O_RDONLY)
+    except OSError:
+        return False
+    try:
+        fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except OSError:
+        return False
+    else:
+        fcntl.flock(fd, fcntl.LOCK_UN)
+        return True
+    finally:
+        os.close(fd)
+
+
+def stale_shm_files(shm_dir: Path = SHM_DIR, min_age: float = SHM_MIN_AGE_S,
+                    now: float | None = None, only: Iterable[str] | None = None) -> list[list[Path]]:
+    """Fast DDS shared-memory files of dead processes, in groups to remove together.
+
+    The liveness rules (Fast DDS 2.x, ``RobustExclusiveLock`` / ``RobustSharedLock`` and
+    ``fastdds shm clean``): a segment ``fastrtps_<16 chars>`` belongs to the process that
+    holds an exclusive flock on ``fastrtps_<id>_el``; a port ``fastrtps_port<N>`` is in use
+    while a listener holds a flock on ``fastrtps_port<N>_el`` or ``_sl`` (and has the
+    semaphore ``sem.fastrtps_port<N>_mutex``); data-sharing segments
+    ``fast_datasharing_<guid>_<entity>`` have no lock file. A group is stale only if all of:
+
+    * it is ours (same uid) and its lock file (or, without one, the segment) is older
+      than ``min_age`` s;
+    * no live process has any of its files open or mapped (``/proc/*/fd``, ``/proc/*/maps``;
+      a lock-less data-sharing segment is only judged if every process could be read);
+    * its lock file, if it has one, is not locked by anyone.
+
+    ``only`` restricts the search to groups holding one of these file names (tests).
+    """
+    now = time.time() if now is None else now
+    try:
+        names = set(os.listdir(shm_dir))
+    except FileNotFoundError:
+        return []
+    candidates: list[tuple[str, list[str]]] = []  # (the file whose age and lock decide, the group)
+    for name in names:
+        if _SEGMENT_LOCK.match(name):
+            candidates.append((name, [name[:-3], name]))
+        elif _PORT_LOCK.match(name):
+            port = name[:-3]
+            candidates.append((name, [port, name, f"sem.{port}_mutex"]))
+        elif _DATASHARING.match(name):
+            candidates.append((name, [name]))
+    if only is not None:
+        wanted = set(only)
+        candidates = [(key, group) for key, group in candidates if wanted.intersection(group)]
+    if not candidates:
+        return []
+    in_use, complete = _files_in_use(shm_dir)
+    uid = os.getuid()
+    stale = []
+    for key, group in candidates:
+        path = shm_dir / key
+        try:
+            st = path.stat()
+        except FileNotFoundError:
+            continue
+        if st.st_uid != uid or now - st.st_mtime < min_age:
+            continue
+        if any(f in in_use for f in group):
+            continue
+        locked_kind = key.endswith(("_el", "_sl"))
+        if locked_kind and not _unlocked(path):
+            continue
+        if not locked_kind and not complete:
+            continue
+        stale.append([shm_dir / f for f in group if f in names])
+    return stale
+
+
+def clean_stale_shm(shm_dir: Path = SHM_DIR, min_age: float = SHM_MIN_AGE_S,
+                    only: Iterable[str] | None = None) -> list[Path]:
+    """Remove the Fast DDS shared-memory files of dead processes (:func:`stale_shm_files`,
+    same arguments); returns the paths removed. A live process's files are never touched.
+    Call it before starting a run: a node killed with SIGKILL leaves its ~0.5 MB segment
+    behind, and nothing else removes it until a live peer notices."""
+    removed = []
+    for group in stale_shm_files(shm_dir, min_age, only=only):
+        for path in _segment_first(group):
+            try:
+                path.unlink()
+                removed.append(path)
+            except FileNotFoundError:
+                pass
+            except OSError:
+                break  # not ours to remove after all: leave the rest of the group
+    return removed
+
+
+def _segment_first(group: Iterable[Path]) -> list[Path]:
+    """The data files before their lock file, so the group never looks alive half-removed."""
+    return sorted(group, key=lambda p: p.name.endswith(("_el", "_sl")))

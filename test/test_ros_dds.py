@@ -56,3 +56,89 @@ def test_the_check_would_catch_a_wildcard_bind():
     assert not is_loopback("udp", "00000000:1B58")  # 0.0.0.0
     assert not is_loopback("udp", "020200C0:1B58")  # 192.0.2.2
     assert is_loopback("udp", "0100007F:1B58")
+
+
+def _shm_files_of(pid: int) -> set[str]:
+    """The /dev/shm file names process ``pid`` has open or mapped."""
+    names = set()
+    for fd in os.listdir(f"/proc/{pid}/fd"):
+        try:
+            target = os.readlink(f"/proc/{pid}/fd/{fd}")
+        except OSError:
+            continue
+        if target.startswith("/dev/shm/"):
+            names.add(target[len("/dev/shm/"):])
+    with open(f"/proc/{pid}/maps") as f:
+        names |= {line.split("/dev/shm/", 1)[1].split()[0] for line in f if "/dev/shm/" in line}
+    return names
+
+
+def test_stale_shm_rules_on_a_fake_shm_dir(tmp_path, monkeypatch):
+    import fcntl
+    import time
+
+    old = time.time() - 60
+
+    def make(name, age=old):
+        path = tmp_path / name
+        path.write_bytes(b"x")
+        os.utime(path, (age, age))
+        return path
+
+    dead = [make("fastrtps_0123456789abcdef"), make("fastrtps_0123456789abcdef_el")]
+    young = [make("fastrtps_fedcba9876543210"), make("fastrtps_fedcba9876543210_el", age=time.time())]
+    live = [make("fastrtps_aaaaaaaaaaaaaaaa"), make("fastrtps_aaaaaaaaaaaaaaaa_el")]
+    port = [make("fastrtps_port7411"), make("fastrtps_port7411_sl"), make("sem.fastrtps_port7411_mutex")]
+    sharing = [make("fast_datasharing_01.0f.1d.90.d8.ac.a8.ff.01.00.00.00_0.0.1f.3")]
+    other = [make("fastrtps_not_a_segment"), make("lttng-ust-wait-6")]
+    held = os.open(live[1], os.O_RDONLY)  # a live owner: holds the lock (and the file open)
+    fcntl.flock(held, fcntl.LOCK_EX)
+    scan = dds._files_in_use
+    try:
+        # a lock-less data-sharing segment counts as stale only if every process could be read
+        monkeypatch.setattr(dds, "_files_in_use", lambda d: (scan(d)[0], False))
+        assert sorted(map(sorted, dds.stale_shm_files(tmp_path))) == sorted([sorted(dead), sorted(port)])
+        monkeypatch.setattr(dds, "_files_in_use", lambda d: (scan(d)[0], True))
+        assert sorted(map(sorted, dds.stale_shm_files(tmp_path))) == sorted([sorted(dead), sorted(port), sharing])
+        assert [sorted(g) for g in dds.stale_shm_files(tmp_path, only=[dead[0].name])] == [sorted(dead)]
+        removed = dds.clean_stale_shm(tmp_path)
+        assert sorted(removed) == sorted(dead + port + sharing)
+        assert all(p.exists() for p in young + live + other)
+    finally:
+        os.close(held)
+    monkeypatch.setattr(dds, "_files_in_use", scan)
+    assert [sorted(g) for g in dds.stale_shm_files(tmp_path)] == [sorted(live)]  # its owner is gone now
+
+
+def test_kill_9_leftovers_are_cleaned_and_live_segments_kept(stack, domain_id):
+    """A real SIGKILL of a node leaves its Fast DDS segment; the cleaner removes exactly
+    that, and leaves the segment of a live node (started beside it) alone."""
+    import signal
+    import time
+
+    sim = stack.start("sim")
+    live = stack.start("curriculum", {"judge": False})
+    deadline = time.monotonic() + 60
+
+    def segments(pid):
+        return {n for n in _shm_files_of(pid) if n.startswith("fastrtps_")}
+
+    while not (segments(sim.pid) and segments(live.pid)):
+        assert time.monotonic() < deadline, "no Fast DDS segment appeared"
+        time.sleep(0.2)
+    def with_locks(names):  # a segment and its lock file, whichever of the two a process shows
+        bases = {n[:-3] if n.endswith("_el") else n for n in names}
+        return bases | {b + "_el" for b in bases}
+
+    sim_files, live_files = with_locks(segments(sim.pid)), with_locks(segments(live.pid))
+    time.sleep(2.5)  # older than the min_age below: never probe a lock being created
+    os.kill(sim.pid, signal.SIGKILL)
+    sim.wait(10)
+    assert all((dds.SHM_DIR / n).exists() for n in sim_files), "the SIGKILLed node left nothing to clean"
+    only = sim_files | live_files
+    stale = {p.name for group in dds.stale_shm_files(min_age=2.0, only=only) for p in group}
+    assert stale == sim_files, f"stale {stale}, the dead node's {sim_files}, the live node's {live_files}"
+    removed = {p.name for p in dds.clean_stale_shm(min_age=2.0, only=only)}
+    assert removed == sim_files
+    assert not any((dds.SHM_DIR / n).exists() for n in sim_files)
+    assert all((dds.SHM_DIR / n).exists() for n in live_files) and live.poll() is None
