@@ -93,8 +93,8 @@ def main() -> int:
         spin_until(start + 5.0)
         last_t, last_n = time.monotonic(), count[0]
         next_t = start + args.interval
-        while time.monotonic() - start < args.seconds and proc.poll() is None:
-            spin_until(min(next_t, start + args.seconds))
+        while next_t <= start + args.seconds + 1e-6 and proc.poll() is None:  # full intervals only
+            spin_until(next_t)
             next_t += args.interval
             text = out_path.read_text()
             kids = {name: int(pid) for name, pid in re.findall(r"started (\w+) \(pid (\d+)\)", text)}

@@ -18,6 +18,7 @@ A trainer that judges episodes itself reports outcomes with :meth:`EpisodeManage
 
 from __future__ import annotations
 
+from collections import deque
 from dataclasses import asdict, dataclass
 
 import numpy as np
@@ -84,7 +85,13 @@ class EpisodeManager:
         seed: goal generator seed; None draws one from the OS.
         hold_time: s of sim time an episode runs on after the first reach (0: it ends
             there, as in the paper).
+
+    Attributes:
+        results: the last :attr:`RESULTS_KEPT` results (bounded: a node runs for hours).
     """
+
+    #: Results kept in :attr:`results` (as many as ``/curriculum/episode`` keeps for late joiners).
+    RESULTS_KEPT = 100
 
     def __init__(
         self,
@@ -114,7 +121,7 @@ class EpisodeManager:
         self._start: float | None = None
         self._reached: tuple[float, float] | None = None  # (elapsed, distance) at the first reach
         self._hold = [0, 0]  # samples within δ, samples, during the hold
-        self.results: list[EpisodeResult] = []
+        self.results: deque[EpisodeResult] = deque(maxlen=self.RESULTS_KEPT)
 
     @property
     def stage(self) -> int:

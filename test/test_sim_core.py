@@ -161,6 +161,15 @@ def test_episode_manager_judges_success_and_timeout():
     assert EpisodeResult.from_vector(r.to_vector()) == r
 
 
+def test_episode_manager_keeps_bounded_results():
+    """A node runs for hours: the manager keeps only the last results (it kept all, ~300 B each)."""
+    task = TaskConfig()
+    m = EpisodeManager(task, CurriculumScheduler(task.num_stages, 100, 0.8), np.zeros(3), seed=0)
+    for i in range(EpisodeManager.RESULTS_KEPT + 50):
+        m.finish(i % 2 == 0)
+    assert len(m.results) == EpisodeManager.RESULTS_KEPT and m.results[-1].episode == EpisodeManager.RESULTS_KEPT + 50
+
+
 def test_episode_manager_goals_follow_stage_and_advance_refused_at_last():
     m = _manager(window=3)
     for _ in range(3):
