@@ -19,6 +19,7 @@ from iiwa_rl_sim.sim_core import (
     CommandGate,
     LockstepSim,
     LockstepState,
+    LogThrottle,
     RealTimePacer,
     ResetRequest,
     params_from_sim_config,
@@ -67,6 +68,15 @@ def test_command_gate_keeps_previous_on_reject_and_zeroes_when_stale():
     assert gate.accepted == 1 and gate.rejected == 1
     with pytest.raises(ValueError):
         gate.timeout = 0.0
+
+
+def test_log_throttle_counts_what_it_holds_back():
+    t = LogThrottle(1.0)
+    assert t.due(10.0) == 0
+    assert [t.due(10.0 + i * 0.1) for i in range(1, 10)] == [None] * 9
+    assert t.due(11.0) == 9 and t.due(11.5) is None and t.due(12.2) == 1
+    with pytest.raises(ValueError):
+        LogThrottle(-1.0)
 
 
 def test_pacer_catches_up_and_caps():
@@ -149,6 +159,15 @@ def test_episode_manager_judges_success_and_timeout():
     r = m.observe(20.0 + 500 / 60, far)
     assert not r.success and r.episode == 2 and r.duration == pytest.approx(500 / 60)
     assert EpisodeResult.from_vector(r.to_vector()) == r
+
+
+def test_episode_manager_keeps_bounded_results():
+    """A node runs for hours: the manager keeps only the last results (it kept all, ~300 B each)."""
+    task = TaskConfig()
+    m = EpisodeManager(task, CurriculumScheduler(task.num_stages, 100, 0.8), np.zeros(3), seed=0)
+    for i in range(EpisodeManager.RESULTS_KEPT + 50):
+        m.finish(i % 2 == 0)
+    assert len(m.results) == EpisodeManager.RESULTS_KEPT and m.results[-1].episode == EpisodeManager.RESULTS_KEPT + 50
 
 
 def test_episode_manager_goals_follow_stage_and_advance_refused_at_last():
