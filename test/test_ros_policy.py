@@ -99,18 +99,29 @@ def test_policy_stops_commanding_when_inputs_go_stale(stack, probe, tiny_model):
     from std_msgs.msg import Float64MultiArray
     from std_srvs.srv import SetBool
 
-    cmds = []
+    from diagnostic_msgs.msg import DiagnosticArray
+
+    cmds, diags = [], []
     probe.node.create_subscription(Float64MultiArray, "effort_controller/commands", lambda m: cmds.append(time.monotonic()), 1000)
+    probe.node.create_subscription(
+        DiagnosticArray, "/diagnostics",
+        lambda m: diags.extend((time.monotonic(), s.message) for s in m.status if s.name.startswith("policy_node")), 10)
     stack.start("sim")
     stack.start("policy", extra=["--model", str(tiny_model)])
-    probe.spin_for(2.0)
+    probe.wait_for(lambda: diags, 60, "the policy node's diagnostics")
+    probe.spin_for(1.0)
     assert not cmds, "commanded without a goal"
+    assert diags[-1][1].startswith("not commanding"), diags[-1]
     _latched_goal_pub(probe, (0.6, 0.0, 0.35))
     probe.wait_for(lambda: len(cmds) > 10, 30, "commands once the goal is known")
+    probe.wait_for(lambda: diags[-1][1].startswith("commanding at"), 10, "diagnostics: commanding")
     probe.call(SetBool, "/sim/pause", SetBool.Request(data=True))  # no more joint states
-    probe.wait_for(lambda: "not commanding" in stack.log("policy"), 10, "the policy node's stale-input warning")
-    # commands still in flight to this (possibly slow, loaded) probe drain; then none for 1 s.
-    # A policy that kept commanding at 60 Hz never leaves a 0.5 s gap.
+    t_pause = time.monotonic()
+    # the node's own account (diagnostics, once a period) turns to "not commanding" ...
+    probe.wait_for(lambda: diags[-1][0] > t_pause and diags[-1][1].startswith("not commanding"), 20,
+                   "diagnostics: not commanding after the pause")
+    # ... and the commands still in flight to this (possibly slow, loaded) probe drain;
+    # then none for 1 s. A policy that kept commanding at 60 Hz never leaves a 0.5 s gap.
     probe.wait_for(lambda: time.monotonic() - cmds[-1] > 0.5, 10, "a gap in the commands after the pause")
     n = len(cmds)
     probe.spin_for(1.0)
