@@ -217,7 +217,7 @@ def test_rate_holds_under_a_10khz_command_flood(stack, probe, domain_id, tmp_pat
     got = []  # (arrival, stamp, effort[0])
     probe.node.create_subscription(
         JointState, "joint_states", lambda m: got.append((time.monotonic(), _stamp(m), m.effort[0])), 5000)
-    sim = stack.start("sim", {"command_timeout": 30.0})  # the last valid command holds through the invalid flood
+    sim = stack.start("sim", {"command_timeout": 10.0})  # the last valid command holds through the invalid flood (3 s)
     probe.wait_for(lambda: len(got) > 0, 60, "first /joint_states")
     probe.spin_for(0.5)
     flood = Path(__file__).parent / "ros_helpers" / "command_flood.py"
