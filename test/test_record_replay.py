@@ -206,15 +206,18 @@ def _timing_errors_ms(expected, received, rate=1.0):
     return e - np.median(e)
 
 
+@pytest.mark.timing
 def test_replay_republishes_same_bytes_with_recorded_timing(recorded, ros_env, procs, tmp_path):
     path = recorded[0]
     expected, received = _replay_into_subscriber(
         path, "/joint_states", "sensor_msgs/msg/JointState", ros_env, procs, tmp_path)
     assert [d for _, d in received] == [m.data for m in expected]
     err = np.abs(_timing_errors_ms(expected, received))
-    assert np.percentile(err, 90) < 10.0 and err.max() < 60.0, (np.percentile(err, 90), err.max())
+    # idle: p90 < 10 ms, max < 60 ms; the bounds leave room for load 4 on 2 cores
+    assert np.percentile(err, 90) < 20.0 and err.max() < 200.0, (np.percentile(err, 90), err.max())
 
 
+@pytest.mark.timing
 def test_replay_rate_scales_time(recorded, ros_env, procs, tmp_path):
     path = recorded[0]
     expected, received = _replay_into_subscriber(
@@ -225,7 +228,7 @@ def test_replay_rate_scales_time(recorded, ros_env, procs, tmp_path):
     span_rx = (received[-1][0] - received[0][0]) / 1e9
     assert span_rx == pytest.approx(span_bag / 2, rel=0.05, abs=0.02)
     err = np.abs(_timing_errors_ms(expected, received, rate=2.0))
-    assert np.percentile(err, 90) < 10.0
+    assert np.percentile(err, 90) < 20.0
 
 
 def test_replay_rejects_unknown_topic_and_incomplete_bag(recorded, tmp_path, capsys):

@@ -29,6 +29,7 @@ def _joint_states(probe):
     return Recorder(probe, JointState, "joint_states")
 
 
+@pytest.mark.timing
 def test_free_run_publishes_240hz_for_5s(stack, probe):
     from geometry_msgs.msg import PointStamped
 

@@ -9,6 +9,8 @@ import sys
 import time
 from pathlib import Path
 
+import pytest
+
 from iiwa_rl_policy.launcher import pid_alive
 
 UP = [str(Path(sys.executable).parent / "iiwa-rl"), "up"]
@@ -18,6 +20,7 @@ def _children(text: str) -> dict[str, int]:
     return {name: int(pid) for name, pid in re.findall(r"started (\w+) \(pid (\d+)\)", text)}
 
 
+@pytest.mark.timing  # the sim-rate bound (200-260 Hz) is wall clock
 def test_up_runs_episodes_and_leaves_no_child(tmp_path):
     out = subprocess.run(
         UP + ["--scripted", "--episodes", "3", "--stage", "3", "--seed", "1", "--log-dir", str(tmp_path),
