@@ -201,6 +201,7 @@ class IiwaSimulator:
 
     def _configure_joints(self) -> None:
         cfg, cid, rid = self.config, self._cid, self.robot_id
+        self._applied_damping = np.ones(NUM_JOINTS)  # the damping scale in force: nominal
         settings: list[dict] = [
             {"linearDamping": 0.0},
             {"angularDamping": 0.0},
@@ -274,7 +275,8 @@ class IiwaSimulator:
             raise ValueError(f"damping_scale must be finite and >= 0, got {damping.tolist()}")
         if np.any(gain <= 0) or not np.all(np.isfinite(gain)):
             raise ValueError(f"actuator_gain must be finite and > 0, got {gain.tolist()}")
-        if not np.array_equal(damping, self.dynamics.damping_scale):
+        if not np.array_equal(damping, self._applied_damping):  # (re)built worlds start nominal
+            self._applied_damping = damping
             for j in self.joint_indices:  # one property per changeDynamics call (see _configure_joints)
                 p.changeDynamics(self.robot_id, j, jointDamping=float(self.config.joint_damping * damping[j]),
                                  physicsClientId=self._cid)

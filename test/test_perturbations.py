@@ -83,6 +83,22 @@ def test_damping_scale_changes_the_viscous_torque():
         np.testing.assert_allclose([one / low, high / low], [1.0 / 0.3, 1.5 / 0.3], rtol=0.05)
 
 
+def test_damping_scale_survives_the_envs_seeded_rebuild():
+    """A seeded reset rebuilds the world (nominal damping); the scale must be applied again
+    (it was not: the robustness rows for damping ×0.3 / ×1.5 equalled the nominal one)."""
+    def coast(scale):
+        env = IiwaReachEnv(SimConfig(**{**QUIET, "joint_damping": 0.5}, damping_scale_range=(scale, scale)))
+        try:
+            env.reset(seed=0)
+            env.sim.reset(q=env.sim.home_pose, qd=np.full(7, 1.0))
+            env.sim.substep(np.zeros(7))
+            return env.sim.joint_state()[1][:4]
+        finally:
+            env.close()
+    free, low, high = coast(0.0), coast(0.3), coast(1.5)
+    np.testing.assert_allclose((free - high) / (free - low), 1.5 / 0.3, rtol=0.05)
+
+
 def test_latency_holds_the_previous_command_for_part_of_the_step():
     """Latency 1.5 physics steps: substeps see 0, ½, 1, 1 of the new command (previous 0),
     so one policy step's impulse is 2.5/4 of the undelayed one."""
