@@ -64,7 +64,7 @@ setup(
     zip_safe=True,
     entry_points={
         "console_scripts": [
-            "iiwa-rl = iiwa_rl_policy.cli:main",
+            "iiwa-rl = iiwa_rl_policy.cli.main:main",
             "sim_node = iiwa_rl_sim.sim_node:main",
             "policy_node = iiwa_rl_policy.policy_node:main",
             "curriculum_node = iiwa_rl_curriculum.curriculum_node:main",

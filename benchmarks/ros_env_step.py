@@ -17,7 +17,7 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from iiwa_rl_policy.ros_env import RosReachEnv  # noqa: E402
+from iiwa_rl_policy.training.ros_env import RosReachEnv  # noqa: E402
 from iiwa_rl_sim.env import IiwaReachEnv  # noqa: E402
 
 

@@ -27,7 +27,7 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "test"))
 
-from iiwa_rl_policy import dds, launcher  # noqa: E402
+from iiwa_rl_sim.ros import dds, launcher  # noqa: E402
 
 
 def busy_core(seconds: float) -> subprocess.Popen:
@@ -63,18 +63,17 @@ def sim_rate(seconds: float, tmp: Path) -> dict:
 def policy_latency(seconds: float, tmp: Path, model: str | None) -> dict:
     from diagnostic_msgs.msg import DiagnosticArray
     from geometry_msgs.msg import PointStamped
-    from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
     from sensor_msgs.msg import JointState
     from std_msgs.msg import Float64MultiArray
 
     from iiwa_rl_sim.config import HOME_POSE_DEFAULT, JOINT_NAMES
+    from iiwa_rl_sim.ros.qos import LATCHED_QOS
     from rosutil import Probe, Stack
 
     domain = dds.fresh_domain_id()
     stack, probe = Stack(domain, tmp), Probe(domain, "bench_policy", executor="events")
     node = probe.node
-    latched = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL, reliability=ReliabilityPolicy.RELIABLE)
-    goal_pub = node.create_publisher(PointStamped, "/curriculum/goal", latched)
+    goal_pub = node.create_publisher(PointStamped, "/curriculum/goal", LATCHED_QOS)
     js_pub = node.create_publisher(JointState, "joint_states", 10)
     ee_pub = node.create_publisher(PointStamped, "ee_position", 10)
     sent, lat, diag = [], [], {}

@@ -29,7 +29,7 @@ REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
 sys.path.insert(0, str(REPO / "test"))
 
-from iiwa_rl_policy import dds, launcher  # noqa: E402
+from iiwa_rl_sim.ros import dds, launcher  # noqa: E402
 
 FLOOD = REPO / "test" / "ros_helpers" / "command_flood.py"
 

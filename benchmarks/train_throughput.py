@@ -23,8 +23,8 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # run against this checkout
 
-from iiwa_rl_policy.train_config import TrainConfig, profile_path  # noqa: E402
-from iiwa_rl_policy.training import Trainer  # noqa: E402
+from iiwa_rl_policy.training.config import TrainConfig, profile_path  # noqa: E402
+from iiwa_rl_policy.training.trainer import Trainer  # noqa: E402
 
 
 def main() -> None:

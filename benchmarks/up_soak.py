@@ -29,8 +29,8 @@ import numpy as np
 REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
 
-from iiwa_rl_policy import dds  # noqa: E402
-from iiwa_rl_policy.launcher import pid_alive  # noqa: E402
+from iiwa_rl_sim.ros import dds  # noqa: E402
+from iiwa_rl_sim.ros.launcher import pid_alive  # noqa: E402
 
 
 def rss_mb(pid: int) -> float:
@@ -61,7 +61,7 @@ def main() -> int:
     from rclpy.signals import SignalHandlerOptions
     from sensor_msgs.msg import JointState
 
-    from iiwa_rl_policy.ros_common import make_executor
+    from iiwa_rl_sim.ros.node import make_executor
 
     domain = dds.fresh_domain_id()
     log_dir = Path(tempfile.mkdtemp(prefix="iiwa-rl-soak-"))

@@ -7,7 +7,7 @@
   - maxInitialPeersRange 32: up to 32 participants per domain find each other
     (Fast DDS's default of 4 is too few for sim + policy + curriculum + recorder + tools).
 
-  Loaded through FASTRTPS_DEFAULT_PROFILES_FILE (see iiwa_rl_policy/dds.py), together with
+  Loaded through FASTRTPS_DEFAULT_PROFILES_FILE (see iiwa_rl_sim/ros/dds.py), together with
   ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST and a fresh ROS_DOMAIN_ID per run.
 -->
 <dds xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">

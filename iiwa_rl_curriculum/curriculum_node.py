@@ -5,7 +5,7 @@ generator). Publishes ``/curriculum/goal`` (geometry_msgs/PointStamped) and
 ``/curriculum/stage`` (std_msgs/Int32), both transient-local so late joiners get the
 current ones, and one ``/curriculum/episode`` (std_msgs/Float64MultiArray, layout
 :attr:`EpisodeResult.FIELDS`) per finished episode, transient-local with the last 100
-results (``ros_common.EPISODE_QOS``) so a late subscriber misses none.
+results (``iiwa_rl_sim.ros.qos.EPISODE_QOS``) so a late subscriber misses none.
 
 With ``judge: true`` it judges episodes from ``/ee_position`` (sim-time stamps) and, with
 ``reset_sim: true``, calls ``/sim/reset`` before each new goal; with ``wait_for_commands``
@@ -14,7 +14,7 @@ the first episode starts (from a sim reset) when the first valid
 :func:`~iiwa_rl_sim.sim_core.validate_command`; a NaN or wrong-length command starts
 nothing), so a policy that is still loading does not lose episodes. With ``judge: false`` a
 trainer reports outcomes on ``/curriculum/outcome`` (std_msgs/Bool). Services
-``/curriculum/advance`` and ``/curriculum/reset`` (std_srvs/Trigger, ``ros_common.SERVICE_QOS``:
+``/curriculum/advance`` and ``/curriculum/reset`` (std_srvs/Trigger, ``iiwa_rl_sim.ros.qos.SERVICE_QOS``:
 keep-last 1000, so a burst of concurrent calls is answered in full).
 """
 
@@ -27,20 +27,19 @@ import numpy as np
 
 from iiwa_rl_curriculum.episodes import CURRICULUM_NODE_PARAMS, EpisodeManager, EpisodeResult
 from iiwa_rl_curriculum.scheduler import CurriculumError, CurriculumScheduler
-from iiwa_rl_sim.config import ConfigError, SimConfig, TaskConfig
+from iiwa_rl_sim.config import ConfigError, TaskConfig
+from iiwa_rl_sim.kinematics import home_ee_position
 from iiwa_rl_sim.params import check_update
-from iiwa_rl_policy.ros_common import EPISODE_QOS, SERVICE_QOS, declare_parameters, run_node, stamp_seconds
+from iiwa_rl_sim.ros.node import declare_parameters, run_node, stamp_seconds
+from iiwa_rl_sim.ros.qos import EPISODE_QOS, LATCHED_QOS, SERVICE_QOS
 from iiwa_rl_sim.sim_core import CommandError, LogThrottle, validate_command
-from iiwa_rl_sim.simulator import IiwaSimulator
 
 from geometry_msgs.msg import PointStamped  # noqa: E402
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.node import Node
-from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from std_msgs.msg import Bool, Float64MultiArray, Int32
 from std_srvs.srv import Trigger
 
-LATCHED = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL, reliability=ReliabilityPolicy.RELIABLE)
 RUNTIME_PARAMS = tuple(s.name for s in CURRICULUM_NODE_PARAMS if s.runtime and not s.builtin)
 
 
@@ -69,8 +68,7 @@ class CurriculumNode(Node):
             scheduler = CurriculumScheduler(task.num_stages, g("window"), g("threshold"), g("stage"))
         except CurriculumError as exc:
             raise ConfigError(str(exc)) from exc
-        with IiwaSimulator(SimConfig(home_pose=tuple(g("home_pose")), randomize=False)) as sim:
-            home_ee = sim.forward_kinematics(sim.home_pose)
+        home_ee = home_ee_position(g("home_pose"))
         seed = g("seed")
         try:
             self.manager = EpisodeManager(task, scheduler, home_ee, g("policy_hz"), None if seed < 0 else seed,
@@ -82,8 +80,8 @@ class CurriculumNode(Node):
         self.frame_id = g("frame_id")
         self.add_on_set_parameters_callback(self.parameters_callback)
 
-        self.goal_pub = self.create_publisher(PointStamped, "~/goal", LATCHED)
-        self.stage_pub = self.create_publisher(Int32, "~/stage", LATCHED)
+        self.goal_pub = self.create_publisher(PointStamped, "~/goal", LATCHED_QOS)
+        self.stage_pub = self.create_publisher(Int32, "~/stage", LATCHED_QOS)
         self.episode_pub = self.create_publisher(Float64MultiArray, "~/episode", EPISODE_QOS)
         self.create_subscription(PointStamped, "ee_position", self.ee_callback, 10)
         self.create_subscription(Bool, "~/outcome", self.outcome_callback, 10)

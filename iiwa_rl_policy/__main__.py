@@ -2,6 +2,6 @@
 
 import sys
 
-from iiwa_rl_policy.cli import main
+from iiwa_rl_policy.cli.main import main
 
 sys.exit(main())

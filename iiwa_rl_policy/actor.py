@@ -405,13 +405,13 @@ def model_task_config(model_path: str | Path):
     previous action in the observation — from the TrainConfig saved beside it
     (``<stem>.config.yaml`` or ``config.yaml``; read with ``yaml.safe_load``), else the
     defaults. The observation must be built exactly as in training."""
-    from iiwa_rl_policy.train_config import config_for_model
+    from iiwa_rl_policy.model_config import model_configs
     from iiwa_rl_sim.config import ConfigError, TaskConfig
 
     try:
-        cfg = config_for_model(model_path)
+        configs = model_configs(model_path)
     except ConfigError as exc:
         raise ModelFormatError(f"{model_path}: its training config is unusable: {exc}") from exc
-    if cfg is None:
+    if configs is None:
         return TaskConfig(), "the TaskConfig defaults (no training config beside the model)"
-    return cfg.task_config(), f"the training config beside {Path(model_path).name}"
+    return configs[1], f"the training config beside {Path(model_path).name}"

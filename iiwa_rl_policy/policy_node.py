@@ -32,7 +32,8 @@ from iiwa_rl_policy.action_grid import ActionGrid
 from iiwa_rl_policy.actor import ModelFormatError, load_actor, model_task_config
 from iiwa_rl_sim.observation import action_torque
 from iiwa_rl_policy.policy_params import POLICY_NODE_PARAMS
-from iiwa_rl_policy.ros_common import declare_parameters, run_node, stamp_seconds
+from iiwa_rl_sim.ros.node import declare_parameters, run_node, stamp_seconds
+from iiwa_rl_sim.ros.qos import LATCHED_QOS
 from iiwa_rl_sim.params import check_update
 from iiwa_rl_sim.config import NUM_JOINTS, ConfigError, TaskConfig
 from iiwa_rl_sim.observation import ObservationBuilder
@@ -42,11 +43,9 @@ from geometry_msgs.msg import PointStamped
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.node import Node
 from rclpy.parameter import Parameter
-from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
-LATCHED = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL, reliability=ReliabilityPolicy.RELIABLE)
 DEFAULT_MODEL = "models/curriculum_sac_her/best_model.zip"
 
 
@@ -131,7 +130,7 @@ class PolicyNode(Node):
         self.diag_pub = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
         self.create_subscription(JointState, "joint_states", self.joint_state_callback, 10)
         self.create_subscription(PointStamped, "ee_position", self.ee_callback, 10)
-        self.create_subscription(PointStamped, "curriculum/goal", self.goal_callback, LATCHED)
+        self.create_subscription(PointStamped, "curriculum/goal", self.goal_callback, LATCHED_QOS)
         self.trigger = g("trigger")
         if self.trigger == "timer":
             self.create_timer(1.0 / float(g("rate")), self.timer_callback)

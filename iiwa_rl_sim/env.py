@@ -15,6 +15,7 @@ import numpy as np
 from gymnasium import spaces
 
 from iiwa_rl_sim.config import NUM_JOINTS, SimConfig, TaskConfig
+from iiwa_rl_sim.kinematics import home_ee_position
 from iiwa_rl_sim.observation import ObservationBuilder
 from iiwa_rl_sim.simulator import IiwaSimulator
 from iiwa_rl_sim.task import ReachTask, point_distance
@@ -45,7 +46,7 @@ def judge_step(
     penalty_scale: float = 1.0,
 ) -> tuple[float, bool, bool, dict[str, Any]]:
     """(reward, terminated, truncated, info) of a policy step — the one definition that
-    :class:`IiwaReachEnv` and the ROS env (``iiwa_rl_policy.ros_env``) share.
+    :class:`IiwaReachEnv` and the ROS env (``iiwa_rl_policy.training.ros_env``) share.
 
     Args:
         dwell: consecutive steps within δ before this one (the env's counter).
@@ -114,7 +115,7 @@ def reward_with_penalty(task: ReachTask, achieved_goal: np.ndarray, desired_goal
     """Vectorized reward as HER calls it: the sparse part from the goals, the step's
     goal-independent penalty from ``info["penalty"]`` (a dict, or one dict per row).
     HER buffers that pass no infos add the stored penalty themselves
-    (:class:`iiwa_rl_policy.her.GoalTerminalHerReplayBuffer` does)."""
+    (:class:`iiwa_rl_policy.training.her.GoalTerminalHerReplayBuffer` does)."""
     reward = task.compute_reward(achieved_goal, desired_goal)
     if isinstance(info, dict):
         reward = reward + np.float32(info.get("penalty", 0.0))
@@ -162,7 +163,7 @@ class IiwaReachEnv(gym.Env):
         self.obs_builder = ObservationBuilder(self.task_config.velocity_scale, self.task_config.prev_action_in_obs)
         self.observation_space = self.obs_builder.space
         self.action_space = spaces.Box(-1.0, 1.0, shape=(NUM_JOINTS,), dtype=np.float32)
-        self.home_ee = self.sim.forward_kinematics(self.sim.home_pose)
+        self.home_ee = home_ee_position(self.sim_config.home_pose)
         self.goal = self.task.sample_goal(self.stage, np.random.default_rng(0), self.home_ee)
         self._marker = self.sim.add_goal_marker(self.goal, self.task_config.distance_threshold) if self.sim.gui else None
         self.judge = EpisodeJudge(self.task_config)

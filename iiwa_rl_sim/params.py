@@ -4,7 +4,7 @@ Each node keeps one table (``SIM_NODE_PARAMS`` in :mod:`iiwa_rl_sim.sim_core`,
 ``CURRICULUM_NODE_PARAMS`` in :mod:`iiwa_rl_curriculum.episodes`, ``POLICY_NODE_PARAMS``
 in :mod:`iiwa_rl_policy.policy_params`). The same entry declares the ROS parameter
 (default, read-only flag, the allowed range as its ``additional_constraints``; see
-``ros_common.declare_parameters``), checks it at start and checks it again in the node's
+``iiwa_rl_sim.ros.node.declare_parameters``), checks it at start and checks it again in the node's
 set-parameters callback (:func:`check_update`), so the error text is generated from it::
 
     parameter max_torque must be a finite number in (0, 300] N·m, got nan
@@ -308,7 +308,7 @@ ROS_BUILTIN_PARAMS: tuple[ParamSpec, ...] = (
 #: Fields of a seed parameter: -1 for a random one, else a 32-bit unsigned integer.
 SEED = dict(kind="int", default=-1, interval="[0, 4294967295]", special=((-1, "random"),))
 
-#: Fields of the ``executor`` parameter every node has (see ros_common.make_executor).
+#: Fields of the ``executor`` parameter every node has (see iiwa_rl_sim.ros.node.make_executor).
 EXECUTOR = dict(kind="str", default="events", choices=("events", "single"),
                 doc="events (rclpy.experimental.EventsExecutor) or single (SingleThreadedExecutor)")
 

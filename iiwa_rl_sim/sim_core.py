@@ -33,6 +33,7 @@ import numpy as np
 from gymnasium.utils import seeding
 
 from iiwa_rl_sim.config import NUM_JOINTS, ConfigError, SimConfig
+from iiwa_rl_sim.kinematics import home_ee_position
 from iiwa_rl_sim.params import EXECUTOR, GOAL_PARAMS, HOME_POSE_PARAM, ROS_BUILTIN_PARAMS, SEED, ParamSpec
 from iiwa_rl_sim.simulator import IiwaSimulator
 from iiwa_rl_sim.task import ReachTask
@@ -448,8 +449,7 @@ class LockstepSim:
     def __init__(self, sim: IiwaSimulator, task: ReachTask) -> None:
         self.sim = sim
         self.task = task
-        # as IiwaReachEnv.__init__ does, right after building its simulator
-        self.home_ee = sim.forward_kinematics(sim.home_pose)
+        self.home_ee = home_ee_position(sim.config.home_pose)  # as IiwaReachEnv.__init__
         self.rng: np.random.Generator | None = None
         self.stage = 1
         self.goal = np.asarray(task.config.goal_center, dtype=np.float64)

@@ -13,7 +13,7 @@ Modes (parameter ``mode``):
     the latest ``/effort_controller/commands`` (7 values, N·m, clipped to ±max_torque):
     each tick takes the newest command that arrived since the last one (keep-last 1, taken
     by the tick itself, no per-message callback: a flood costs what one command per tick
-    costs, see :class:`~iiwa_rl_policy.ros_common.LatestSample`). A NaN/inf or
+    costs, see :class:`~iiwa_rl_sim.ros.node.LatestSample`). A NaN/inf or
     wrong-length newest command is rejected (the previous accepted command stays in force)
     and logged at most once a second with the count held back; a command older than
     ``command_timeout`` (from its DDS reception) is replaced by zero torque, with a
@@ -31,7 +31,7 @@ Modes (parameter ``mode``):
     ``min_start_distance``), and answers with the state, goal included.
 
 Services: ``/sim/reset`` (std_srvs/Trigger; home pose at rest, next domain-randomization
-draw) and ``/sim/pause`` (std_srvs/SetBool), both ``ros_common.SERVICE_QOS`` (keep-last
+draw) and ``/sim/pause`` (std_srvs/SetBool), both ``iiwa_rl_sim.ros.qos.SERVICE_QOS`` (keep-last
 1000: a burst of concurrent calls is answered in full).
 """
 
@@ -42,7 +42,8 @@ import time
 
 import numpy as np
 
-from iiwa_rl_policy.ros_common import SERVICE_QOS, LatestSample, declare_parameters, run_node
+from iiwa_rl_sim.ros.node import LatestSample, declare_parameters, run_node
+from iiwa_rl_sim.ros.qos import SERVICE_QOS
 from iiwa_rl_sim.config import JOINT_NAMES, ConfigError, SimConfig, TaskConfig
 from iiwa_rl_sim.params import check_update
 from iiwa_rl_sim.sim_core import (

@@ -92,7 +92,7 @@ def draw_dynamics(config: SimConfig, rng: np.random.Generator | None) -> Dynamic
 
     The one place the draws are made, in a fixed order (mass scale, friction, then the
     damping and gain ranges where they are not degenerate), so a process that mirrors a
-    simulator's generator (the ROS env does, see :mod:`iiwa_rl_policy.ros_env`) consumes
+    simulator's generator (the ROS env does, see :mod:`iiwa_rl_policy.training.ros_env`) consumes
     exactly the same random numbers. With ``rng=None`` or ``config.randomize`` off:
     nominal dynamics, nothing drawn, and the damping / gain ranges at their low end.
     """

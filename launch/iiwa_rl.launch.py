@@ -26,7 +26,7 @@ def _sim_node(context, config):
     physics = {}
     model = LaunchConfiguration("model").perform(context)
     if LaunchConfiguration("policy").perform(context) == "sac" and os.path.isfile(model):
-        from iiwa_rl_policy.train_config import model_sim_params
+        from iiwa_rl_policy.model_config import model_sim_params
 
         physics, _ = model_sim_params(model)
     seed = int(LaunchConfiguration("seed").perform(context))
@@ -46,7 +46,7 @@ def generate_launch_description():
         DeclareLaunchArgument("policy", default_value="sac", description="sac | scripted"),
         DeclareLaunchArgument("stage", default_value="3", description="curriculum stage of the goals"),
         DeclareLaunchArgument("seed", default_value="0", description="goal and randomization seed"),
-        # DDS stays on this host (see iiwa_rl_policy/dds.py for why not LOCALHOST)
+        # DDS stays on this host (see iiwa_rl_sim/ros/dds.py for why not LOCALHOST)
         SetEnvironmentVariable("FASTRTPS_DEFAULT_PROFILES_FILE", os.path.join(config, "fastdds_loopback.xml")),
         SetEnvironmentVariable("FASTDDS_DEFAULT_PROFILES_FILE", os.path.join(config, "fastdds_loopback.xml")),
         SetEnvironmentVariable("ROS_AUTOMATIC_DISCOVERY_RANGE", "SYSTEM_DEFAULT"),

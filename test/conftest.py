@@ -38,8 +38,8 @@ def subprocess_env() -> dict:
 
 @pytest.fixture
 def domain_id() -> int:
-    """A fresh DDS domain per test (loopback-only profile, see iiwa_rl_policy.dds)."""
-    from iiwa_rl_policy import dds
+    """A fresh DDS domain per test (loopback-only profile, see iiwa_rl_sim.ros.dds)."""
+    from iiwa_rl_sim.ros import dds
 
     domain = dds.fresh_domain_id()  # reserved on this host: parallel test runs never share it
     yield domain

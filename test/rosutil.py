@@ -8,7 +8,7 @@ import time
 from pathlib import Path
 from typing import Callable
 
-from iiwa_rl_policy import dds, launcher
+from iiwa_rl_sim.ros import dds, launcher
 
 
 class Stack:
@@ -41,7 +41,7 @@ class Probe:
         import rclpy
         from rclpy.signals import SignalHandlerOptions
 
-        from iiwa_rl_policy.ros_common import make_executor
+        from iiwa_rl_sim.ros.node import make_executor
 
         dds.apply_ros_environment(domain_id)
         self.context = rclpy.Context()

@@ -297,7 +297,7 @@ def test_a_bad_yaml_config_beside_the_model_is_one_line(tmp_path, text, where):
 def test_evaluate_refuses_hostile_models_in_one_line(zip_bomb, tmp_path, capsys):
     """``iiwa-rl evaluate``: the bomb with a SAC config beside it (the safe actor) and
     without one (SB3's loader, which reads every member: the whole zip is checked first)."""
-    from iiwa_rl_policy.cli import main
+    from iiwa_rl_policy.cli.main import main
 
     sac = tmp_path / "sac"
     sac.mkdir()

@@ -20,7 +20,9 @@ from mcap.stream_reader import StreamReader
 from rosbags.rosbag2 import Reader
 from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 
-from iiwa_rl_policy import bag, cli, dds
+from iiwa_rl_policy import bag
+from iiwa_rl_policy.cli import main as cli
+from iiwa_rl_sim.ros import dds
 
 DELIM = "=" * 80
 
@@ -296,8 +298,9 @@ def test_bag_modules_import_without_rclpy(subprocess_env):
         "    def find_spec(self, name, path=None, target=None):\n"
         "        if name.split('.')[0] == 'rclpy': raise ImportError('blocked')\n"
         "sys.meta_path.insert(0, Block())\n"
-        "import iiwa_rl_policy.bag, iiwa_rl_policy.bag.recovery, iiwa_rl_policy.dds, iiwa_rl_policy.cmd_bag, iiwa_rl_policy.cli\n"
-        "iiwa_rl_policy.cli.build_parser()\n"
+        "import iiwa_rl_policy.bag, iiwa_rl_policy.bag.recovery, iiwa_rl_sim.ros.dds, iiwa_rl_policy.cli.cmd_bag, iiwa_rl_policy.cli.main,"
+        " iiwa_rl_policy.bag.recorder, iiwa_rl_policy.bag.replayer\n"
+        "iiwa_rl_policy.cli.main.build_parser()\n"
         "assert not any(k.split('.')[0] == 'rclpy' for k in sys.modules)\n"
         "print('OK')\n"
     )

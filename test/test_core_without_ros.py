@@ -11,8 +11,11 @@ CORE_MODULES = [
     "iiwa_rl_sim.observation",
     "iiwa_rl_sim.env",
     "iiwa_rl_curriculum.scheduler",
-    "iiwa_rl_policy.rollout",
-    "iiwa_rl_policy.cli",
+    "iiwa_rl_sim.kinematics",
+    "iiwa_rl_policy.training.rollout",
+    "iiwa_rl_policy.training.config",
+    "iiwa_rl_policy.model_config",
+    "iiwa_rl_policy.cli.main",
     "iiwa_rl_sim.sim_core",
     "iiwa_rl_sim.params",
     "iiwa_rl_policy.policy_params",
@@ -20,10 +23,12 @@ CORE_MODULES = [
     "iiwa_rl_policy.actor",
     "iiwa_rl_policy.scripted",
     "iiwa_rl_policy.action_grid",
-    "iiwa_rl_policy.dds",
-    "iiwa_rl_policy.launcher",
-    "iiwa_rl_policy.cmd_up",
-    "iiwa_rl_policy.run_stats",
+    "iiwa_rl_sim.ros",
+    "iiwa_rl_sim.ros.dds",
+    "iiwa_rl_sim.ros.launcher",
+    "iiwa_rl_policy.bag",
+    "iiwa_rl_policy.cli.cmd_up",
+    "iiwa_rl_policy.cli.run_stats",
 ]
 
 SCRIPT = """
@@ -50,7 +55,7 @@ env = IiwaReachEnv()
 env.reset(seed=0)
 env.step(np.zeros(7))
 env.close()
-from iiwa_rl_policy.cli import build_parser
+from iiwa_rl_policy.cli.main import build_parser
 build_parser()  # registers every subcommand module; none may import rclpy at import time
 assert not any(k.split('.')[0] == 'rclpy' for k in sys.modules)
 print('CORE-OK')

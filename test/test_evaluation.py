@@ -1,7 +1,7 @@
 import numpy as np
 import pytest
 
-from iiwa_rl_policy.evaluation import EpisodeRecord, chatter, convergence_step, final_success, summarize
+from iiwa_rl_policy.training.evaluation import EpisodeRecord, chatter, convergence_step, final_success, summarize
 
 
 def H(rates, freq=10_000):

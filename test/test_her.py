@@ -5,7 +5,7 @@ import pytest
 from stable_baselines3.common.monitor import Monitor
 from stable_baselines3.common.vec_env import DummyVecEnv
 
-from iiwa_rl_policy.her import GoalTerminalHerReplayBuffer
+from iiwa_rl_policy.training.her import GoalTerminalHerReplayBuffer
 from iiwa_rl_sim.config import TaskConfig
 from iiwa_rl_sim.env import IiwaReachEnv
 from iiwa_rl_sim.task import goal_distance

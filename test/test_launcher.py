@@ -4,7 +4,7 @@ import sys
 
 import pytest
 
-from iiwa_rl_policy import launcher
+from iiwa_rl_sim.ros import launcher
 
 
 @pytest.mark.parametrize("node", sorted(launcher.NODES))

@@ -109,7 +109,7 @@ def _start_until(argv, env, marker: str, timeout: float = 90.0):
     import select
     import time
 
-    from iiwa_rl_policy import dds, launcher
+    from iiwa_rl_sim.ros import dds, launcher
 
     proc = launcher.start(argv, dds.fresh_domain_id(), env=env)
     seen, deadline = "", time.monotonic() + timeout

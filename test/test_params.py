@@ -177,7 +177,7 @@ def test_process_cases_cover_every_kind_of_every_node():
 
 
 def _start_and_wait(node: str, params: dict, domain_id: int) -> tuple[int, str, str]:
-    from iiwa_rl_policy import dds, launcher
+    from iiwa_rl_sim.ros import dds, launcher
 
     argv = launcher.node_command(node, params)
     proc = subprocess.Popen(argv, env=dds.child_environment(domain_id), stdout=subprocess.PIPE,
@@ -211,7 +211,7 @@ def test_the_decimal_point_hint_only_where_it_applies():
     from rclpy.exceptions import InvalidParameterTypeException
     from rclpy.parameter import Parameter
 
-    from iiwa_rl_policy.ros_common import parameter_exception_text
+    from iiwa_rl_sim.ros.node import parameter_exception_text
 
     as_double = parameter_exception_text(InvalidParameterTypeException(Parameter("rate", value=240), "DOUBLE"))
     assert as_double.startswith("parameter rate must be of type double, got '240'") and "240.0" in as_double
@@ -277,7 +277,7 @@ CLI_CASES = [
 
 @pytest.mark.parametrize("argv, option", CLI_CASES, ids=[" ".join(a) for a, _ in CLI_CASES])
 def test_cli_bad_numeric_options_one_line_exit_2(argv, option, capsys):
-    from iiwa_rl_policy.cli import main
+    from iiwa_rl_policy.cli.main import main
 
     with pytest.raises(SystemExit) as exc:
         main(argv)
@@ -294,7 +294,7 @@ def test_cli_process_exit_status_and_one_line(bin_dir):
 
 
 def test_training_config_seed_and_steps_are_checked():
-    from iiwa_rl_policy.train_config import TrainConfig
+    from iiwa_rl_policy.training.config import TrainConfig
     from iiwa_rl_sim.config import ConfigError
 
     for bad in ({"seed": -1}, {"seed": 2**32}, {"seed": 1.5}, {"steps": float("inf")}, {"steps": "3e5"},

@@ -167,7 +167,7 @@ def test_bad_ranges_are_refused(kw):
 
 
 def test_ros_transport_refuses_what_it_does_not_carry():
-    from iiwa_rl_policy.ros_env import RosReachEnv
+    from iiwa_rl_policy.training.ros_env import RosReachEnv
 
     with pytest.raises(ConfigError, match="latency_range"):
         RosReachEnv(SimConfig(latency_range=(0.0, 0.003)))

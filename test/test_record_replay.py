@@ -1,7 +1,7 @@
 """Recorder and replayer over real DDS between real processes (loopback only).
 
 Each test module draws a fresh ROS_DOMAIN_ID; every process gets the loopback Fast DDS
-profile (``iiwa_rl_policy.dds``). Waits are on process output or exit, with timeouts.
+profile (``iiwa_rl_sim.ros.dds``). Waits are on process output or exit, with timeouts.
 """
 
 from __future__ import annotations
@@ -20,7 +20,9 @@ import pytest
 from rosbags.rosbag2 import Reader
 from rosbags.typesys import Stores, get_typestore
 
-from iiwa_rl_policy import bag, cli, dds
+from iiwa_rl_policy import bag
+from iiwa_rl_policy.cli import main as cli
+from iiwa_rl_sim.ros import dds
 from rosutil import bound_sockets
 
 HELPERS = Path(__file__).parent / "ros_helpers"
@@ -92,7 +94,7 @@ def _published(proc: Proc, timeout: float = 40.0) -> dict:
 
 def test_killed_recorder_leaves_a_recoverable_bag(tmp_path, ros_env, procs, capsys):
     path = tmp_path / "killed"
-    rec = Proc(["-m", "iiwa_rl_policy.recorder", str(path), "--topics", "/joint_states"], ros_env)
+    rec = Proc(["-m", "iiwa_rl_policy.bag.recorder", str(path), "--topics", "/joint_states"], ros_env)
     procs.append(rec)
     rec.wait_for(lambda l: "writing" in l, 30)
     pub = Proc([str(HELPERS / "publisher.py"), "--rate", "240", "--duration", "3.0",
@@ -131,7 +133,7 @@ def test_late_recorder_gets_the_latched_goal(tmp_path, ros_env, procs):
     procs.append(pub)
     pub.wait_for(lambda l: l.startswith('{"progress"'), 40)  # the goal went out before this
     path = tmp_path / "late"
-    rec = Proc(["-m", "iiwa_rl_policy.recorder", str(path), "--topics", "/curriculum/goal",
+    rec = Proc(["-m", "iiwa_rl_policy.bag.recorder", str(path), "--topics", "/curriculum/goal",
                 "--duration", "30"], ros_env)
     procs.append(rec)
     rec.wait_for(lambda l: "first message on /curriculum/goal" in l, 30)
@@ -147,7 +149,7 @@ def test_late_recorder_gets_the_latched_goal(tmp_path, ros_env, procs):
 def recorded(tmp_path_factory, ros_env):
     """A bag recorded from the publisher helper with all stack-like topics, closed by SIGTERM."""
     path = tmp_path_factory.mktemp("rec") / "stack"
-    rec = Proc(["-m", "iiwa_rl_policy.recorder", str(path)], ros_env)
+    rec = Proc(["-m", "iiwa_rl_policy.bag.recorder", str(path)], ros_env)
     pub = Proc([str(HELPERS / "publisher.py"), "--extras", "--duration", "1.5"], ros_env)
     try:
         rec.wait_for(lambda l: "writing" in l, 30)
@@ -189,7 +191,7 @@ def _replay_into_subscriber(path, topic, typ, ros_env, procs, tmp_path, *extra):
                 "--timeout", "30", "--out", str(out)], ros_env)
     procs.append(sub)
     sub.wait_for(lambda l: l == "ready", 30)
-    rep = Proc(["-m", "iiwa_rl_policy.replayer", str(path), "--topics", topic,
+    rep = Proc(["-m", "iiwa_rl_policy.bag.replayer", str(path), "--topics", topic,
                 "--wait-for-subscribers", "20", *extra], ros_env)
     procs.append(rep)
     assert rep.wait_exit(60) == 0, rep.seen

@@ -7,7 +7,7 @@ from pathlib import Path
 import pytest
 
 from conftest import REPO
-from iiwa_rl_policy import dds, launcher
+from iiwa_rl_sim.ros import dds, launcher
 from rosutil import Probe, Stack
 
 # The bundled model feeds its own previous action back (smooth profile): its commands are

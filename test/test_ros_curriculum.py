@@ -10,15 +10,13 @@ from iiwa_rl_sim.task import ReachTask
 
 def _listen(probe):
     from geometry_msgs.msg import PointStamped
-    from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
     from std_msgs.msg import Float64MultiArray, Int32
 
-    from iiwa_rl_policy.ros_common import EPISODE_QOS
+    from iiwa_rl_sim.ros.qos import EPISODE_QOS, LATCHED_QOS
 
-    qos = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL, reliability=ReliabilityPolicy.RELIABLE)
     seen = {"goal": [], "stage": [], "episode": []}
-    probe.node.create_subscription(PointStamped, "/curriculum/goal", lambda m: seen["goal"].append(np.array([m.point.x, m.point.y, m.point.z])), qos)
-    probe.node.create_subscription(Int32, "/curriculum/stage", lambda m: seen["stage"].append(m.data), qos)
+    probe.node.create_subscription(PointStamped, "/curriculum/goal", lambda m: seen["goal"].append(np.array([m.point.x, m.point.y, m.point.z])), LATCHED_QOS)
+    probe.node.create_subscription(Int32, "/curriculum/stage", lambda m: seen["stage"].append(m.data), LATCHED_QOS)
     probe.node.create_subscription(Float64MultiArray, "/curriculum/episode", lambda m: seen["episode"].append(list(m.data)), EPISODE_QOS)
     return seen
 

@@ -5,7 +5,7 @@ import xml.etree.ElementTree as ET
 
 import pytest
 
-from iiwa_rl_policy import dds
+from iiwa_rl_sim.ros import dds
 from rosutil import bound_sockets, is_loopback
 
 NS = {"f": "http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles"}
@@ -64,10 +64,10 @@ def test_domain_ids_are_reserved_on_the_host(subprocess_env):
     import subprocess
     import sys
 
-    from iiwa_rl_policy import dds
+    from iiwa_rl_sim.ros import dds
 
     mine = dds.fresh_domain_id()
-    code = ("from iiwa_rl_policy import dds; lo, hi = dds.DOMAIN_ID_RANGE; "
+    code = ("from iiwa_rl_sim.ros import dds; lo, hi = dds.DOMAIN_ID_RANGE; "
             "ids = set()\n"
             "try:\n    [ids.add(dds.fresh_domain_id()) for _ in range(hi - lo + 1)]\n"
             "except dds.DdsConfigError:\n    pass\n"

@@ -13,7 +13,7 @@ def _flat(obs):
 
 @pytest.fixture
 def ros_env(domain_id):
-    from iiwa_rl_policy.ros_env import RosReachEnv
+    from iiwa_rl_policy.training.ros_env import RosReachEnv
 
     env = RosReachEnv(task_config=TaskConfig(max_episode_steps=120), stage=3, domain_id=domain_id)
     yield env
@@ -88,8 +88,8 @@ def test_ros_env_api_matches(ros_env):
 
 
 def test_close_twice_and_child_gone(domain_id):
-    from iiwa_rl_policy.launcher import pid_alive
-    from iiwa_rl_policy.ros_env import RosReachEnv
+    from iiwa_rl_sim.ros.launcher import pid_alive
+    from iiwa_rl_policy.training.ros_env import RosReachEnv
 
     env = RosReachEnv(domain_id=domain_id)
     pid = env._proc.pid
@@ -100,7 +100,7 @@ def test_close_twice_and_child_gone(domain_id):
 
 
 def test_connects_to_a_running_sim_node_and_checks_its_parameters(stack, domain_id):
-    from iiwa_rl_policy.ros_env import RosReachEnv, RosTransportError, _params_yaml
+    from iiwa_rl_policy.training.ros_env import RosReachEnv, RosTransportError, _params_yaml
     from iiwa_rl_sim.config import SimConfig
 
     params = stack.log_dir / "lockstep.yaml"
@@ -126,8 +126,8 @@ def test_with_the_curriculum_node_outcomes_and_stage(stack, probe, domain_id):
     from std_msgs.msg import Float64MultiArray
     from std_srvs.srv import Trigger
 
-    from iiwa_rl_policy.ros_common import EPISODE_QOS
-    from iiwa_rl_policy.ros_env import RosReachEnv
+    from iiwa_rl_sim.ros.qos import EPISODE_QOS
+    from iiwa_rl_policy.training.ros_env import RosReachEnv
 
     results = []
     # transient-local: results published before the node's writer matched this reader still arrive
@@ -159,9 +159,9 @@ def test_with_the_curriculum_node_outcomes_and_stage(stack, probe, domain_id):
 
 def test_training_through_ros_transport(tmp_path):
     """``Trainer`` with the ROS transport: the same trainer, a lock-step sim_node child."""
-    from iiwa_rl_policy.ros_env import make_ros_env_factory
-    from iiwa_rl_policy.train_config import TrainConfig
-    from iiwa_rl_policy.training import train
+    from iiwa_rl_policy.training.ros_env import make_ros_env_factory
+    from iiwa_rl_policy.training.config import TrainConfig
+    from iiwa_rl_policy.training.trainer import train
 
     cfg = TrainConfig.from_dict(dict(
         steps=200, seed=4, task={"max_episode_steps": 40},
@@ -176,7 +176,7 @@ def test_training_through_ros_transport(tmp_path):
 def test_same_rewards_with_penalties_and_previous_action(domain_id):
     """The step rules are shared (``judge_step``): penalties and the previous action in the
     observation come out identical over ROS too."""
-    from iiwa_rl_policy.ros_env import RosReachEnv
+    from iiwa_rl_policy.training.ros_env import RosReachEnv
 
     task = TaskConfig(max_episode_steps=60, prev_action_in_obs=True, action_rate_penalty=0.5,
                       joint_velocity_penalty=0.2)

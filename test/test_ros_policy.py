@@ -6,15 +6,15 @@ import zipfile
 import numpy as np
 import pytest
 
-from iiwa_rl_policy import launcher
+from iiwa_rl_sim.ros import launcher
 
 
 def _latched_goal_pub(probe, goal):
     from geometry_msgs.msg import PointStamped
-    from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 
-    qos = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL, reliability=ReliabilityPolicy.RELIABLE)
-    pub = probe.node.create_publisher(PointStamped, "/curriculum/goal", qos)
+    from iiwa_rl_sim.ros.qos import LATCHED_QOS
+
+    pub = probe.node.create_publisher(PointStamped, "/curriculum/goal", LATCHED_QOS)
     msg = PointStamped()
     msg.header.frame_id = "world"
     msg.point.x, msg.point.y, msg.point.z = goal
@@ -154,7 +154,7 @@ def test_policy_applies_the_models_per_joint_torque_scale(stack, probe, tiny_mod
 
     from std_msgs.msg import Float64MultiArray
 
-    from iiwa_rl_policy.train_config import TrainConfig
+    from iiwa_rl_policy.training.config import TrainConfig
 
     scale = [300.0, 300.0, 300.0, 300.0, 10.0, 6.5, 0.36]
     model = tmp_path / "scaled.zip"

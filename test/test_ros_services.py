@@ -8,7 +8,7 @@ N = 100
 
 
 def _burst(probe, srv_type, name, request, n=N, timeout=60.0):
-    from iiwa_rl_policy.ros_common import SERVICE_QOS
+    from iiwa_rl_sim.ros.qos import SERVICE_QOS
 
     client = probe.node.create_client(srv_type, name, qos_profile=SERVICE_QOS)
     probe.wait_for(client.service_is_ready, 60, f"service {name}")

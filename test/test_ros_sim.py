@@ -163,7 +163,7 @@ def test_lockstep_moves_only_on_commands(stack, probe):
 
 
 def test_bad_parameters_exit_2_with_one_line(domain_id):
-    from iiwa_rl_policy import launcher
+    from iiwa_rl_sim.ros import launcher
 
     for params, needle in (({"physics_hz": 240}, "physics_hz"), ({"joint_damping": -1.0}, "joint_damping"),
                            ({"mode": "fast"}, "mode must be one of")):
@@ -212,7 +212,7 @@ def test_rate_holds_under_a_10khz_command_flood(stack, probe, domain_id, tmp_pat
 
     from sensor_msgs.msg import JointState
 
-    from iiwa_rl_policy import launcher
+    from iiwa_rl_sim.ros import launcher
 
     got = []  # (arrival, stamp, effort[0])
     probe.node.create_subscription(

@@ -9,7 +9,7 @@ import sys
 import time
 from pathlib import Path
 
-from iiwa_rl_policy.launcher import pid_alive
+from iiwa_rl_sim.ros.launcher import pid_alive
 
 UP = [str(Path(sys.executable).parent / "iiwa-rl"), "up"]
 

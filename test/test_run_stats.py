@@ -7,7 +7,7 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
-from iiwa_rl_policy.run_stats import ArrivalStats, EpisodeTally
+from iiwa_rl_policy.cli.run_stats import ArrivalStats, EpisodeTally
 
 
 def test_arrival_stats_match_the_figures_of_the_whole_list():

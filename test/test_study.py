@@ -156,7 +156,7 @@ def test_study_status_cli(tmp_path):
 def test_robustness_runner_on_a_tiny_model(tmp_path):
     """Every condition runs and is reported; the perturbations change what the arm does."""
     from iiwa_rl_policy.study.robustness import CONDITIONS, FAMILIES, robustness, select
-    from iiwa_rl_policy.train_config import TrainConfig
+    from iiwa_rl_policy.training.config import TrainConfig
 
     cfg = TrainConfig.from_dict({"task": {"max_episode_steps": 30}})
     rng = np.random.default_rng(0)

@@ -312,7 +312,7 @@ def _png(path: Path) -> bool:
 
 
 def test_report_command_writes_tables_stats_figures_and_readme(study_path, study_dir, tmp_path):
-    from iiwa_rl_policy.cli import main
+    from iiwa_rl_policy.cli.main import main
 
     out = tmp_path / "report"
     out.mkdir()
@@ -334,7 +334,7 @@ def test_report_command_writes_tables_stats_figures_and_readme(study_path, study
 
 
 def test_report_command_errors_are_one_line(tmp_path, capsys):
-    from iiwa_rl_policy.cli import main
+    from iiwa_rl_policy.cli.main import main
 
     assert main(["study", "report", str(tmp_path / "nowhere")]) == 2
     assert "no such study folder" in capsys.readouterr().err
@@ -343,7 +343,7 @@ def test_report_command_errors_are_one_line(tmp_path, capsys):
 
 
 def test_report_reads_the_study_file_the_runs_were_started_with(study_path, study_dir, tmp_path):
-    from iiwa_rl_policy.cli import main
+    from iiwa_rl_policy.cli.main import main
 
     (study_dir / "study.yaml").write_text(study_path.read_text())  # as `iiwa-rl study run` leaves it
     assert main(["study", "report", str(study_dir), "--out", str(tmp_path / "r"), "--resamples", "200",
@@ -386,7 +386,7 @@ class Block:
         if name.split('.')[0] in ('pybullet', 'matplotlib', 'torch', 'rclpy'):
             raise ImportError(name + ' is blocked in this test')
 sys.meta_path.insert(0, Block())
-import iiwa_rl_policy.study.report, iiwa_rl_policy.study.stats, iiwa_rl_policy.metrics
+import iiwa_rl_policy.study.report, iiwa_rl_policy.study.stats, iiwa_rl_policy.training.metrics
 print('PURE-OK')
 """
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60, env=subprocess_env)

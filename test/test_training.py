@@ -14,8 +14,8 @@ import yaml
 
 from iiwa_rl_curriculum.scheduler import CurriculumScheduler
 from iiwa_rl_curriculum.wrapper import CurriculumWrapper
-from iiwa_rl_policy.train_config import ALGOS, TrainConfig
-from iiwa_rl_policy.training import Trainer, train
+from iiwa_rl_policy.training.config import ALGOS, TrainConfig
+from iiwa_rl_policy.training.trainer import Trainer, train
 from iiwa_rl_sim.config import ConfigError, TaskConfig
 from iiwa_rl_sim.env import IiwaReachEnv
 
@@ -217,7 +217,7 @@ def test_cli_unknown_profile_is_a_clear_error(tmp_path):
 
 
 def test_penalty_schedule_waits_for_the_stage_then_ramps():
-    from iiwa_rl_policy.training import penalty_scale
+    from iiwa_rl_policy.training.callbacks import penalty_scale
 
     steps = [{"step": 1, "stage": 1}, {"step": 500, "stage": 2}, {"step": 1000, "stage": 3}]
     assert penalty_scale(0, [], 1, 0) == 1.0  # on from the start
@@ -230,7 +230,7 @@ def test_penalty_schedule_waits_for_the_stage_then_ramps():
 
 
 def test_best_model_rule_control_prefers_holding_and_calm():
-    from iiwa_rl_policy.training import best_key
+    from iiwa_rl_policy.training.trainer import best_key
 
     buzz = {"success_rate": 1.0, "mean_return": -3.0, "hold_fraction": 0.9, "chatter_max": 0.9}
     calm = {"success_rate": 1.0, "mean_return": -20.0, "hold_fraction": 0.99, "chatter_max": 0.01}

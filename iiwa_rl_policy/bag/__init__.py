@@ -7,7 +7,7 @@ appended the way rosbag2 does it), ``cdr`` message encoding, zstd-compressed chu
 Everything here takes messages that are already serialized (CDR bytes, as a raw rclpy
 subscription delivers them), ROS type names (``sensor_msgs/msg/JointState``) and times in
 **nanoseconds** (Unix epoch for the recorder's receive times). The recorder and replayer
-nodes (``iiwa_rl_policy.recorder`` / ``.replayer``) are the only parts that touch rclpy.
+nodes (``iiwa_rl_policy.bag.recorder`` / ``.replayer``) are the only parts that touch rclpy.
 
 Crash safety: chunks are closed when they reach ``chunk_size`` bytes (uncompressed) or
 ``flush_interval_s`` after their first message, and each closed chunk is flushed to the OS,

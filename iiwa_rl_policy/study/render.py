@@ -71,7 +71,7 @@ def render_task(model: Path | None = None, episode_seed: int = 0, tries: int = 1
     if model is not None:
         import torch
 
-        from iiwa_rl_policy.cmd_train import evaluation_policy
+        from iiwa_rl_policy.training.models import evaluation_policy
 
         torch.set_num_threads(1)
         policy, cfg = evaluation_policy(Path(model))

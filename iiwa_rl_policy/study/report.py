@@ -9,7 +9,7 @@ enter means, stds, tests and curves. Any other run is listed with its status —
 ``missing`` (no run folder), ``incomplete: step X of Y``, ``unreadable`` or ``mismatch``
 (its evaluations.json names another algorithm or seed) — and never averaged.
 
-Per run (the paper's metrics, :mod:`iiwa_rl_policy.metrics`): final success = mean of
+Per run (the paper's metrics, :mod:`iiwa_rl_policy.training.metrics`): final success = mean of
 the last 5 evaluations' success; convergence step = the first evaluation from which 3
 consecutive evaluations are ≥ 0.8; return = mean of the last 5 evaluations' mean_return.
 Per group: mean ± sample std (ddof = 1) over complete runs; convergence mean over the
@@ -30,10 +30,10 @@ from typing import Any
 import numpy as np
 import yaml
 
-from iiwa_rl_policy.metrics import convergence_step, final_success
+from iiwa_rl_policy.training.metrics import convergence_step, final_success
 from iiwa_rl_policy.study import stats as S
 from iiwa_rl_policy.study.runner import Group, RunSpec, Study, robustness_path
-from iiwa_rl_policy.train_config import EvalConfig
+from iiwa_rl_policy.training.config import EvalConfig
 
 #: Evaluations averaged for final success and final return (the paper's last five).
 LAST = 5

@@ -128,8 +128,8 @@ def _config_dict(cfg) -> dict[str, Any]:
 
 
 def run_condition(policy, train_cfg, condition: Condition, episodes: int, seed: int, dwell_steps: int) -> dict[str, Any]:
-    """One condition for one model: the figures of :mod:`iiwa_rl_policy.evaluation`."""
-    from iiwa_rl_policy.evaluation import evaluate
+    """One condition for one model: the figures of :mod:`iiwa_rl_policy.training.evaluation`."""
+    from iiwa_rl_policy.training.evaluation import evaluate
     from iiwa_rl_sim.env import IiwaReachEnv
 
     base_sim, base_task = train_cfg.sim_config(), train_cfg.task_config()

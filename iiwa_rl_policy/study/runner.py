@@ -4,7 +4,7 @@ across interruptions, locally (K processes) or on Ray, then the robustness suite
 A study directory holds::
 
     study.yaml                          the study file it was started with
-    <profile>/<algo>/seed<N>/           one run (see iiwa_rl_policy.training)
+    <profile>/<algo>/seed<N>/           one run (see iiwa_rl_policy.training.trainer)
     <profile>/<algo>/seed<N>.log        its output
     robustness/<profile>/<algo>/seed<N>.json   the robustness suite on its best model
     ledger.json                         which runs were started, resumed, reused, moved aside
@@ -40,7 +40,7 @@ from typing import Any, Callable
 
 import yaml
 
-from iiwa_rl_policy.train_config import ALGOS, TrainConfig, profile_path
+from iiwa_rl_policy.training.config import ALGOS, TrainConfig, profile_path
 from iiwa_rl_sim.config import ConfigError
 
 LOCK = "study.lock"
@@ -521,7 +521,7 @@ def run_robustness(study: Study, root: Path, report: Callable[[str], None] = pri
                    conditions: list[str] | None = None) -> list[Path]:
     """The robustness suite on the best model of every finished run of the robustness
     groups (skipping results newer than their model); returns the files written."""
-    from iiwa_rl_policy.cmd_train import evaluation_policy
+    from iiwa_rl_policy.training.models import evaluation_policy
     from iiwa_rl_policy.study.robustness import robustness, select
 
     written = []

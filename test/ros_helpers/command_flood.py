@@ -20,7 +20,7 @@ import json
 import sys
 import time
 
-from iiwa_rl_policy.dds import apply_ros_environment
+from iiwa_rl_sim.ros.dds import apply_ros_environment
 
 apply_ros_environment()
 

@@ -12,16 +12,17 @@ import json
 import sys
 import time
 
-from iiwa_rl_policy.dds import apply_ros_environment
+from iiwa_rl_sim.ros.dds import apply_ros_environment
 
 apply_ros_environment()
 
 import rclpy  # noqa: E402
 from geometry_msgs.msg import PointStamped  # noqa: E402
 from rclpy.duration import Duration  # noqa: E402
-from rclpy.qos import DurabilityPolicy, QoSProfile  # noqa: E402
 from rosgraph_msgs.msg import Clock  # noqa: E402
 from sensor_msgs.msg import JointState  # noqa: E402
+
+from iiwa_rl_sim.ros.qos import LATCHED_QOS  # noqa: E402
 from std_msgs.msg import Float64MultiArray  # noqa: E402
 
 p = argparse.ArgumentParser()
@@ -38,8 +39,7 @@ pubs = {"/joint_states": node.create_publisher(JointState, "/joint_states", 100)
 if args.extras:
     pubs["/clock"] = node.create_publisher(Clock, "/clock", 100)
     pubs["/effort_controller/commands"] = node.create_publisher(Float64MultiArray, "/effort_controller/commands", 100)
-    latched = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL)
-    pubs["/curriculum/goal"] = node.create_publisher(PointStamped, "/curriculum/goal", latched)
+    pubs["/curriculum/goal"] = node.create_publisher(PointStamped, "/curriculum/goal", LATCHED_QOS)
 
 end = time.monotonic() + args.wait
 while args.wait > 0 and not all(pub.get_subscription_count() > 0 for pub in pubs.values()):

@@ -8,7 +8,7 @@ import argparse
 import json
 import time
 
-from iiwa_rl_policy.dds import apply_ros_environment
+from iiwa_rl_sim.ros.dds import apply_ros_environment
 
 apply_ros_environment()
 
@@ -16,7 +16,7 @@ import rclpy  # noqa: E402
 from rclpy.executors import SingleThreadedExecutor  # noqa: E402
 from rclpy.qos import QoSProfile  # noqa: E402
 
-from iiwa_rl_policy.ros_util import message_class  # noqa: E402
+from iiwa_rl_policy.bag.ros import message_class  # noqa: E402
 
 p = argparse.ArgumentParser()
 p.add_argument("topic")

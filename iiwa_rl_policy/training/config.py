@@ -14,10 +14,16 @@ from typing import Any, Mapping
 
 import yaml
 
+from iiwa_rl_policy.model_config import (
+    PROFILES,
+    config_path_for_model,
+    profile_sim_config,
+    profile_task_config,
+    read_config_file,
+)
 from iiwa_rl_sim.config import ConfigError, SimConfig, TaskConfig
 
 ALGOS = ("curriculum-sac-her", "sac-her", "ddpg", "ddpg-her")
-PROFILES = ("paper", "default")
 
 #: Largest run seed: SB3 seeds NumPy's legacy generator, which takes 32 bits.
 MAX_SEED = 2**32 - 1
@@ -26,18 +32,6 @@ MAX_SEED = 2**32 - 1
 def _whole(x: Any) -> bool:
     """An integer (not a bool, not a float that happens to be whole)."""
     return isinstance(x, int) and not isinstance(x, bool)
-
-
-def yaml_error_text(exc: Exception) -> str:
-    """A YAML syntax or tag error in one line: where, and what (PyYAML's own text spans
-    several lines, with the offending source quoted)."""
-    mark = getattr(exc, "problem_mark", None) or getattr(exc, "context_mark", None)
-    where = f"line {mark.line + 1}, column {mark.column + 1}: " if mark is not None else ""
-    what = ": ".join(str(part) for part in (getattr(exc, "context", None), getattr(exc, "problem", None)) if part)
-    text = " ".join((what or str(exc)).split())
-    if "constructor for the tag" in text:
-        text += " (only plain YAML is read: no tags)"
-    return where + text
 
 
 @dataclass
@@ -176,18 +170,10 @@ class TrainConfig:
 
     # ------------------------------------------------------------------ derived
     def sim_config(self) -> SimConfig:
-        base = SimConfig.paper() if self.profile == "paper" else SimConfig()
-        try:
-            return base.replace(**self.sim)
-        except TypeError as exc:
-            raise ConfigError(f"sim: {exc}") from exc
+        return profile_sim_config(self.profile, self.sim)
 
     def task_config(self) -> TaskConfig:
-        base = TaskConfig.paper() if self.profile == "paper" else TaskConfig()
-        try:
-            return base.replace(**self.task)
-        except TypeError as exc:
-            raise ConfigError(f"task: {exc}") from exc
+        return profile_task_config(self.profile, self.task)
 
     @property
     def uses_her(self) -> bool:
@@ -212,17 +198,7 @@ class TrainConfig:
     @classmethod
     def load(cls, path: str | Path, **overrides: Any) -> "TrainConfig":
         """Read a YAML file; ``overrides`` (non-None) replace top-level keys."""
-        path = Path(path)
-        try:
-            data = yaml.safe_load(path.read_text()) or {}
-        except FileNotFoundError:
-            raise ConfigError(f"config file not found: {path}") from None
-        except yaml.YAMLError as exc:
-            raise ConfigError(f"{path}: not valid YAML: {yaml_error_text(exc)}") from None
-        except (OSError, UnicodeDecodeError) as exc:
-            raise ConfigError(f"{path}: cannot be read ({exc})") from None
-        if not isinstance(data, dict):
-            raise ConfigError(f"{path}: expected a mapping at the top level")
+        data = read_config_file(path)
         data.update({k: v for k, v in overrides.items() if v is not None})
         return cls.from_dict(data)
 
@@ -261,27 +237,7 @@ def profile_path(profile: str) -> Path:
 
 
 def config_for_model(model_path: str | Path) -> "TrainConfig | None":
-    """The TrainConfig a model was trained with: ``<stem>.config.yaml`` beside it (what
-    runs and bundles hold for ``best_model.zip``), else ``config.yaml`` in its folder."""
-    model_path = Path(model_path)
-    for candidate in (model_path.with_name(model_path.stem + ".config.yaml"), model_path.parent / "config.yaml"):
-        if candidate.is_file():
-            return TrainConfig.load(candidate)
-    return None
-
-
-def model_sim_params(model_path: str | Path) -> tuple[dict[str, Any], str]:
-    """The sim node's physics parameters for running a model: those of the training config
-    beside it (a ``paper`` model gets the paper's physics, a gravity-compensated one its
-    compensation), else ``{}`` (the node's defaults). Also a phrase saying which.
-
-    Raises:
-        ConfigError: the config beside the model is unusable.
-    """
-    from iiwa_rl_sim.sim_core import params_from_sim_config
-
-    cfg = config_for_model(model_path)
-    if cfg is None:
-        return {}, f"the sim node's defaults (no training config beside {Path(model_path).name})"
-    return params_from_sim_config(cfg.sim_config()), f"as in training (the config beside {Path(model_path).name})"
-
+    """The TrainConfig a model was trained with (the file
+    :func:`~iiwa_rl_policy.model_config.config_path_for_model` finds), or None."""
+    path = config_path_for_model(model_path)
+    return None if path is None else TrainConfig.load(path)

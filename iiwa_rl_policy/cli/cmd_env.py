@@ -1,101 +1,24 @@
-"""``iiwa-rl``: the command-line entry point (subcommands).
-
-Each subcommand is a small function that parses its arguments, calls the pure core and
-prints; errors the user can fix end with a one-line message and exit status 2. Numeric
-options are checked while parsing against a :class:`~iiwa_rl_sim.params.ParamSpec`
-(``--episodes nan`` -> ``iiwa-rl up: error: argument --episodes: must be an integer in
-[1, 100000], got 'nan'``), and argparse's own errors are one line too.
-"""
+"""``iiwa-rl env-info`` (URDF facts) and ``iiwa-rl rollout`` (a scripted policy)."""
 
 from __future__ import annotations
 
 import argparse
-import importlib
-import json
-import sys
-from typing import Sequence
 
 import numpy as np
 
-
-from iiwa_rl_policy.errors import UserError
-from iiwa_rl_sim.params import ParamSpec, cli_type
-
-#: Numeric options several subcommands share (argparse ``type=cli_type(...)``).
-EPISODES = ParamSpec("episodes", "int", 10, "[1, 100000]")
-SEED = ParamSpec("seed", "int", 0, "[0, 4294967295]")
-
-
-class OneLineParser(argparse.ArgumentParser):
-    """An ArgumentParser (and subparsers) whose errors are one line on stderr, exit status 2."""
-
-    def error(self, message: str):
-        self.exit(2, f"{self.prog}: error: {' '.join(message.split())} (see {self.prog} --help)\n")
-
-
-def _json_default(o):
-    if isinstance(o, np.ndarray):
-        return o.tolist()
-    if isinstance(o, np.generic):
-        return o.item()
-    raise TypeError(f"not JSON serializable: {type(o).__name__}")
-
-
-def _print_json(obj) -> None:
-    print(json.dumps(obj, indent=2, default=_json_default))
-
-
-def _parse_overrides(items: Sequence[str] | None, flag: str) -> dict:
-    """``["key=value", ...]`` -> dict; values are read as YAML scalars/lists."""
-    import yaml
-
-    out = {}
-    for item in items or []:
-        key, sep, value = item.partition("=")
-        if not sep or not key:
-            raise UserError(f"{flag} expects KEY=VALUE, got {item!r}")
-        try:
-            out[key.strip()] = yaml.safe_load(value)
-        except yaml.YAMLError as exc:
-            from iiwa_rl_policy.train_config import yaml_error_text
-
-            raise UserError(f"{flag} {key.strip()}: not a plain YAML value ({yaml_error_text(exc)})") from None
-    return out
-
-
-def _configs(args: argparse.Namespace):
-    """Sim and task configs from ``--profile`` plus ``--sim``/``--task`` overrides."""
-    from iiwa_rl_sim.config import ConfigError, SimConfig, TaskConfig
-
-    sim_cfg = SimConfig.paper() if args.profile == "paper" else SimConfig()
-    task_cfg = TaskConfig.paper() if args.profile == "paper" else TaskConfig()
-    try:
-        sim_cfg = sim_cfg.replace(**_parse_overrides(args.sim, "--sim"))
-        task_cfg = task_cfg.replace(**_parse_overrides(args.task, "--task"))
-    except TypeError as exc:
-        raise UserError(f"unknown setting: {exc}") from exc
-    except ConfigError as exc:
-        raise UserError(str(exc)) from exc
-    return sim_cfg, task_cfg
-
-
-def _add_config_args(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--profile", choices=["default", "paper"], default="default",
-                   help="sim/task preset: measured defaults or the paper's choices")
-    p.add_argument("--sim", action="append", metavar="KEY=VALUE",
-                   help="override a SimConfig field, e.g. --sim joint_damping=0.5 (repeatable)")
-    p.add_argument("--task", action="append", metavar="KEY=VALUE",
-                   help="override a TaskConfig field, e.g. --task velocity_scale=1.0 (repeatable)")
+from iiwa_rl_policy.cli.common import EPISODES, SEED, UserError, _add_config_args, _configs, _print_json
+from iiwa_rl_sim.params import cli_type
 
 
 # ---------------------------------------------------------------------- env-info
 def cmd_env_info(args: argparse.Namespace) -> int:
-    from iiwa_rl_sim.config import SimConfig, TaskConfig
+    from iiwa_rl_sim.config import TaskConfig
+    from iiwa_rl_sim.kinematics import home_ee_position
     from iiwa_rl_sim.simulator import EE_LINK_INDEX, URDF_PATH, IiwaSimulator
 
     cfg, _ = _configs(args)
     with IiwaSimulator(cfg) as sim:
-        home_ee = sim.forward_kinematics(sim.home_pose)
+        home_ee = home_ee_position(cfg.home_pose)
         import pybullet as p
 
         joints = []
@@ -148,7 +71,7 @@ def cmd_env_info(args: argparse.Namespace) -> int:
 
 # ---------------------------------------------------------------------- rollout
 def cmd_rollout(args: argparse.Namespace) -> int:
-    from iiwa_rl_policy.rollout import make_policy, rollout
+    from iiwa_rl_policy.training.rollout import make_policy, rollout
     from iiwa_rl_sim.config import SimConfig, TaskConfig
     from iiwa_rl_sim.env import IiwaReachEnv
 
@@ -179,13 +102,7 @@ def cmd_rollout(args: argparse.Namespace) -> int:
     return 0
 
 
-# ---------------------------------------------------------------------- parser
-def build_parser() -> argparse.ArgumentParser:
-    parser = OneLineParser(
-        prog="iiwa-rl", description="Train, evaluate and run the KUKA iiwa reaching stack."
-    )
-    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
-
+def register(sub) -> None:
     p = sub.add_parser("env-info", help="URDF facts: joints, limits, masses, EE link, home pose")
     _add_config_args(p)
     p.add_argument("--json", action="store_true", help="print one JSON object")
@@ -200,33 +117,3 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--no-terminate", action="store_true", help="run every episode to the time limit")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(func=cmd_rollout)
-
-    for module in COMMAND_MODULES:
-        importlib.import_module(module).register(sub)
-    return parser
-
-
-#: Modules that add subcommands: each has ``register(subparsers) -> None`` and must keep
-#: its heavy imports (torch, rclpy, ...) inside the command functions, so ``--help`` and
-#: the light commands stay fast.
-COMMAND_MODULES: list[str] = ["iiwa_rl_policy.cmd_train", "iiwa_rl_policy.cmd_bag", "iiwa_rl_policy.cmd_up",
-                             "iiwa_rl_policy.cmd_study"]
-
-
-def main(argv: Sequence[str] | None = None) -> int:
-    args = build_parser().parse_args(argv)
-    try:
-        return int(args.func(args) or 0)
-    except UserError as exc:
-        print(f"iiwa-rl {args.command}: error: {exc}", file=sys.stderr)
-        return 2
-    except KeyboardInterrupt:
-        print(f"iiwa-rl {args.command}: interrupted", file=sys.stderr)
-        return 130
-    except BrokenPipeError:  # output piped into e.g. `head`
-        sys.stderr.close()
-        return 0
-
-
-if __name__ == "__main__":
-    sys.exit(main())

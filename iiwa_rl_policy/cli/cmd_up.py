@@ -12,13 +12,11 @@ kernel if this process dies (PR_SET_PDEATHSIG).
 from __future__ import annotations
 
 import argparse
-import importlib
-import importlib.util
 import time
 from pathlib import Path
 
 from iiwa_rl_curriculum.episodes import CURRICULUM_NODE_PARAMS
-from iiwa_rl_policy.cli import EPISODES, SEED, UserError
+from iiwa_rl_policy.cli.common import EPISODES, SEED, UserError
 from iiwa_rl_sim.params import ParamSpec, cli_type, table
 
 DEFAULT_MODEL = Path("models/curriculum_sac_her/best_model.zip")
@@ -74,11 +72,11 @@ def _policy_args(args) -> tuple[dict, Path | None, str]:
 
 
 def _sim_params(model: Path | None) -> tuple[dict, str]:
-    """The sim node's physics parameters: the model's (train_config.model_sim_params),
+    """The sim node's physics parameters: the model's (model_config.model_sim_params),
     else the node's own defaults (config/sim.yaml)."""
     if model is None:
         return {}, "the sim node's defaults (config/sim.yaml)"
-    from iiwa_rl_policy.train_config import model_sim_params
+    from iiwa_rl_policy.model_config import model_sim_params
     from iiwa_rl_sim.config import ConfigError
 
     try:
@@ -87,28 +85,17 @@ def _sim_params(model: Path | None) -> tuple[dict, str]:
         raise UserError(f"--model {model}: its training config is unusable: {exc}") from exc
 
 
-def _recorder_argv(directory: str) -> list[str] | None:
-    """argv of the MCAP recorder: ``iiwa_rl_policy.bag.recorder_command(DIR)`` if that
-    module provides it, else ``iiwa-rl record DIR`` if a ``record`` subcommand exists."""
+def _recorder_argv(directory: str) -> list[str]:
+    """argv of the MCAP recorder: ``iiwa-rl record DIR`` (this interpreter)."""
     import sys
 
-    if importlib.util.find_spec("iiwa_rl_policy.bag") is not None:
-        bag = importlib.import_module("iiwa_rl_policy.bag")
-        hook = getattr(bag, "recorder_command", None)
-        if callable(hook):
-            return list(hook(directory))
-    from iiwa_rl_policy.cli import build_parser
-
-    sub = next(a for a in build_parser()._actions if isinstance(a, argparse._SubParsersAction))
-    if "record" in sub.choices:
-        return [sys.executable, "-m", "iiwa_rl_policy.cli", "record", directory]
-    return None
+    return [sys.executable, "-m", "iiwa_rl_policy", "record", directory]
 
 
 def cmd_up(args: argparse.Namespace) -> int:
     import tempfile
 
-    from iiwa_rl_policy import dds, launcher
+    from iiwa_rl_sim.ros import dds, launcher
 
     if args.episodes < 1:
         raise UserError(f"--episodes must be >= 1, got {args.episodes}")
@@ -133,15 +120,10 @@ def cmd_up(args: argparse.Namespace) -> int:
                                                            "hold_time": float(args.hold)}),
         "policy": launcher.node_command("policy", policy_params, extra=policy_extra),
     }
-    recorder = None
     if args.record:
-        recorder = _recorder_argv(args.record)
-        if recorder is None:
-            print("iiwa-rl up: --record: MCAP recording is not available yet (no iiwa_rl_policy.bag recorder); not recording")
-        else:
-            commands["recorder"] = recorder
+        commands["recorder"] = _recorder_argv(args.record)
 
-    from iiwa_rl_policy.ros_common import StopFlag
+    from iiwa_rl_sim.ros.node import StopFlag
 
     stop = StopFlag().install()  # before any child exists: a signal now still stops them all
     procs: dict[str, object] = {}
@@ -169,9 +151,10 @@ def _monitor(domain: int, args, procs: dict, stop) -> dict:
     from std_msgs.msg import Float64MultiArray
 
     from iiwa_rl_curriculum.episodes import EpisodeResult
-    from iiwa_rl_policy import dds
-    from iiwa_rl_policy.ros_common import EPISODE_QOS, make_executor
-    from iiwa_rl_policy.run_stats import ArrivalStats, EpisodeTally
+    from iiwa_rl_sim.ros import dds
+    from iiwa_rl_sim.ros.node import make_executor
+    from iiwa_rl_sim.ros.qos import EPISODE_QOS
+    from iiwa_rl_policy.cli.run_stats import ArrivalStats, EpisodeTally
 
     dds.apply_ros_environment(domain)
     context = rclpy.Context()

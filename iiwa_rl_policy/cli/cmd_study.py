@@ -84,7 +84,7 @@ def cmd_study_status(args: argparse.Namespace) -> int:
 
 
 def cmd_robustness(args: argparse.Namespace) -> int:
-    from iiwa_rl_policy.cmd_train import evaluation_policy
+    from iiwa_rl_policy.training.models import evaluation_policy
     from iiwa_rl_policy.study.robustness import robustness, select
 
     if args.episodes < 1:
@@ -120,7 +120,7 @@ def cmd_robustness(args: argparse.Namespace) -> int:
 
 
 def register(sub: argparse._SubParsersAction) -> None:
-    from iiwa_rl_policy.cli import EPISODES, SEED
+    from iiwa_rl_policy.cli.common import EPISODES, SEED
     from iiwa_rl_sim.params import ParamSpec, cli_type
 
     jobs = ParamSpec("jobs", "int", 1, "[1, 1024]")
@@ -143,7 +143,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     s.set_defaults(func=cmd_study_status)
 
     try:  # the report lives in its own module
-        from iiwa_rl_policy.cmd_study_report import register_report
+        from iiwa_rl_policy.cli.cmd_study_report import register_report
     except ImportError:
         pass
     else:

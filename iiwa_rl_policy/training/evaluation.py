@@ -24,7 +24,7 @@ from typing import Callable
 
 import numpy as np
 
-from iiwa_rl_policy.metrics import convergence_step, final_success  # re-exported
+from iiwa_rl_policy.training.metrics import convergence_step, final_success  # re-exported
 from iiwa_rl_sim.config import NUM_JOINTS
 from iiwa_rl_sim.env import IiwaReachEnv
 

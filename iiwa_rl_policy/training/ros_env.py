@@ -45,7 +45,7 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from iiwa_rl_policy import dds, launcher
+from iiwa_rl_sim.ros import dds, launcher
 from iiwa_rl_sim.config import NUM_JOINTS, SimConfig, TaskConfig
 from iiwa_rl_sim.observation import ObservationBuilder
 from iiwa_rl_sim.sim_core import (
@@ -57,7 +57,7 @@ from iiwa_rl_sim.sim_core import (
     ResetRequest,
     params_from_sim_config,
 )
-from iiwa_rl_sim.simulator import IiwaSimulator
+from iiwa_rl_sim.kinematics import home_ee_position
 from iiwa_rl_sim.env import EpisodeJudge, reward_with_penalty
 from iiwa_rl_sim.observation import action_torque
 from iiwa_rl_sim.task import ReachTask
@@ -116,8 +116,7 @@ class RosReachEnv(gym.Env):
         self.action_space = spaces.Box(-1.0, 1.0, shape=(NUM_JOINTS,), dtype=np.float32)
         self.timeout = float(timeout)
         self.use_curriculum_node = bool(curriculum_node)
-        with IiwaSimulator(self.sim_config) as sim:
-            self.home_ee = sim.forward_kinematics(sim.home_pose)
+        self.home_ee = home_ee_position(self.sim_config.home_pose)
         self.goal = self.task.sample_goal(self.stage, np.random.default_rng(0), self.home_ee)
         self._closed = False
         self._proc = None
@@ -153,11 +152,12 @@ class RosReachEnv(gym.Env):
         import time
 
         import rclpy
-        from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+        from rclpy.qos import QoSProfile
         from rclpy.signals import SignalHandlerOptions
         from std_msgs.msg import Bool, Float64MultiArray, Int32
 
-        from iiwa_rl_policy.ros_common import make_executor
+        from iiwa_rl_sim.ros.node import make_executor
+        from iiwa_rl_sim.ros.qos import LATCHED_QOS
 
         dds.apply_ros_environment(self.domain_id)
         self._Float64MultiArray, self._Bool = Float64MultiArray, Bool
@@ -169,9 +169,8 @@ class RosReachEnv(gym.Env):
         self._reset_pub = self._node.create_publisher(Float64MultiArray, "/sim/lockstep/reset", qos)
         self._state_sub = self._node.create_subscription(Float64MultiArray, "/sim/lockstep/state", self._state_callback, qos)
         if self.use_curriculum_node:
-            latched = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL, reliability=ReliabilityPolicy.RELIABLE)
             self._outcome_pub = self._node.create_publisher(Bool, "/curriculum/outcome", 10)
-            self._stage_sub = self._node.create_subscription(Int32, "/curriculum/stage", self._stage_callback, latched)
+            self._stage_sub = self._node.create_subscription(Int32, "/curriculum/stage", self._stage_callback, LATCHED_QOS)
         self._executor = make_executor("events", self._ctx)
         self._executor.add_node(self._node)
         deadline = time.monotonic() + startup_timeout

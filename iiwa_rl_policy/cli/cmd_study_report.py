@@ -1,7 +1,7 @@
 """``iiwa-rl study report DIR``: Table 3, statistics, robustness summary and figures.
 
 :func:`register_report` adds ``report`` to the ``study`` command's subparsers (built in
-:mod:`iiwa_rl_policy.cmd_study`, beside ``run`` and ``status``). Heavy imports stay
+:mod:`iiwa_rl_policy.cli.cmd_study`, beside ``run`` and ``status``). Heavy imports stay
 inside the command function.
 """
 

@@ -1,7 +1,7 @@
 """``iiwa-rl record``, ``iiwa-rl bag-info`` and ``iiwa-rl replay``.
 
 ``bag-info`` is pure (``iiwa_rl_policy.bag``); ``record`` and ``replay`` import rclpy only
-when they run (``iiwa_rl_policy.recorder`` / ``.replayer``).
+when they run (``iiwa_rl_policy.bag.recorder`` / ``.replayer``).
 """
 
 from __future__ import annotations
@@ -9,7 +9,7 @@ from __future__ import annotations
 import argparse
 import datetime as _dt
 
-from iiwa_rl_policy.cli import UserError, _print_json
+from iiwa_rl_policy.cli.common import UserError, _print_json
 
 
 def _fmt_time(ns: int) -> str:
@@ -76,47 +76,22 @@ def cmd_bag_info(args: argparse.Namespace) -> int:
 
 
 def cmd_record(args: argparse.Namespace) -> int:
-    from iiwa_rl_policy import recorder
+    from iiwa_rl_policy.bag import recorder
 
     return recorder.run(args)
 
 
 def cmd_replay(args: argparse.Namespace) -> int:
-    from iiwa_rl_policy import replayer
+    from iiwa_rl_policy.bag import replayer
 
     return replayer.run(args)
 
 
-def add_record_args(p: argparse.ArgumentParser) -> None:
-    p.add_argument("bag", metavar="DIR", help="bag directory to create (must not exist, or be empty)")
-    p.add_argument("--topics", nargs="+", metavar="TOPIC",
-                   help="record only these topics (default: every topic but /rosout, /parameter_events)")
-    p.add_argument("--duration", type=float, metavar="S", help="stop after S seconds (default: until Ctrl-C/SIGTERM)")
-    p.add_argument("--discovery-period", type=float, default=0.25, metavar="S",
-                   help="seconds between topic discovery scans (default 0.25)")
-    p.add_argument("--chunk-size", type=int, default=None, metavar="BYTES",
-                   help="uncompressed bytes per MCAP chunk (default 65536)")
-    p.add_argument("--flush-interval", type=float, default=None, metavar="S",
-                   help="close a chunk at most S seconds after its first message (default 0.5)")
-    p.add_argument("--domain-id", type=int, default=None,
-                   help="ROS_DOMAIN_ID (default: $ROS_DOMAIN_ID, else a fresh one, printed)")
-
-
-def add_replay_args(p: argparse.ArgumentParser) -> None:
-    p.add_argument("bag", metavar="BAG", help="bag directory (or its .mcap file)")
-    p.add_argument("--rate", type=float, default=1.0, metavar="R", help="time scale: 2 = twice as fast (default 1)")
-    p.add_argument("--topics", nargs="+", metavar="TOPIC", help="replay only these topics")
-    p.add_argument("--loop", action="store_true", help="start again at the end (until Ctrl-C)")
-    p.add_argument("--wait-for-subscribers", type=float, default=0.0, metavar="S",
-                   help="before starting, wait up to S seconds until every replayed topic has a subscriber")
-    p.add_argument("--quiet", action="store_true", help="no progress lines")
-    p.add_argument("--domain-id", type=int, default=None,
-                   help="ROS_DOMAIN_ID (default: $ROS_DOMAIN_ID, else a fresh one, printed)")
-
-
 def register(subparsers) -> None:
+    from iiwa_rl_policy.bag import recorder, replayer  # no rclpy at import time
+
     p = subparsers.add_parser("record", help="record topics to a rosbag2 MCAP bag directory")
-    add_record_args(p)
+    recorder.add_args(p)
     p.set_defaults(func=cmd_record)
 
     p = subparsers.add_parser("bag-info", help="topics, types, counts and duration of a bag")
@@ -128,5 +103,5 @@ def register(subparsers) -> None:
     p.set_defaults(func=cmd_bag_info)
 
     p = subparsers.add_parser("replay", help="republish a bag with its recorded timing")
-    add_replay_args(p)
+    replayer.add_args(p)
     p.set_defaults(func=cmd_replay)

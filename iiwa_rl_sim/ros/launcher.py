@@ -2,7 +2,7 @@
 
 Used by ``iiwa-rl up``, the ROS env, the benchmarks and the tests, so all of them start
 the *installed* executables (``<prefix>/lib/<pkg>/<exe>``, what ``ros2 run`` runs) with
-their ``config/*.yaml``, the loopback-only DDS environment of :mod:`iiwa_rl_policy.dds`,
+their ``config/*.yaml``, the loopback-only DDS environment of :mod:`iiwa_rl_sim.ros.dds`,
 and a parent-death signal, so no child outlives its parent even if the parent is killed.
 An editable install (``pip install -e .``) installs no ``lib/`` executables; the node's
 module is run instead (``python -m iiwa_rl_sim.sim_node``: the same ``main()``), see
@@ -20,7 +20,7 @@ import time
 from pathlib import Path
 from typing import Iterable, Mapping, Sequence
 
-from iiwa_rl_policy import dds
+from iiwa_rl_sim.ros import dds
 from iiwa_rl_sim.paths import config_dir
 
 #: node name -> (ROS package, executable, config file)

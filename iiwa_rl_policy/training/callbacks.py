@@ -14,6 +14,22 @@ from collections import deque
 from stable_baselines3.common.callbacks import BaseCallback
 
 
+def penalty_scale(step: int, stage_steps: list[dict], from_stage: int, ramp_steps: int) -> float:
+    """Factor on the shaping penalty at env step ``step``: 0 until the curriculum first
+    reached ``from_stage`` (its step in ``stage_steps``; a run without a curriculum is at
+    Stage 3 from step 0), then a linear ramp to 1 over ``ramp_steps`` steps (0: at once)."""
+    if from_stage <= 1:
+        start = 0
+    else:
+        reached = [e["step"] for e in stage_steps if e["stage"] >= from_stage]
+        if not reached:
+            return 0.0
+        start = min(reached)
+    if step < start:
+        return 0.0
+    return 1.0 if ramp_steps <= 0 else min(1.0, (step - start) / ramp_steps)
+
+
 class TrainingCallback(BaseCallback):
     def __init__(self, trainer) -> None:
         super().__init__(verbose=0)
@@ -26,12 +42,10 @@ class TrainingCallback(BaseCallback):
         self._fps = 0.0
 
     def _apply_penalty_scale(self, n: int) -> None:
-        """The penalty schedule (train_config: penalty_from_stage, penalty_ramp_steps)."""
+        """The penalty schedule (TrainConfig.penalty_from_stage, .penalty_ramp_steps)."""
         cfg = self.cfg
         if cfg.penalty_from_stage <= 1 and cfg.penalty_ramp_steps <= 0:
             return  # full weight throughout: nothing to schedule
-        from iiwa_rl_policy.training import penalty_scale
-
         stage_steps = self.trainer.state.stage_steps
         if not self.trainer.scheduler:
             stage_steps = [{"step": 0, "stage": 3}]

@@ -1,7 +1,7 @@
 """The recorder node: every topic (or a chosen few) in raw form into a rosbag2 MCAP bag.
 
 Run as ``iiwa-rl record DIR`` or, without the console script (what ``iiwa-rl up --record``
-starts as a child process), ``python -m iiwa_rl_policy.recorder DIR [--topics ...]``.
+starts as a child process), ``python -m iiwa_rl_policy.bag.recorder DIR [--topics ...]``.
 
 The node scans the graph every ``--discovery-period`` seconds
 (``get_topic_names_and_types``) and subscribes to each new topic with ``raw=True``, so the
@@ -12,7 +12,7 @@ epoch). SIGINT/SIGTERM or ``--duration`` end the recording with a clean close: t
 summary and ``metadata.yaml`` are written. A SIGKILL leaves a bag that
 ``iiwa-rl bag-info --recover`` repairs, losing at most the open chunk (<= ~0.5 s).
 
-DDS stays on this host (``iiwa_rl_policy.dds``); the domain is ``--domain-id``, else
+DDS stays on this host (``iiwa_rl_sim.ros.dds``); the domain is ``--domain-id``, else
 ``$ROS_DOMAIN_ID``, else a fresh one, printed on start.
 """
 
@@ -25,7 +25,8 @@ import time
 from typing import Iterable, Sequence
 
 from iiwa_rl_policy import bag as bagmod
-from iiwa_rl_policy import dds
+from iiwa_rl_policy.errors import UserError
+from iiwa_rl_sim.ros import dds
 
 #: Not recorded unless asked for with ``--topics``.
 DEFAULT_EXCLUDE = ("/rosout", "/parameter_events")
@@ -45,7 +46,7 @@ def make_node(writer: bagmod.BagWriter, topics: Iterable[str] | None = None,
     from rclpy.node import Node
     from rclpy.qos import QoSProfile
 
-    from iiwa_rl_policy.ros_util import UnknownMessageType, message_class, qos_from_dict, qos_to_dict
+    from iiwa_rl_policy.bag.ros import UnknownMessageType, message_class, qos_from_dict, qos_to_dict
 
     class RecorderNode(Node):
         """Subscribes (raw) to every discovered topic and writes what arrives into ``writer``."""
@@ -131,7 +132,7 @@ def record(
     from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
     from rclpy.signals import SignalHandlerOptions
 
-    from iiwa_rl_policy.ros_util import StopFlag
+    from iiwa_rl_sim.ros.node import StopFlag
 
     options = {}
     if chunk_size is not None:
@@ -140,7 +141,7 @@ def record(
         options["flush_interval_s"] = flush_interval
     writer = bagmod.BagWriter(bag_dir, **options)
     domain = dds.apply_ros_environment(domain_id)
-    stop = StopFlag()
+    stop = StopFlag().install()
     node = None
     info = None
     try:
@@ -166,9 +167,24 @@ def record(
     return info
 
 
+def add_args(p: argparse.ArgumentParser) -> None:
+    """The options of ``iiwa-rl record`` (and of this module's ``main``)."""
+    p.add_argument("bag", metavar="DIR", help="bag directory to create (must not exist, or be empty)")
+    p.add_argument("--topics", nargs="+", metavar="TOPIC",
+                   help="record only these topics (default: every topic but /rosout, /parameter_events)")
+    p.add_argument("--duration", type=float, metavar="S", help="stop after S seconds (default: until Ctrl-C/SIGTERM)")
+    p.add_argument("--discovery-period", type=float, default=0.25, metavar="S",
+                   help="seconds between topic discovery scans (default 0.25)")
+    p.add_argument("--chunk-size", type=int, default=None, metavar="BYTES",
+                   help="uncompressed bytes per MCAP chunk (default 65536)")
+    p.add_argument("--flush-interval", type=float, default=None, metavar="S",
+                   help="close a chunk at most S seconds after its first message (default 0.5)")
+    p.add_argument("--domain-id", type=int, default=None,
+                   help="ROS_DOMAIN_ID (default: $ROS_DOMAIN_ID, else a fresh one, printed)")
+
+
 def run(args: argparse.Namespace) -> int:
-    """Entry for ``iiwa-rl record`` and ``python -m iiwa_rl_policy.recorder``."""
-    from iiwa_rl_policy.cli import UserError
+    """Entry for ``iiwa-rl record`` and ``python -m iiwa_rl_policy.bag.recorder``."""
 
     if args.duration is not None and args.duration <= 0:
         raise UserError(f"--duration must be > 0 s, got {args.duration}")
@@ -190,12 +206,10 @@ def run(args: argparse.Namespace) -> int:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    from iiwa_rl_policy.cli import UserError
-    from iiwa_rl_policy.cmd_bag import add_record_args
 
-    parser = argparse.ArgumentParser(prog="python -m iiwa_rl_policy.recorder",
+    parser = argparse.ArgumentParser(prog="python -m iiwa_rl_policy.bag.recorder",
                                      description="Record ROS 2 topics to a rosbag2 MCAP bag.")
-    add_record_args(parser)
+    add_args(parser)
     args = parser.parse_args(argv)
     try:
         return run(args)

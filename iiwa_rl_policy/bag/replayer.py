@@ -1,7 +1,7 @@
 """The replayer: republish a bag's messages with their recorded timing.
 
 ``iiwa-rl replay BAG [--rate R] [--topics ...] [--loop] [--wait-for-subscribers S]``, or
-``python -m iiwa_rl_policy.replayer BAG ...``.
+``python -m iiwa_rl_policy.bag.replayer BAG ...``.
 
 Messages go out as the recorded CDR bytes (``Publisher.publish(bytes)``, rclpy >= Jazzy),
 in receive-time order, message *i* at ``start + (t_i - t_0) / rate``. Each topic is
@@ -22,7 +22,8 @@ from dataclasses import dataclass
 from typing import Callable, Sequence
 
 from iiwa_rl_policy import bag as bagmod
-from iiwa_rl_policy import dds
+from iiwa_rl_policy.errors import UserError
+from iiwa_rl_sim.ros import dds
 
 
 #: Seconds between "every topic has a subscriber" and the first message (see replay()).
@@ -47,7 +48,6 @@ def _log(text: str, *, end: str = "\n") -> None:
 
 
 def _select_topics(info: bagmod.BagInfo, topics: Sequence[str] | None) -> list[bagmod.TopicInfo]:
-    from iiwa_rl_policy.cli import UserError
 
     by_name = {t.name: t for t in info.topics}
     if topics is None:
@@ -75,8 +75,8 @@ def replay(
     from rclpy.duration import Duration
     from rclpy.signals import SignalHandlerOptions
 
-    from iiwa_rl_policy.cli import UserError
-    from iiwa_rl_policy.ros_util import StopFlag, UnknownMessageType, message_class, qos_from_dict
+    from iiwa_rl_policy.bag.ros import UnknownMessageType, message_class, qos_from_dict
+    from iiwa_rl_sim.ros.node import StopFlag
 
     if not rate > 0:
         raise UserError(f"--rate must be > 0, got {rate}")
@@ -87,7 +87,7 @@ def replay(
     selected = [t for t in _select_topics(info, topics) if t.message_count > 0]
     names = [t.name for t in selected]
     domain = dds.apply_ros_environment(domain_id)
-    stop = StopFlag()
+    stop = StopFlag().install()
     node = None
     lateness: list[int] = []
     sent = loops = 0
@@ -168,8 +168,21 @@ def replay(
     return stats
 
 
+def add_args(p: argparse.ArgumentParser) -> None:
+    """The options of ``iiwa-rl replay`` (and of this module's ``main``)."""
+    p.add_argument("bag", metavar="BAG", help="bag directory (or its .mcap file)")
+    p.add_argument("--rate", type=float, default=1.0, metavar="R", help="time scale: 2 = twice as fast (default 1)")
+    p.add_argument("--topics", nargs="+", metavar="TOPIC", help="replay only these topics")
+    p.add_argument("--loop", action="store_true", help="start again at the end (until Ctrl-C)")
+    p.add_argument("--wait-for-subscribers", type=float, default=0.0, metavar="S",
+                   help="before starting, wait up to S seconds until every replayed topic has a subscriber")
+    p.add_argument("--quiet", action="store_true", help="no progress lines")
+    p.add_argument("--domain-id", type=int, default=None,
+                   help="ROS_DOMAIN_ID (default: $ROS_DOMAIN_ID, else a fresh one, printed)")
+
+
 def run(args: argparse.Namespace) -> int:
-    """Entry for ``iiwa-rl replay`` and ``python -m iiwa_rl_policy.replayer``."""
+    """Entry for ``iiwa-rl replay`` and ``python -m iiwa_rl_policy.bag.replayer``."""
     stats = replay(
         args.bag,
         rate=args.rate,
@@ -186,12 +199,10 @@ def run(args: argparse.Namespace) -> int:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    from iiwa_rl_policy.cli import UserError
-    from iiwa_rl_policy.cmd_bag import add_replay_args
 
-    parser = argparse.ArgumentParser(prog="python -m iiwa_rl_policy.replayer",
+    parser = argparse.ArgumentParser(prog="python -m iiwa_rl_policy.bag.replayer",
                                      description="Republish a rosbag2 MCAP bag with its recorded timing.")
-    add_replay_args(parser)
+    add_args(parser)
     try:
         return run(parser.parse_args(argv))
     except UserError as exc:

@@ -5,17 +5,18 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from iiwa_rl_policy.cli import EPISODES, SEED, _print_json
+from iiwa_rl_policy.cli.common import EPISODES, SEED, _print_json
 from iiwa_rl_policy.errors import UserError
-from iiwa_rl_policy.train_config import ALGOS
+from iiwa_rl_policy.training.config import ALGOS
+from iiwa_rl_policy.training.models import evaluation_policy
 from iiwa_rl_sim.params import ParamSpec, cli_type
 
 STEPS = ParamSpec("steps", "int", 300_000, "[1, 1000000000]", "env steps")
 
 
 def cmd_train(args: argparse.Namespace) -> int:
-    from iiwa_rl_policy.train_config import TrainConfig, profile_path
-    from iiwa_rl_policy.training import TrainingError, train
+    from iiwa_rl_policy.training.config import TrainConfig, profile_path
+    from iiwa_rl_policy.training.trainer import TrainingError, train
     from iiwa_rl_sim.config import ConfigError
 
     out = Path(args.out)
@@ -39,7 +40,7 @@ def cmd_train(args: argparse.Namespace) -> int:
     env_factory = None
     if args.transport == "ros":
         try:
-            from iiwa_rl_policy.ros_env import make_ros_env_factory
+            from iiwa_rl_policy.training.ros_env import make_ros_env_factory
         except ImportError as exc:
             raise UserError(f"--transport ros is not available: {exc}") from exc
         env_factory = make_ros_env_factory()
@@ -55,69 +56,13 @@ def cmd_train(args: argparse.Namespace) -> int:
     return 0
 
 
-def load_for_evaluation(model_path: Path):
-    """(model, TrainConfig) for a model file, with a one-line error if it is unusable.
-
-    SB3's loader reads every member (and unpickles ``data``: only for files you trust), so
-    the zip is checked first as a whole: sound directory, no member over
-    ``actor.MAX_MEMBER_BYTES``, all of them under ``actor.MAX_ZIP_BYTES``."""
-    from iiwa_rl_policy.actor import ModelFormatError, open_model_zip
-
-    if not model_path.is_file():
-        raise UserError(f"model file not found: {model_path}")
-    try:
-        open_model_zip(model_path, whole=True).close()
-    except ModelFormatError as exc:
-        raise UserError(str(exc)) from exc
-    cfg = _config_for_model(model_path)
-    if cfg is None:
-        raise UserError(f"no config beside {model_path} ({model_path.stem}.config.yaml or config.yaml): "
-                        "cannot know the sim/task settings it was trained with")
-    from stable_baselines3 import DDPG, SAC
-    from stable_baselines3.common.vec_env import DummyVecEnv
-
-    from iiwa_rl_policy.training import make_env
-
-    cls = DDPG if cfg.is_ddpg else SAC
-    env = DummyVecEnv([lambda: make_env(cfg, 3)])  # SB3 needs an env to load a HER model
-    try:
-        model = cls.load(str(model_path), env=env, device="cpu")
-    except Exception as exc:  # SB3 raises many kinds on a corrupt file
-        raise UserError(f"{model_path} could not be loaded as an SB3 {cls.__name__} model: "
-                        f"{type(exc).__name__}: {exc}") from exc
-    return model, cfg
-
-
-def evaluation_policy(model_path: Path):
-    """(obs -> action, TrainConfig). SAC models run through the safe actor (the policy
-    node's loader: weights only, nothing unpickled); DDPG models through SB3."""
-    from iiwa_rl_policy.actor import ModelFormatError, load_actor
-
-    if not model_path.is_file():
-        raise UserError(f"model file not found: {model_path}")
-    cfg = _config_for_model(model_path)
-    if cfg is not None and not cfg.is_ddpg:
-        from iiwa_rl_sim.observation import ObservationBuilder
-
-        task = cfg.task_config()
-        obs_dim = ObservationBuilder(task.velocity_scale, task.prev_action_in_obs).obs_dim
-        try:
-            return load_actor(model_path, obs_dim).act, cfg
-        except ModelFormatError as exc:
-            raise UserError(str(exc)) from exc
-    from iiwa_rl_policy.training import predictor
-
-    model, cfg = load_for_evaluation(model_path)
-    return predictor(model), cfg
-
-
 def with_overrides(cfg, sim: list[str] | None, task: list[str] | None):
     """The model's TrainConfig with ``--sim``/``--task KEY=VALUE`` overrides on top of its
     own sim and task settings (as ``iiwa-rl rollout`` takes them)."""
     if not sim and not task:
         return cfg
-    from iiwa_rl_policy.cli import _parse_overrides
-    from iiwa_rl_policy.train_config import TrainConfig
+    from iiwa_rl_policy.cli.common import _parse_overrides
+    from iiwa_rl_policy.training.config import TrainConfig
     from iiwa_rl_sim.config import ConfigError
 
     data = cfg.to_dict()
@@ -131,20 +76,9 @@ def with_overrides(cfg, sim: list[str] | None, task: list[str] | None):
     return out
 
 
-def _config_for_model(model_path: Path):
-    """train_config.config_for_model, its errors (bad YAML, bad values) as UserError."""
-    from iiwa_rl_policy.train_config import config_for_model
-    from iiwa_rl_sim.config import ConfigError
-
-    try:
-        return config_for_model(model_path)
-    except ConfigError as exc:
-        raise UserError(f"{model_path}: its training config is unusable: {exc}") from exc
-
-
 def cmd_evaluate(args: argparse.Namespace) -> int:
-    from iiwa_rl_policy.evaluation import evaluate
-    from iiwa_rl_policy.training import make_env
+    from iiwa_rl_policy.training.evaluation import evaluate
+    from iiwa_rl_policy.training.trainer import make_env
 
     if args.episodes < 1:
         raise UserError(f"--episodes must be >= 1, got {args.episodes}")

@@ -1,5 +1,6 @@
 """What every node of the stack shares: DDS setup, the executor, the ``main()`` skeleton,
-declaring and checking parameters from a node's table (:mod:`iiwa_rl_sim.params`).
+the stop flag, declaring and checking parameters from a node's table
+(:mod:`iiwa_rl_sim.params`). The QoS profiles are in :mod:`iiwa_rl_sim.ros.qos`.
 
 Executors follow SPEC §4: ``rclpy.experimental.EventsExecutor`` (default) or
 ``SingleThreadedExecutor``, driven by a ``spin_once`` loop (an EventsExecutor ``spin()``
@@ -20,32 +21,12 @@ from rclpy.exceptions import InvalidParameterTypeException, ParameterException
 from rclpy.executors import ExternalShutdownException
 from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.node import Node
-from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.signals import SignalHandlerOptions
 
-from iiwa_rl_policy import dds
 from iiwa_rl_sim.config import ConfigError
 from iiwa_rl_sim.params import ParamError, ParamSpec
-
-
-#: ``/curriculum/episode``: reliable, transient-local with the last 100 results (a
-#: curriculum window), so a subscriber that joins late — ``iiwa-rl up``'s monitor, a
-#: recorder, a test whose reader the node's writer has not matched yet — still gets every
-#: recent episode. A volatile subscriber is compatible and gets only new ones.
-EPISODE_QOS = QoSProfile(depth=100, durability=DurabilityPolicy.TRANSIENT_LOCAL, reliability=ReliabilityPolicy.RELIABLE)
-
-#: Every service of the three nodes (and the curriculum node's ``/sim/reset`` client):
-#: reliable, volatile, keep-last **1000**, as ROS's own parameter services
-#: (``qos_profile_parameters``). A service's request reader keeps only ``depth`` requests
-#: that the node has not taken yet; with the default (``qos_profile_services_default``,
-#: depth 10) the 11th of a burst of concurrent calls pushed the oldest out, silently, and
-#: its caller waited forever (1 client x 50 calls: 10 answered). 1000 answers any burst a
-#: trainer, a test or a person sends (100 concurrent calls are tested) at a bounded cost;
-#: keep-last rather than keep-all, so a client that stops reading its replies can never
-#: block the node's callbacks (the sim's physics tick). A *client* with many calls in flight
-#: needs the same depth for its replies: use this profile for it too.
-SERVICE_QOS = QoSProfile(depth=1000, history=HistoryPolicy.KEEP_LAST, reliability=ReliabilityPolicy.RELIABLE,
-                         durability=DurabilityPolicy.VOLATILE)
+from iiwa_rl_sim.ros import dds
+from iiwa_rl_sim.ros.qos import LATEST_SAMPLE_QOS
 
 
 class LatestSample:
@@ -67,7 +48,7 @@ class LatestSample:
         msg_type, topic: as for ``create_subscription``.
     """
 
-    QOS = QoSProfile(depth=1, history=HistoryPolicy.KEEP_LAST, reliability=ReliabilityPolicy.RELIABLE)
+    QOS = LATEST_SAMPLE_QOS
 
     def __init__(self, node: Node, msg_type, topic: str) -> None:
         self._sub = node.create_subscription(msg_type, topic, _never_called, self.QOS)
@@ -164,16 +145,31 @@ def make_executor(kind: str, context=None):
 
 
 class StopFlag:
-    """Set by SIGINT/SIGTERM; the spin loop checks it between ``spin_once`` calls, so a
-    callback is never cut off half-way by a context shutting down under it."""
+    """Set by SIGINT/SIGTERM; a ``spin_once`` loop checks it between calls, so a callback
+    is never cut off half-way by a context shutting down under it and the owner always
+    leaves through its ``finally`` (close the bag, destroy the node, shut down).
+
+    Use with ``rclpy.init(signal_handler_options=SignalHandlerOptions.NO)`` so rclpy does
+    not install its own handlers. ``StopFlag()`` installs nothing; :meth:`install` does
+    (and returns the flag), :meth:`restore` puts the previous handlers back.
+
+    Attributes:
+        signal: the number of the signal that set the flag, or None.
+    """
 
     def __init__(self) -> None:
         self.signal: int | None = None
+        self._previous: dict = {}
 
-    def install(self) -> "StopFlag":
-        for sig in (signal.SIGINT, signal.SIGTERM):
-            signal.signal(sig, self._handler)
+    def install(self, signals=(signal.SIGINT, signal.SIGTERM)) -> "StopFlag":
+        for sig in signals:
+            self._previous.setdefault(sig, signal.signal(sig, self._handler))
         return self
+
+    def restore(self) -> None:
+        for sig, handler in self._previous.items():
+            signal.signal(sig, handler)
+        self._previous.clear()
 
     def _handler(self, signum, frame) -> None:
         self.signal = signum

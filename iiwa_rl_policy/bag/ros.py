@@ -2,14 +2,14 @@
 
 - ``message_class``: ``pkg/msg/Name`` -> the generated Python class;
 - ``qos_to_dict`` / ``qos_from_dict``: rclpy ``QoSProfile`` <-> rosbag2's version-9 dict;
-- ``StopFlag``: SIGINT/SIGTERM set a flag that a ``spin_once`` loop polls, so a node always
-  leaves through its ``finally`` (close the bag, destroy the node, shut down).
+
+The stop flag they poll is :class:`iiwa_rl_sim.ros.node.StopFlag`; :mod:`iiwa_rl_policy.bag`
+itself (the format) never imports this module or rclpy.
 """
 
 from __future__ import annotations
 
 import importlib
-import signal
 from typing import Any
 
 from rclpy.duration import Duration
@@ -21,7 +21,7 @@ from rclpy.qos import (
     ReliabilityPolicy,
 )
 
-from iiwa_rl_policy.bag import normalize_type
+from iiwa_rl_policy.bag.schema import normalize_type
 
 
 class UnknownMessageType(LookupError):
@@ -82,25 +82,3 @@ def qos_from_dict(d: dict[str, Any] | None) -> QoSProfile:
         durability=_policy(DurabilityPolicy, d.get("durability", "volatile"), DurabilityPolicy.VOLATILE),
         liveliness=_policy(LivelinessPolicy, d.get("liveliness", "automatic"), LivelinessPolicy.AUTOMATIC),
     )
-
-
-class StopFlag:
-    """Set by SIGINT/SIGTERM (installed on construction, restored by ``restore()``).
-
-    Use with ``rclpy.init(signal_handler_options=SignalHandlerOptions.NO)`` so rclpy does
-    not install its own handlers.
-    """
-
-    def __init__(self, signals=(signal.SIGINT, signal.SIGTERM)):
-        self.signum: int | None = None
-        self._previous = {s: signal.signal(s, self._handler) for s in signals}
-
-    def _handler(self, signum, frame) -> None:
-        self.signum = signum
-
-    def __bool__(self) -> bool:
-        return self.signum is not None
-
-    def restore(self) -> None:
-        for s, h in self._previous.items():
-            signal.signal(s, h)

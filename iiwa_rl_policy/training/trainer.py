@@ -36,8 +36,8 @@ import numpy as np
 
 from iiwa_rl_curriculum.scheduler import CurriculumScheduler
 from iiwa_rl_curriculum.wrapper import CurriculumWrapper
-from iiwa_rl_policy.evaluation import convergence_step, evaluate, final_success
-from iiwa_rl_policy.train_config import TrainConfig
+from iiwa_rl_policy.training.evaluation import convergence_step, evaluate, final_success
+from iiwa_rl_policy.training.config import TrainConfig
 from iiwa_rl_sim.env import IiwaReachEnv
 
 CHECKPOINT = "checkpoint"
@@ -115,7 +115,7 @@ def build_model(cfg: TrainConfig, vec_env, tb_dir: Path | None):
     from stable_baselines3 import DDPG, SAC
     from stable_baselines3.common.noise import NormalActionNoise, OrnsteinUhlenbeckActionNoise
 
-    from iiwa_rl_policy.her import GoalTerminalHerReplayBuffer
+    from iiwa_rl_policy.training.her import GoalTerminalHerReplayBuffer
 
     s = cfg.sac
     common = dict(
@@ -153,10 +153,16 @@ def build_model(cfg: TrainConfig, vec_env, tb_dir: Path | None):
 
 
 def load_model(cfg: TrainConfig, path: Path, vec_env):
+    """An SB3 model file of a run with config ``cfg``. The replay buffer class is given,
+    not unpickled from the file: a zip saved before the package layout of issue 14 names
+    it by its old module path (``iiwa_rl_policy.her``)."""
     from stable_baselines3 import DDPG, SAC
 
+    from iiwa_rl_policy.training.her import GoalTerminalHerReplayBuffer
+
     cls = DDPG if cfg.is_ddpg else SAC
-    return cls.load(str(path), env=vec_env, device="cpu")
+    custom = {"replay_buffer_class": GoalTerminalHerReplayBuffer} if cfg.uses_her else None
+    return cls.load(str(path), env=vec_env, device="cpu", custom_objects=custom)
 
 
 def predictor(model) -> Callable[[dict[str, np.ndarray]], np.ndarray]:
@@ -177,22 +183,6 @@ class RunState:
     wall_time: float = 0.0
     stage_steps: list[dict] = field(default_factory=list)  # [{"step": n, "stage": k}], exact env steps
     best_key: list[float] | None = None  # best_key() of the best evaluation so far
-
-
-def penalty_scale(step: int, stage_steps: list[dict], from_stage: int, ramp_steps: int) -> float:
-    """Factor on the shaping penalty at env step ``step``: 0 until the curriculum first
-    reached ``from_stage`` (its step in ``stage_steps``; a run without a curriculum is at
-    Stage 3 from step 0), then a linear ramp to 1 over ``ramp_steps`` steps (0: at once)."""
-    if from_stage <= 1:
-        start = 0
-    else:
-        reached = [e["step"] for e in stage_steps if e["stage"] >= from_stage]
-        if not reached:
-            return 0.0
-        start = min(reached)
-    if step < start:
-        return 0.0
-    return 1.0 if ramp_steps <= 0 else min(1.0, (step - start) / ramp_steps)
 
 
 def best_key(best_by: str, entry: Mapping[str, Any]) -> tuple[float, ...]:
@@ -399,7 +389,7 @@ class Trainer:
 
     # ------------------------------------------------------------------ learn
     def learn(self) -> dict[str, Any]:
-        from iiwa_rl_policy.callbacks import TrainingCallback
+        from iiwa_rl_policy.training.callbacks import TrainingCallback
 
         remaining = self.cfg.steps - int(self.model.num_timesteps)
         if remaining > 0:

@@ -1,0 +1,80 @@
+"""What the ``iiwa-rl`` subcommand modules share: the numeric options, the one-line
+argument parser, JSON output, ``KEY=VALUE`` overrides and the ``--profile/--sim/--task``
+options. The bottom of :mod:`iiwa_rl_policy.cli`: it imports no subcommand module."""
+
+from __future__ import annotations
+
+import argparse
+import json
+from typing import Sequence
+
+import numpy as np
+
+from iiwa_rl_policy.errors import UserError
+from iiwa_rl_sim.params import ParamSpec
+
+#: Numeric options several subcommands share (argparse ``type=cli_type(...)``).
+EPISODES = ParamSpec("episodes", "int", 10, "[1, 100000]")
+SEED = ParamSpec("seed", "int", 0, "[0, 4294967295]")
+
+
+class OneLineParser(argparse.ArgumentParser):
+    """An ArgumentParser (and subparsers) whose errors are one line on stderr, exit status 2."""
+
+    def error(self, message: str):
+        self.exit(2, f"{self.prog}: error: {' '.join(message.split())} (see {self.prog} --help)\n")
+
+
+def _json_default(o):
+    if isinstance(o, np.ndarray):
+        return o.tolist()
+    if isinstance(o, np.generic):
+        return o.item()
+    raise TypeError(f"not JSON serializable: {type(o).__name__}")
+
+
+def _print_json(obj) -> None:
+    print(json.dumps(obj, indent=2, default=_json_default))
+
+
+def _parse_overrides(items: Sequence[str] | None, flag: str) -> dict:
+    """``["key=value", ...]`` -> dict; values are read as YAML scalars/lists."""
+    import yaml
+
+    out = {}
+    for item in items or []:
+        key, sep, value = item.partition("=")
+        if not sep or not key:
+            raise UserError(f"{flag} expects KEY=VALUE, got {item!r}")
+        try:
+            out[key.strip()] = yaml.safe_load(value)
+        except yaml.YAMLError as exc:
+            from iiwa_rl_policy.model_config import yaml_error_text
+
+            raise UserError(f"{flag} {key.strip()}: not a plain YAML value ({yaml_error_text(exc)})") from None
+    return out
+
+
+def _configs(args: argparse.Namespace):
+    """Sim and task configs from ``--profile`` plus ``--sim``/``--task`` overrides."""
+    from iiwa_rl_sim.config import ConfigError, SimConfig, TaskConfig
+
+    sim_cfg = SimConfig.paper() if args.profile == "paper" else SimConfig()
+    task_cfg = TaskConfig.paper() if args.profile == "paper" else TaskConfig()
+    try:
+        sim_cfg = sim_cfg.replace(**_parse_overrides(args.sim, "--sim"))
+        task_cfg = task_cfg.replace(**_parse_overrides(args.task, "--task"))
+    except TypeError as exc:
+        raise UserError(f"unknown setting: {exc}") from exc
+    except ConfigError as exc:
+        raise UserError(str(exc)) from exc
+    return sim_cfg, task_cfg
+
+
+def _add_config_args(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--profile", choices=["default", "paper"], default="default",
+                   help="sim/task preset: measured defaults or the paper's choices")
+    p.add_argument("--sim", action="append", metavar="KEY=VALUE",
+                   help="override a SimConfig field, e.g. --sim joint_damping=0.5 (repeatable)")
+    p.add_argument("--task", action="append", metavar="KEY=VALUE",
+                   help="override a TaskConfig field, e.g. --task velocity_scale=1.0 (repeatable)")
