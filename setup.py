@@ -50,7 +50,7 @@ setup(
         "scipy==1.17.1",
     ],
     extras_require={
-        "test": ["pytest==9.2.0", "rosbags==0.11.9"],
+        "test": ["pytest==9.2.0", "rosbags==0.11.9", "import-linter==2.17"],  # import-linter: test_architecture
         "ray": ["ray==2.61.0"],  # iiwa-rl study run --backend ray
         "colcon": [
             "colcon-core==0.21.3",
