@@ -17,7 +17,7 @@ from stable_baselines3.common.callbacks import BaseCallback
 def penalty_scale(step: int, stage_steps: list[dict], from_stage: int, ramp_steps: int) -> float:
     """Factor on the shaping penalty at env step ``step``: 0 until the curriculum first
     reached ``from_stage`` (its step in ``stage_steps``; a run without a curriculum is at
-    Stage 3 from step 0), then a linear ramp to 1 over ``ramp_steps`` steps (0: at once)."""
+    the last stage from step 0), then a linear ramp to 1 over ``ramp_steps`` steps (0: at once)."""
     if from_stage <= 1:
         start = 0
     else:
@@ -48,7 +48,7 @@ class TrainingCallback(BaseCallback):
             return  # full weight throughout: nothing to schedule
         stage_steps = self.trainer.state.stage_steps
         if not self.trainer.scheduler:
-            stage_steps = [{"step": 0, "stage": 3}]
+            stage_steps = [{"step": 0, "stage": cfg.num_stages}]
         scale = penalty_scale(n, stage_steps, cfg.penalty_from_stage, cfg.penalty_ramp_steps)
         if scale != self._penalty_scale:
             self.trainer.base_env.set_penalty_scale(scale)
@@ -88,7 +88,7 @@ class TrainingCallback(BaseCallback):
             self._fps = (n - self._steps_last) / max(now - self._t_last, 1e-9)
             self.trainer.state.wall_time += now - self._t_last
             self._t_last, self._steps_last = now, n
-            self.logger.record("curriculum/stage", sched.stage if sched else 3)
+            self.logger.record("curriculum/stage", self.trainer.stage)
             if sched:
                 self.logger.record("curriculum/rolling_success", sched.rolling_success)
             if self._recent:
@@ -123,7 +123,7 @@ class TrainingCallback(BaseCallback):
         if self._bar is not None:
             self._bar.update(n - self._bar.n)
             if n % 500 == 0:
-                post = {"stage": sched.stage if sched else 3, "steps/s": f"{self._fps:.0f}"}
+                post = {"stage": self.trainer.stage, "steps/s": f"{self._fps:.0f}"}
                 if sched:
                     post["roll"] = f"{sched.rolling_success:.2f}"
                 elif self._recent:

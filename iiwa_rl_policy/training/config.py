@@ -92,13 +92,13 @@ class TrainConfig:
         seed: run seed (model, env, HER sampling).
         sim, task: overrides of the profile's SimConfig / TaskConfig fields.
         terminate_on_success: end training episodes on success (paper).
-        run_on_from_stage: from this curriculum stage on (1..3), training episodes run
-            on to the time limit instead (the agent then trains on staying); None: never.
-            Without a curriculum (stage 3 throughout) any value ≤ 3 means from the start.
+        run_on_from_stage: from this curriculum stage on (1..num_stages), training episodes
+            run on to the time limit instead (the agent then trains on staying); None: never.
+            Without a curriculum (the last stage throughout) any value means from the start.
         penalty_from_stage: the shaping penalties (task.action_rate_penalty,
             task.joint_velocity_penalty) are off until the curriculum first reaches this
-            stage (1: on from the start; without a curriculum the run is at Stage 3 from
-            step 0) ...
+            stage (1: on from the start; without a curriculum the run is at the last
+            stage from step 0) ...
         penalty_ramp_steps: ... and then grow linearly to their full weight over this many
             env steps (0: at once). Each transition keeps the penalty it was collected
             with, so HER relabelling stays consistent.
@@ -158,15 +158,22 @@ class TrainConfig:
         need(self.ddpg.noise_sigma > 0, "ddpg.noise_sigma must be > 0")
         e = self.evaluation
         need(e.freq >= 1 and e.episodes >= 1, "evaluation.freq and evaluation.episodes must be >= 1")
-        need(e.stage in (1, 2, 3), "evaluation.stage must be 1, 2 or 3")
         need(e.best_by in ("success", "control"), f"evaluation.best_by must be 'success' or 'control', got {e.best_by!r}")
         need(self.checkpoint_freq >= 1, "checkpoint_freq must be >= 1")
-        need(self.run_on_from_stage in (None, 1, 2, 3), "run_on_from_stage must be null or 1, 2, 3")
         need(self.torch_threads >= 1, "torch_threads must be >= 1")
-        need(self.penalty_from_stage in (1, 2, 3), "penalty_from_stage must be 1, 2 or 3")
         need(_whole(self.penalty_ramp_steps) and self.penalty_ramp_steps >= 0,
              f"penalty_ramp_steps must be an integer >= 0, got {self.penalty_ramp_steps!r}")
-        self.sim_config(), self.task_config()  # the overrides must be valid too
+        self.sim_config()  # the overrides must be valid too
+        n = self.num_stages  # the task's stages (TaskConfig.stage_half_extents)
+
+        def stage(x: Any) -> bool:
+            return _whole(x) and 1 <= x <= n
+
+        need(stage(e.stage), f"evaluation.stage must be an integer in [1, {n}] (the task's stages), got {e.stage!r}")
+        need(self.run_on_from_stage is None or stage(self.run_on_from_stage),
+             f"run_on_from_stage must be null or an integer in [1, {n}], got {self.run_on_from_stage!r}")
+        need(stage(self.penalty_from_stage),
+             f"penalty_from_stage must be an integer in [1, {n}], got {self.penalty_from_stage!r}")
 
     # ------------------------------------------------------------------ derived
     def sim_config(self) -> SimConfig:
@@ -174,6 +181,12 @@ class TrainConfig:
 
     def task_config(self) -> TaskConfig:
         return profile_task_config(self.profile, self.task)
+
+    @property
+    def num_stages(self) -> int:
+        """Stages of the task (its goal boxes); the last is the full goal distribution, where
+        a run without a curriculum trains throughout."""
+        return self.task_config().num_stages
 
     @property
     def uses_her(self) -> bool:

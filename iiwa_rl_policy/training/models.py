@@ -31,7 +31,7 @@ def load_for_evaluation(model_path: Path):
 
     from iiwa_rl_policy.training.trainer import load_model, make_env
 
-    env = DummyVecEnv([lambda: make_env(cfg, 3)])  # SB3 needs an env to load a HER model
+    env = DummyVecEnv([lambda: make_env(cfg, cfg.num_stages)])  # SB3 needs an env to load a HER model
     try:
         model = load_model(cfg, model_path, env)
     except Exception as exc:  # SB3 raises many kinds on a corrupt file

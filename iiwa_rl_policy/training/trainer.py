@@ -240,6 +240,11 @@ class Trainer:
         self.state = RunState()
         self.scheduler: CurriculumScheduler | None = None
 
+    @property
+    def stage(self) -> int:
+        """The curriculum's stage; without a curriculum the last stage throughout."""
+        return self.scheduler.stage if self.scheduler else self.cfg.num_stages
+
     # ------------------------------------------------------------------ setup
     def _make_vec_env(self):
         from stable_baselines3.common.monitor import Monitor
@@ -247,10 +252,10 @@ class Trainer:
 
         cfg = self.cfg
         if cfg.uses_curriculum:
-            self.scheduler = CurriculumScheduler(3, cfg.curriculum.window, cfg.curriculum.threshold)
+            self.scheduler = CurriculumScheduler(cfg.num_stages, cfg.curriculum.window, cfg.curriculum.threshold)
             stage = 1
         else:
-            stage = 3
+            stage = cfg.num_stages
         run_on_now = cfg.run_on_from_stage is not None and stage >= cfg.run_on_from_stage
         env = self.env_factory(cfg, stage, cfg.terminate_on_success and (self.scheduler is not None or not run_on_now))
         self.base_env = env
@@ -363,7 +368,7 @@ class Trainer:
                        cfg.seed + cfg.evaluation.seed_offset)
         entry = {"step": step, **res.to_dict()}
         entry.pop("successes")
-        entry["stage"] = self.scheduler.stage if self.scheduler else 3
+        entry["stage"] = self.stage
         entry["rolling_success"] = self.scheduler.rolling_success if self.scheduler else None
         entry["eval_seconds"] = round(time.perf_counter() - t0, 2)
         entry.update(extra or {})
