@@ -13,6 +13,7 @@ data_files = [
     (f"share/{PACKAGE}", ["package.xml"]),
     (f"share/{PACKAGE}/config", sorted(glob("config/*.yaml") + glob("config/*.xml"))),
     (f"share/{PACKAGE}/config/train", sorted(glob("config/train/*.yaml"))),
+    (f"share/{PACKAGE}/config/train/screening", sorted(glob("config/train/screening/*.yaml"))),
     (f"share/{PACKAGE}/config/studies", sorted(glob("config/studies/*.yaml"))),
     (f"share/{PACKAGE}/launch", sorted(glob("launch/*.py"))),
 ]

@@ -203,11 +203,30 @@ def test_run_on_from_stage_switches_termination():
     env.close()
 
 
-@pytest.mark.parametrize("path", sorted((REPO / "config" / "train").glob("*.yaml")), ids=lambda p: p.stem)
+@pytest.mark.parametrize("path", sorted((REPO / "config" / "train").glob("**/*.yaml")),
+                         ids=lambda p: str(p.relative_to(REPO / "config" / "train").with_suffix("")))
 def test_every_shipped_training_profile_is_valid(path):
     cfg = TrainConfig.load(path)
     cfg.sim_config(), cfg.task_config()
     assert cfg.steps == 300_000 and cfg.evaluation.freq == 10_000 and cfg.evaluation.episodes == 30
+
+
+def test_screening_candidates_load_by_their_folder_and_by_their_recorded_name():
+    """``config/train/`` lists the profiles a user picks; the screening candidates are in
+    ``screening/`` (installed too), and the commands recorded with their runs
+    (``--profile smooth_f``) still find them."""
+    from iiwa_rl_policy.training.config import profile_path
+
+    shipped = {p.stem for p in (REPO / "config" / "train").glob("*.yaml")}
+    assert shipped == {"default", "paper", "smooth"}
+    screening = sorted(p.stem for p in (REPO / "config" / "train" / "screening").glob("*.yaml"))
+    assert screening == [f"smooth_{x}" for x in "abcdefghij"]
+    for name in screening:
+        path = profile_path(f"screening/{name}")
+        assert path == profile_path(name) and path.parent.name == "screening"
+        assert "Result that decided it" in path.read_text()
+    assert TrainConfig.load(profile_path("screening/smooth_f")).to_dict() == \
+        TrainConfig.load(profile_path("smooth")).to_dict()  # smooth is smooth_f, chosen
 
 
 def test_cli_unknown_profile_is_a_clear_error(tmp_path):

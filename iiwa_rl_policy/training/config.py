@@ -239,11 +239,21 @@ def _build(cls: type, data: Mapping[str, Any], where: str):
         raise ConfigError(f"{where or 'config'}: {exc}") from None
 
 
+#: Where the screening candidates live (``config/train/screening/``), out of the list of
+#: profiles a user picks; ``--profile screening/smooth_f`` names one, and a bare
+#: ``--profile smooth_f`` (as the recorded commands of their runs say) still finds it.
+SCREENING_DIR = "screening"
+
+
 def profile_path(profile: str) -> Path:
-    """``config/train/<profile>.yaml`` from a source checkout or an install."""
+    """``config/train/<profile>.yaml`` from a source checkout or an install, else the
+    screening candidate ``config/train/screening/<profile>.yaml``."""
     from iiwa_rl_sim.paths import config_dir
 
-    path = config_dir() / "train" / f"{profile}.yaml"
+    train = config_dir() / "train"
+    path = train / f"{profile}.yaml"
+    if not path.is_file() and (train / SCREENING_DIR / f"{profile}.yaml").is_file():
+        path = train / SCREENING_DIR / f"{profile}.yaml"
     if not path.is_file():
         raise ConfigError(f"no training profile {profile!r} ({path} not found)")
     return path

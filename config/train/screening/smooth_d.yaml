@@ -1,4 +1,10 @@
-# Candidate for #5, NOT yet measured: smooth_b's penalties, but instead of run-on
+# Screening candidate for smooth control (#5), kept reproducible:
+#   iiwa-rl train --profile screening/smooth_d --seed 501 --out runs/smooth_d/curriculum-sac-her/seed501
+# Result that decided it (README "Smooth control", results/smooth_screening.md): not run at
+# length: its dwell without run-on was measured as smooth_g, which never left Stage 1 in 50k
+# steps.
+#
+# Candidate for #5: smooth_b's penalties, but instead of run-on
 # episodes a dwell: an episode succeeds (and ends) only after 10 consecutive policy steps
 # (1/6 s) within 0.05 m, so the agent must arrive slowly enough to stop in the ball.
 # Relabelled goals get the same dwell termination (GoalTerminalHerReplayBuffer).

@@ -1,3 +1,9 @@
+# Screening candidate for smooth control (#5), kept reproducible:
+#   iiwa-rl train --profile screening/smooth_j --seed 501 --out runs/smooth_j/curriculum-sac-her/seed501
+# Result that decided it (README "Smooth control", results/smooth_screening.md): not chosen:
+# seed 501, stopped at 200k; reaches at 0.96-1.27 m/s (3x slower), hold 0.83-0.97 and chatter
+# max 0.06-0.21 from 40k to 200k, short of the targets `smooth` seeds reached.
+#
 # Candidate for #5 (a realistic joint speed cap), measured (seed 501, 200k; README "Smooth
 # control"): reaches at ~1.2 m/s, hold and chatter short of the targets at 200k; not
 # chosen. It is smooth_f's penalties, previous action and run-on, with the joint speed cap at 2 rad/s (the real LBR iiwa 7's axes: 1.7-3.1 rad/s;
