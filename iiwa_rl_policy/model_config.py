@@ -51,22 +51,22 @@ def read_config_file(path: str | Path) -> dict[str, Any]:
     return data
 
 
-def profile_sim_config(profile: str, overrides: Mapping[str, Any]) -> SimConfig:
-    """The profile's SimConfig with ``overrides`` (field -> value) on top, validated."""
-    base = SimConfig.paper() if profile == "paper" else SimConfig()
+def _on_profile(cls, section: str, profile: str, overrides: Mapping[str, Any]):
+    base = cls.paper() if profile == "paper" else cls()
     try:
         return base.replace(**overrides)
-    except TypeError as exc:
-        raise ConfigError(f"sim: {exc}") from exc
+    except TypeError as exc:  # an unknown field
+        raise ConfigError(f"{section}: {exc}") from exc
+
+
+def profile_sim_config(profile: str, overrides: Mapping[str, Any]) -> SimConfig:
+    """The profile's SimConfig with ``overrides`` (field -> value) on top, validated."""
+    return _on_profile(SimConfig, "sim", profile, overrides)
 
 
 def profile_task_config(profile: str, overrides: Mapping[str, Any]) -> TaskConfig:
     """The profile's TaskConfig with ``overrides`` (field -> value) on top, validated."""
-    base = TaskConfig.paper() if profile == "paper" else TaskConfig()
-    try:
-        return base.replace(**overrides)
-    except TypeError as exc:
-        raise ConfigError(f"task: {exc}") from exc
+    return _on_profile(TaskConfig, "task", profile, overrides)
 
 
 def config_path_for_model(model_path: str | Path) -> Path | None:

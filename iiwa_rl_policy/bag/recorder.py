@@ -185,7 +185,6 @@ def add_args(p: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Entry for ``iiwa-rl record`` and ``python -m iiwa_rl_policy.bag.recorder``."""
-
     if args.duration is not None and args.duration <= 0:
         raise UserError(f"--duration must be > 0 s, got {args.duration}")
     if args.discovery_period <= 0:
@@ -206,7 +205,6 @@ def run(args: argparse.Namespace) -> int:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-
     parser = argparse.ArgumentParser(prog="python -m iiwa_rl_policy.bag.recorder",
                                      description="Record ROS 2 topics to a rosbag2 MCAP bag.")
     add_args(parser)

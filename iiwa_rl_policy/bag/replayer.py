@@ -199,7 +199,6 @@ def run(args: argparse.Namespace) -> int:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-
     parser = argparse.ArgumentParser(prog="python -m iiwa_rl_policy.bag.replayer",
                                      description="Republish a rosbag2 MCAP bag with its recorded timing.")
     add_args(parser)
