@@ -12,8 +12,6 @@ import subprocess
 import sys
 from pathlib import Path
 
-import pytest
-
 ROOT = Path(__file__).resolve().parents[1]
 PACKAGES = ("iiwa_rl_sim", "iiwa_rl_curriculum", "iiwa_rl_policy")
 
@@ -31,8 +29,8 @@ PLANTED = [
 
 def _lint(cwd: Path, *contracts: str) -> subprocess.CompletedProcess:
     lint = Path(sys.executable).with_name("lint-imports")
-    if not lint.exists():
-        pytest.skip("import-linter is not installed (pip install '.[test]')")
+    # a missing linter fails (a skip would switch the contracts off unnoticed)
+    assert lint.exists(), f"{lint} not found: install the test extra (bash scripts/setup.sh, or pip install import-linter==2.17)"
     args = [str(lint), "--no-cache", *(a for c in contracts for a in ("--contract", c))]
     return subprocess.run(args, cwd=cwd, capture_output=True, text=True, timeout=300)
 
