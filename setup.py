@@ -13,6 +13,7 @@ data_files = [
     (f"share/{PACKAGE}", ["package.xml"]),
     (f"share/{PACKAGE}/config", sorted(glob("config/*.yaml") + glob("config/*.xml"))),
     (f"share/{PACKAGE}/config/train", sorted(glob("config/train/*.yaml"))),
+    (f"share/{PACKAGE}/config/train/screening", sorted(glob("config/train/screening/*.yaml"))),
     (f"share/{PACKAGE}/config/studies", sorted(glob("config/studies/*.yaml"))),
     (f"share/{PACKAGE}/launch", sorted(glob("launch/*.py"))),
 ]
@@ -50,7 +51,7 @@ setup(
         "scipy==1.17.1",
     ],
     extras_require={
-        "test": ["pytest==9.2.0", "rosbags==0.11.9"],
+        "test": ["pytest==9.2.0", "rosbags==0.11.9", "import-linter==2.17"],  # import-linter: test_architecture
         "ray": ["ray==2.61.0"],  # iiwa-rl study run --backend ray
         "colcon": [
             "colcon-core==0.21.3",
@@ -64,7 +65,7 @@ setup(
     zip_safe=True,
     entry_points={
         "console_scripts": [
-            "iiwa-rl = iiwa_rl_policy.cli:main",
+            "iiwa-rl = iiwa_rl_policy.cli.main:main",
             "sim_node = iiwa_rl_sim.sim_node:main",
             "policy_node = iiwa_rl_policy.policy_node:main",
             "curriculum_node = iiwa_rl_curriculum.curriculum_node:main",

@@ -11,7 +11,7 @@ from pathlib import Path
 
 import pytest
 
-from iiwa_rl_policy.launcher import pid_alive
+from iiwa_rl_sim.ros.launcher import pid_alive
 
 UP = [str(Path(sys.executable).parent / "iiwa-rl"), "up"]
 

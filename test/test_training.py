@@ -14,8 +14,8 @@ import yaml
 
 from iiwa_rl_curriculum.scheduler import CurriculumScheduler
 from iiwa_rl_curriculum.wrapper import CurriculumWrapper
-from iiwa_rl_policy.train_config import ALGOS, TrainConfig
-from iiwa_rl_policy.training import Trainer, train
+from iiwa_rl_policy.training.config import ALGOS, TrainConfig
+from iiwa_rl_policy.training.trainer import Trainer, train
 from iiwa_rl_sim.config import ConfigError, TaskConfig
 from iiwa_rl_sim.env import IiwaReachEnv
 
@@ -203,11 +203,30 @@ def test_run_on_from_stage_switches_termination():
     env.close()
 
 
-@pytest.mark.parametrize("path", sorted((REPO / "config" / "train").glob("*.yaml")), ids=lambda p: p.stem)
+@pytest.mark.parametrize("path", sorted((REPO / "config" / "train").glob("**/*.yaml")),
+                         ids=lambda p: str(p.relative_to(REPO / "config" / "train").with_suffix("")))
 def test_every_shipped_training_profile_is_valid(path):
     cfg = TrainConfig.load(path)
     cfg.sim_config(), cfg.task_config()
     assert cfg.steps == 300_000 and cfg.evaluation.freq == 10_000 and cfg.evaluation.episodes == 30
+
+
+def test_screening_candidates_load_by_their_folder_and_by_their_recorded_name():
+    """``config/train/`` lists the profiles a user picks; the screening candidates are in
+    ``screening/`` (installed too), and the commands recorded with their runs
+    (``--profile smooth_f``) still find them."""
+    from iiwa_rl_policy.training.config import profile_path
+
+    shipped = {p.stem for p in (REPO / "config" / "train").glob("*.yaml")}
+    assert shipped == {"default", "paper", "smooth"}
+    screening = sorted(p.stem for p in (REPO / "config" / "train" / "screening").glob("*.yaml"))
+    assert screening == [f"smooth_{x}" for x in "abcdefghij"]
+    for name in screening:
+        path = profile_path(f"screening/{name}")
+        assert path == profile_path(name) and path.parent.name == "screening"
+        assert "Result that decided it" in path.read_text()
+    assert TrainConfig.load(profile_path("screening/smooth_f")).to_dict() == \
+        TrainConfig.load(profile_path("smooth")).to_dict()  # smooth is smooth_f, chosen
 
 
 def test_cli_unknown_profile_is_a_clear_error(tmp_path):
@@ -217,7 +236,7 @@ def test_cli_unknown_profile_is_a_clear_error(tmp_path):
 
 
 def test_penalty_schedule_waits_for_the_stage_then_ramps():
-    from iiwa_rl_policy.training import penalty_scale
+    from iiwa_rl_policy.training.callbacks import penalty_scale
 
     steps = [{"step": 1, "stage": 1}, {"step": 500, "stage": 2}, {"step": 1000, "stage": 3}]
     assert penalty_scale(0, [], 1, 0) == 1.0  # on from the start
@@ -230,7 +249,7 @@ def test_penalty_schedule_waits_for_the_stage_then_ramps():
 
 
 def test_best_model_rule_control_prefers_holding_and_calm():
-    from iiwa_rl_policy.training import best_key
+    from iiwa_rl_policy.training.trainer import best_key
 
     buzz = {"success_rate": 1.0, "mean_return": -3.0, "hold_fraction": 0.9, "chatter_max": 0.9}
     calm = {"success_rate": 1.0, "mean_return": -20.0, "hold_fraction": 0.99, "chatter_max": 0.01}

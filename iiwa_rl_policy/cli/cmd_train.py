@@ -1,0 +1,145 @@
+"""``iiwa-rl train`` and ``iiwa-rl evaluate``."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from iiwa_rl_policy.cli.common import EPISODES, SEED, _print_json
+from iiwa_rl_policy.errors import UserError
+from iiwa_rl_policy.training.config import ALGOS
+from iiwa_rl_policy.training.models import evaluation_policy
+from iiwa_rl_sim.params import ParamSpec, cli_type
+
+STEPS = ParamSpec("steps", "int", 300_000, "[1, 1000000000]", "env steps")
+
+
+def cmd_train(args: argparse.Namespace) -> int:
+    from iiwa_rl_policy.training.config import TrainConfig, profile_path
+    from iiwa_rl_policy.training.trainer import TrainingError, train
+    from iiwa_rl_sim.config import ConfigError
+
+    out = Path(args.out)
+    try:
+        if args.resume:
+            stored = out / "config.yaml"
+            if not stored.is_file():
+                raise UserError(f"{out}: no config.yaml, nothing to resume; start without --resume")
+            cfg = TrainConfig.load(stored)
+            for name, value in (("algo", args.algo), ("seed", args.seed)):
+                if value is not None and getattr(cfg, name) != value:
+                    raise UserError(f"--resume: the run in {out} has {name}={getattr(cfg, name)!r}, not {value!r}")
+            if args.steps is not None:
+                cfg.steps = args.steps  # extending a run's budget is allowed
+        else:
+            path = Path(args.config) if args.config else profile_path(args.profile)
+            cfg = TrainConfig.load(path, algo=args.algo, seed=args.seed, steps=args.steps)
+        cfg.validate()
+    except ConfigError as exc:
+        raise UserError(str(exc)) from exc
+    env_factory = None
+    if args.transport == "ros":
+        try:
+            from iiwa_rl_policy.training.ros_env import make_ros_env_factory
+        except ImportError as exc:
+            raise UserError(f"--transport ros is not available: {exc}") from exc
+        env_factory = make_ros_env_factory()
+    try:
+        result = train(cfg, out, resume=args.resume, progress=not args.no_progress, env_factory=env_factory)
+    except TrainingError as exc:
+        raise UserError(str(exc)) from exc
+    fs, cs = result["final_success"], result["convergence_step"]
+    print(f"done: {cfg.algo} seed {cfg.seed}, {cfg.steps} steps -> {out}")
+    print(f"  final success (mean of last 5 evaluations): {fs if fs is None else round(fs, 3)}")
+    print(f"  convergence step: {cs}")
+    print(f"  stage changes: {[(c['episode'], c['to_stage']) for c in result['stage_changes']]}")
+    return 0
+
+
+def with_overrides(cfg, sim: list[str] | None, task: list[str] | None):
+    """The model's TrainConfig with ``--sim``/``--task KEY=VALUE`` overrides on top of its
+    own sim and task settings (as ``iiwa-rl rollout`` takes them)."""
+    if not sim and not task:
+        return cfg
+    from iiwa_rl_policy.cli.common import _parse_overrides
+    from iiwa_rl_policy.training.config import TrainConfig
+    from iiwa_rl_sim.config import ConfigError
+
+    data = cfg.to_dict()
+    data["sim"] = {**data["sim"], **_parse_overrides(sim, "--sim")}
+    data["task"] = {**data["task"], **_parse_overrides(task, "--task")}
+    try:
+        out = TrainConfig.from_dict(data)
+        out.sim_config(), out.task_config()
+    except (ConfigError, TypeError, ValueError) as exc:
+        raise UserError(f"bad --sim/--task override: {exc}") from exc
+    return out
+
+
+def cmd_evaluate(args: argparse.Namespace) -> int:
+    from iiwa_rl_policy.training.evaluation import evaluate
+    from iiwa_rl_policy.training.trainer import make_env
+
+    if args.episodes < 1:
+        raise UserError(f"--episodes must be >= 1, got {args.episodes}")
+    import torch
+
+    torch.set_num_threads(1)  # small nets: more threads only fight other processes
+    policy, cfg = evaluation_policy(Path(args.model))
+    cfg = with_overrides(cfg, args.sim, args.task)
+    env = make_env(cfg, args.stage)
+    try:
+        res = evaluate(env, policy, args.episodes, args.seed)
+    finally:
+        env.close()
+    out = {"model": str(args.model), "stage": args.stage, "seed": args.seed, **res.to_dict()}
+    out.pop("successes")
+    if args.json:
+        _print_json(out)
+        return 0
+    opt = lambda v, f: "n/a" if v is None else format(v, f)  # noqa: E731
+    print(f"{args.model}: stage {args.stage}, {res.episodes} deterministic episodes, seed {args.seed}")
+    print(f"  success rate             {res.success_rate:.3f}")
+    if res.dwell_steps > 1:
+        print(f"  dwell success            {res.dwell_success_rate:.3f} ({res.dwell_steps} consecutive steps within 0.05 m)")
+    print(f"  mean return              {res.mean_return:.1f}")
+    print(f"  mean steps to goal       {opt(res.mean_steps_to_reach, '.1f')} (successful episodes)")
+    print(f"  mean final distance      {res.mean_final_distance:.4f} m (at episode end)")
+    print(f"  EE speed at first reach  {opt(res.mean_ee_speed_at_reach, '.2f')} m/s")
+    print(f"  hold fraction            {opt(res.hold_fraction, '.3f')} (run on to 500 steps)")
+    print(f"  action rate              {res.action_rate:.3f} (mean |a_t - a_t-1|)")
+    print(f"  chatter per joint        {res.chatter_per_joint} (max {res.chatter_max:.3f})")
+    print(f"  at velocity cap          {res.frac_at_velocity_cap:.3f} of joint-steps")
+    return 0
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("train", help="train Curriculum-SAC-HER or a baseline (resumable)")
+    p.add_argument("--algo", choices=ALGOS, default=None, help="default: the config's (curriculum-sac-her)")
+    p.add_argument("--seed", type=cli_type(SEED), default=None)
+    g = p.add_mutually_exclusive_group()
+    g.add_argument("--profile", default="default",
+                   help="training profile: config/train/<profile>.yaml (default, paper, smooth; screening/smooth_a ... screening/smooth_j)")
+    g.add_argument("--config", help="a training config YAML instead of a profile")
+    p.add_argument("--out", required=True, help="run directory")
+    p.add_argument("--steps", type=cli_type(STEPS), default=None, help="budget in env steps (default: the config's, 300000)")
+    p.add_argument("--resume", action="store_true", help="continue the run in --out from its last checkpoint")
+    p.add_argument("--transport", choices=["inprocess", "ros"], default="inprocess",
+                   help="in-process env, or a running sim_node in lock-step over ROS 2")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.set_defaults(func=cmd_train)
+
+    p = sub.add_parser("evaluate", help="deterministic evaluation of a trained model")
+    p.add_argument("model", help="SB3 .zip (with its .config.yaml or config.yaml beside it)")
+    p.add_argument("--episodes", type=cli_type(EPISODES), default=100)
+    p.add_argument("--stage", type=int, choices=[1, 2, 3], default=3)
+    p.add_argument("--seed", type=cli_type(SEED), default=12345)
+    p.add_argument("--sim", action="append", metavar="KEY=VALUE",
+                   help="override a SimConfig field of the model's physics, e.g. --sim mass_scale_range=[0.45,0.55]")
+    p.add_argument("--task", action="append", metavar="KEY=VALUE",
+                   help="override a TaskConfig field, e.g. --task action_delay_range=[1,1]")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.set_defaults(func=cmd_evaluate)
+
+
+__all__ = ["register"]
