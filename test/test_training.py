@@ -287,3 +287,36 @@ def test_smoke_run_with_dwell_penalty_ramp_and_control_rule(tmp_path):
 
     task, _ = model_task_config(tmp_path / "run" / "best_model.zip")
     assert task.torque_scale == (300.0, 300.0, 300.0, 300.0, 10.0, 6.5, 0.36) and task.success_dwell_steps == 5
+
+
+def test_a_checkpoint_pickled_before_the_package_layout_resumes(tmp_path):
+    """Replay buffers pickled when the class lived in ``iiwa_rl_policy.her`` (runs started
+    before the issue-14 layout) load with today's code (PICKLE_RENAMES)."""
+    import pickle
+    import types
+
+    from iiwa_rl_policy.training import trainer as trainer_mod
+    from iiwa_rl_policy.training.her import GoalTerminalHerReplayBuffer
+
+    cfg = TrainConfig.from_dict({**SMALL, "seed": 1, "steps": 150})
+    run = tmp_path / "run"
+    train(cfg, run, progress=False)
+    pkl = run / "checkpoint" / "replay_buffer.pkl"
+    with open(pkl, "rb") as f:
+        buffer = pickle.load(f)
+    old = types.ModuleType("iiwa_rl_policy.her")  # the old module, only while pickling
+    Old = type("GoalTerminalHerReplayBuffer", (GoalTerminalHerReplayBuffer,), {"__module__": "iiwa_rl_policy.her"})
+    old.GoalTerminalHerReplayBuffer = Old
+    sys.modules["iiwa_rl_policy.her"] = old
+    try:
+        buffer.__class__ = Old
+        pkl.write_bytes(pickle.dumps(buffer))
+    finally:
+        del sys.modules["iiwa_rl_policy.her"]
+    assert b"iiwa_rl_policy.her" in pkl.read_bytes() and b"iiwa_rl_policy.training.her" not in pkl.read_bytes()
+    with pytest.raises(ModuleNotFoundError):
+        pickle.loads(pkl.read_bytes())  # what SB3's own loader would do
+    cfg.steps = 300
+    out = train(cfg, run, resume=True, progress=False)
+    assert [e["step"] for e in out["evaluations"]] == [150, 300]
+    assert trainer_mod.PICKLE_RENAMES["iiwa_rl_policy.her"] == GoalTerminalHerReplayBuffer.__module__

@@ -152,6 +152,31 @@ def build_model(cfg: TrainConfig, vec_env, tb_dir: Path | None):
     return SAC("MultiInputPolicy", vec_env, ent_coef=s.ent_coef, **common)
 
 
+#: Module paths of classes pickled in checkpoints before the issue-14 layout -> where they
+#: live now, so a run started by an earlier revision resumes with this one.
+PICKLE_RENAMES = {"iiwa_rl_policy.her": "iiwa_rl_policy.training.her"}
+
+
+class _RenamingUnpickler(pickle.Unpickler):
+    def find_class(self, module: str, name: str):
+        return super().find_class(PICKLE_RENAMES.get(module, module), name)
+
+
+def load_replay_buffer(model, path: Path) -> None:
+    """``model.load_replay_buffer(path, truncate_last_traj=True)`` for our own checkpoint
+    files, with :data:`PICKLE_RENAMES` applied (SB3's loader would look for the buffer
+    class under its old module path and fail)."""
+    from stable_baselines3 import HerReplayBuffer
+
+    with open(path, "rb") as f:
+        buffer = _RenamingUnpickler(f).load()  # our own checkpoint file, as rng.pkl
+    if isinstance(buffer, HerReplayBuffer):
+        buffer.set_env(model.env)
+        buffer.truncate_last_trajectory()
+    buffer.device = model.device
+    model.replay_buffer = buffer
+
+
 def load_model(cfg: TrainConfig, path: Path, vec_env):
     """An SB3 model file of a run with config ``cfg``. The replay buffer class is given,
     not unpickled from the file: a zip saved before the package layout of issue 14 names
@@ -328,7 +353,7 @@ class Trainer:
         try:
             state = json.loads((ckpt / "state.json").read_text())
             model = load_model(self.cfg, ckpt / "model.zip", vec)
-            model.load_replay_buffer(ckpt / "replay_buffer.pkl", truncate_last_traj=True)
+            load_replay_buffer(model, ckpt / "replay_buffer.pkl")
             with open(ckpt / "rng.pkl", "rb") as f:
                 rng = pickle.load(f)  # our own checkpoint file
         except (OSError, ValueError, KeyError, pickle.UnpicklingError, EOFError) as exc:
