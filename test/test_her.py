@@ -15,6 +15,8 @@ def _fill(env, buf, vec, episodes, action_scale, seed, before_step=None):
     """Random actions (uniform, times ``action_scale``) until ``episodes`` episodes ended;
     ``before_step(episodes_done)`` runs before every step."""
     rng = np.random.default_rng(seed)
+    np.random.seed(seed)  # SB3's HER draws its goals (and _indices its transitions) from the global generator
+    vec.seed(seed)  # the episodes' goals and dynamics: without it each run got other episodes (a flake)
     obs, eps = vec.reset(), 0
     while eps < episodes:
         if before_step is not None:
