@@ -263,8 +263,11 @@ def config_matches(run_dir: Path, expected: TrainConfig) -> bool:
 
 
 def is_finished(run_dir: Path, steps: int) -> bool:
+    """Its last evaluation is at the budget and a model is there (``final_model.zip``, or
+    only ``best_model.zip`` for a run restored from the committed results, which keep the
+    small files and the best model but not the final model)."""
     ev = _read_json(run_dir / "evaluations.json")
-    if not ev or not (run_dir / "final_model.zip").is_file():
+    if not ev or not ((run_dir / "final_model.zip").is_file() or (run_dir / "best_model.zip").is_file()):
         return False
     evs = ev.get("evaluations") or []
     return bool(evs) and int(evs[-1]["step"]) >= steps
