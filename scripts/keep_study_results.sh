@@ -1,0 +1,24 @@
+#!/usr/bin/env bash
+# Copy the small files of every finished run of a study (config, evaluations, run info,
+# best model and its config, the log's tail) and its robustness results into the results
+# folder to commit; never checkpoints, replay buffers, TensorBoard logs or final models.
+# Restore on another machine with: cp -r results/paper/runs/. runs/paper/
+# Usage: bash scripts/keep_study_results.sh [STUDY_DIR=runs/paper] [OUT=results/paper]
+set -euo pipefail
+cd "$(dirname "$0")/.."
+DIR=${1:-runs/paper}
+OUT=${2:-results/paper}
+mkdir -p "$OUT/runs"
+cp "$DIR/study.yaml" "$OUT/runs/study.yaml"
+[ -f "$DIR/ledger.json" ] && cp "$DIR/ledger.json" "$OUT/runs/ledger.json"
+for ev in "$DIR"/*/*/seed*/evaluations.json; do
+    run=$(dirname "$ev"); rel=${run#"$DIR"/}
+    case "$rel" in *.stale-*) continue;; esac
+    mkdir -p "$OUT/runs/$rel"
+    for f in config.yaml evaluations.json run_info.json best_model.zip best_model.config.yaml; do
+        [ -f "$run/$f" ] && cp "$run/$f" "$OUT/runs/$rel/$f"
+    done
+    [ -f "$run.log" ] && tail -n 40 "$run.log" > "$OUT/runs/$rel/log_tail.txt"
+done
+if [ -d "$DIR/robustness" ]; then mkdir -p "$OUT/runs/robustness" && cp -r "$DIR/robustness/." "$OUT/runs/robustness/"; fi
+echo "kept $(find "$OUT/runs" -name evaluations.json | wc -l) runs in $OUT/runs"
