@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Copy the small files of every finished run of a study (config, evaluations, run info,
+# Copy the small files of every finished run (final_model.zip written) of a study (config, evaluations, run info,
 # best model and its config, the log's tail) and its robustness results into the results
 # folder to commit; never checkpoints, replay buffers, TensorBoard logs or final models.
 # Restore on another machine with: cp -r results/paper/runs/. runs/paper/
@@ -14,6 +14,7 @@ cp "$DIR/study.yaml" "$OUT/runs/study.yaml"
 for ev in "$DIR"/*/*/seed*/evaluations.json; do
     run=$(dirname "$ev"); rel=${run#"$DIR"/}
     case "$rel" in *.stale-*) continue;; esac
+    [ -f "$run/final_model.zip" ] || continue   # finished runs only: a partial one resumes from its checkpoint
     mkdir -p "$OUT/runs/$rel"
     for f in config.yaml evaluations.json run_info.json best_model.zip best_model.config.yaml; do
         [ -f "$run/$f" ] && cp "$run/$f" "$OUT/runs/$rel/$f"
