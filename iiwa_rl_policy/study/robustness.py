@@ -127,6 +127,12 @@ def _config_dict(cfg) -> dict[str, Any]:
     return {k: (list(v) if isinstance(v, tuple) else v) for k, v in cfg.to_dict().items()}
 
 
+def _changed(base, perturbed) -> dict[str, Any]:
+    """The fields of ``perturbed`` that differ from ``base`` (JSON-ready values)."""
+    before = _config_dict(base)
+    return {k: v for k, v in _config_dict(perturbed).items() if v != before[k]}
+
+
 def run_condition(policy, train_cfg, condition: Condition, episodes: int, seed: int, dwell_steps: int) -> dict[str, Any]:
     """One condition for one model: the figures of :mod:`iiwa_rl_policy.training.evaluation`."""
     from iiwa_rl_policy.training.evaluation import evaluate
@@ -139,8 +145,7 @@ def run_condition(policy, train_cfg, condition: Condition, episodes: int, seed: 
         res = evaluate(env, policy, episodes, seed, dwell_steps=dwell_steps)
     finally:
         env.close()
-    changed_sim = {k: v for k, v in _config_dict(sim).items() if v != _config_dict(base_sim)[k]}
-    changed_task = {k: v for k, v in _config_dict(task).items() if v != _config_dict(base_task)[k]}
+    changed_sim, changed_task = _changed(base_sim, sim), _changed(base_task, task)
     return {
         "name": condition.name,
         "family": condition.family,

@@ -427,7 +427,7 @@ class RayBackend:
     """Each run a Ray task (``num_cpus=1``, one thread); the study directory must be on a
     path every node shares. ``address=None`` starts a local Ray."""
 
-    def __init__(self, address: str | None, root: Path, jobs: int) -> None:
+    def __init__(self, address: str | None, jobs: int) -> None:
         try:
             import ray
         except ImportError as exc:
@@ -501,7 +501,7 @@ def run_study(study_path: Path, root: Path, jobs: int, backend: str = "local", a
     if not tasks:
         return summary
     if backend == "ray":
-        be = RayBackend(address, root, jobs)
+        be = RayBackend(address, jobs)
         try:
             results = be.run_all(tasks, report)
         finally:
