@@ -10,6 +10,7 @@ CORE_MODULES = [
     "iiwa_rl_sim.task",
     "iiwa_rl_sim.observation",
     "iiwa_rl_sim.env",
+    "iiwa_rl_sim.env_core",
     "iiwa_rl_curriculum.scheduler",
     "iiwa_rl_sim.kinematics",
     "iiwa_rl_policy.training.rollout",

@@ -41,13 +41,12 @@ import tempfile
 from pathlib import Path
 from typing import Any
 
-import gymnasium as gym
 import numpy as np
-from gymnasium import spaces
 
+from iiwa_rl_sim.config import SimConfig, TaskConfig
+from iiwa_rl_sim.env_core import ReachEnvCore
+from iiwa_rl_sim.observation import action_torque
 from iiwa_rl_sim.ros import dds, launcher
-from iiwa_rl_sim.config import NUM_JOINTS, SimConfig, TaskConfig
-from iiwa_rl_sim.observation import ObservationBuilder
 from iiwa_rl_sim.sim_core import (
     MAX_SEED,
     STATUS_REJECTED,
@@ -57,17 +56,13 @@ from iiwa_rl_sim.sim_core import (
     ResetRequest,
     params_from_sim_config,
 )
-from iiwa_rl_sim.kinematics import home_ee_position
-from iiwa_rl_sim.env import EpisodeJudge, reward_with_penalty
-from iiwa_rl_sim.observation import action_torque
-from iiwa_rl_sim.task import ReachTask
 
 
 class RosTransportError(RuntimeError):
     """The sim node did not answer, answered out of order, or is out of sync."""
 
 
-class RosReachEnv(gym.Env):
+class RosReachEnv(ReachEnvCore):
     """``IiwaReach`` over ROS 2 in lock-step (see the module docstring).
 
     Args:
@@ -89,11 +84,8 @@ class RosReachEnv(gym.Env):
     metadata = {"render_modes": [], "render_fps": 60}
 
     def __init__(
-        self,
-        sim_config: SimConfig | dict | None = None,
-        task_config: TaskConfig | dict | None = None,
-        stage: int = 1,
-        terminate_on_success: bool = True,
+        self, sim_config: SimConfig | dict | None = None, task_config: TaskConfig | dict | None = None,
+        stage: int = 1, terminate_on_success: bool = True,
         domain_id: int | None = None,
         start_sim: bool = True,
         timeout: float = 10.0,
@@ -102,22 +94,11 @@ class RosReachEnv(gym.Env):
         log: str | Path | None = None,
         publish_topics: bool = True,
     ) -> None:
-        super().__init__()
-        self.sim_config = SimConfig.coerce(sim_config)
-        self.task_config = TaskConfig.coerce(task_config)
+        self._closed = True  # until the core is built (close() may run from __del__)
+        super().__init__(sim_config, task_config, stage, terminate_on_success)
         _refuse_untransported(self.sim_config, self.task_config)
-        self.task = ReachTask(self.task_config)
-        self.stage = self.task.check_stage(stage)
-        self.terminate_on_success = bool(terminate_on_success)
-        self.max_episode_steps = int(self.task_config.max_episode_steps)
-        self.obs_builder = ObservationBuilder(self.task_config.velocity_scale, self.task_config.prev_action_in_obs)
-        self.judge = EpisodeJudge(self.task_config)
-        self.observation_space = self.obs_builder.space
-        self.action_space = spaces.Box(-1.0, 1.0, shape=(NUM_JOINTS,), dtype=np.float32)
         self.timeout = float(timeout)
         self.use_curriculum_node = bool(curriculum_node)
-        self.home_ee = home_ee_position(self.sim_config.home_pose)
-        self.goal = self.task.sample_goal(self.stage, np.random.default_rng(0), self.home_ee)
         self._closed = False
         self._proc = None
         self._ctx = None
@@ -278,27 +259,12 @@ class RosReachEnv(gym.Env):
                 )
             self._executor.spin_once(timeout_sec=0.01)
 
-    # ------------------------------------------------------------------ API
-    def set_stage(self, stage: int) -> None:
-        """Set the curriculum stage (1-based); takes effect at the next reset."""
-        self.stage = self.task.check_stage(stage)
-
-    def set_penalty_scale(self, scale: float) -> None:
-        """Scale the shaping penalty from the next step on (as ``IiwaReachEnv``)."""
-        self.judge.set_penalty_scale(scale)
-
-    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
-        options = options or {}
+    # ------------------------------------------------------------------ transport: the sim node
+    def _check_seed(self, seed: int | None) -> None:
         if seed is not None and not 0 <= int(seed) < MAX_SEED:
             raise ValueError(f"seed must be an integer in [0, 2**53), got {seed!r}")
-        super().reset(seed=seed)
-        if "stage" in options:
-            self.set_stage(options["stage"])
-        goal = None
-        if "goal" in options:
-            goal = np.asarray(options["goal"], dtype=np.float64)
-            if goal.shape != (3,) or not np.all(np.isfinite(goal)):
-                raise ValueError(f"options['goal'] must be 3 finite values in m, got {options['goal']!r}")
+
+    def _physics_reset(self, seed: int | None, goal: np.ndarray | None):
         if self.use_curriculum_node:
             for _ in range(10):  # pick up a stage change that has arrived
                 self._executor.spin_once(timeout_sec=0.0)
@@ -307,50 +273,24 @@ class RosReachEnv(gym.Env):
             self._reset_pub, request.encode(),
             lambda r: r.status == STATUS_RESET or _raise_rejected(r, "reset"),
         )
-        self.goal = state.goal
-        self.judge.reset()
         self._step_count = state.step
-        obs = self._observe(state)
-        info = {
-            "is_success": self.judge.success_at_reset(self.task.is_success(obs["achieved_goal"], obs["desired_goal"])),
-            "stage": self.stage,
-            "mass_scale": state.mass_scale.copy(),
-            "lateral_friction": state.lateral_friction,
-        }
-        return obs, info
+        dynamics = {"mass_scale": state.mass_scale.copy(), "lateral_friction": state.lateral_friction}
+        return state.goal, dynamics, (state.position, state.velocity, state.ee_position)
 
-    def step(self, action: np.ndarray):
-        a = np.asarray(action, dtype=np.float64)
-        if a.shape != (NUM_JOINTS,):
-            raise ValueError(f"action must have shape ({NUM_JOINTS},), got {a.shape}")
-        if not np.isfinite(a).all():
-            raise ValueError(f"action must be finite, got {a.tolist()}")
+    def _physics_step(self, action: np.ndarray):
         # the same arithmetic as IiwaSimulator.step_normalized, so the torques are equal bit for bit
-        tau = action_torque(a, self.sim_config.max_torque, self.judge.torque_scale)
+        tau = action_torque(action, self.sim_config.max_torque, self.judge.torque_scale)
         expected = self._step_count + 1
         state = self._request(
             self._cmd_pub, tau.tolist(),
             lambda r: (r.status == STATUS_STEPPED and r.step == expected) or _raise_rejected(r, "command"),
         )
         self._step_count = state.step
-        a = np.minimum(np.maximum(a, -1.0), 1.0)
-        prev = self.judge.take(a)
-        obs = self._observe(state)
-        reward, terminated, truncated, info = self.judge.judge(obs, a, prev, self.terminate_on_success, self.stage)
-        if self.use_curriculum_node and (terminated or truncated):
+        return state.position, state.velocity, state.ee_position
+
+    def _episode_end(self, done: bool, info: dict[str, Any]) -> None:
+        if self.use_curriculum_node and done:
             self._outcome_pub.publish(self._Bool(data=bool(info["is_success"])))
-        return obs, reward, terminated, truncated, info
-
-    def compute_reward(self, achieved_goal: np.ndarray, desired_goal: np.ndarray, info: Any = None) -> np.ndarray:
-        """Vectorized reward, as HER calls it (the same as ``IiwaReachEnv.compute_reward``)."""
-        return reward_with_penalty(self.task, achieved_goal, desired_goal, info)
-
-    def _observe(self, state: LockstepState) -> dict[str, np.ndarray]:
-        return self.obs_builder.build(state.position, state.velocity, state.ee_position, self.goal, self.judge.prev_action)
-
-    @property
-    def elapsed_steps(self) -> int:
-        return self.judge.elapsed
 
     def close(self) -> None:
         """Stop the sim node (if started here) and the ROS context; safe to call twice."""
