@@ -27,7 +27,7 @@ import numpy as np
 
 from iiwa_rl_curriculum.episodes import CURRICULUM_NODE_PARAMS, EpisodeManager, EpisodeResult
 from iiwa_rl_curriculum.scheduler import CurriculumError, CurriculumScheduler
-from iiwa_rl_sim.config import ConfigError, TaskConfig
+from iiwa_rl_sim.config import TASK_PARAM_FIELDS, ConfigError, task_config_from_params
 from iiwa_rl_sim.kinematics import home_ee_position
 from iiwa_rl_sim.params import check_update
 from iiwa_rl_sim.ros.node import declare_parameters, run_node, stamp_seconds
@@ -51,16 +51,7 @@ class CurriculumNode(Node):
         # every parameter from the table: declared, then checked (ParamError -> main() exits 2)
         values = declare_parameters(self, CURRICULUM_NODE_PARAMS)
         g = lambda n: self.get_parameter(n).value  # noqa: E731
-        extents = list(g("stage_half_extents"))
-        if len(extents) == 0 or len(extents) % 3:
-            raise ConfigError(f"stage_half_extents must hold 3 values (m) per stage, got {len(extents)}")
-        task = TaskConfig(
-            goal_center=tuple(g("goal_center")),
-            stage_half_extents=tuple(tuple(extents[i : i + 3]) for i in range(0, len(extents), 3)),
-            distance_threshold=g("distance_threshold"),
-            min_start_distance=g("min_start_distance"),
-            max_episode_steps=g("max_episode_steps"),
-        )
+        task = task_config_from_params({n: g(n) for n in TASK_PARAM_FIELDS})
         if values["stage"] > task.num_stages:
             raise ConfigError(f"parameter stage must be an integer in [1, {task.num_stages}] (the stages of "
                               f"stage_half_extents), got {values['stage']}")

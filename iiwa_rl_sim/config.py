@@ -11,7 +11,7 @@ from __future__ import annotations
 import dataclasses
 import math
 from dataclasses import dataclass
-from typing import Any, Mapping
+from typing import Any, Mapping, Sequence
 
 import numpy as np
 
@@ -313,6 +313,52 @@ class TaskConfig:
         return cls.from_dict(value) if isinstance(value, Mapping) else value
 
 
+#: TaskConfig fields that have ROS parameters of the same name on some node.
+TASK_PARAM_FIELDS = ("goal_center", "stage_half_extents", "distance_threshold", "min_start_distance",
+                     "max_episode_steps")
+
+
+def params_from_task_config(task: TaskConfig, names: Sequence[str] = TASK_PARAM_FIELDS) -> dict[str, Any]:
+    """ROS parameter values of ``task``'s fields ``names``: floats, ints, flat float lists
+    (``stage_half_extents`` flattened to 3 values per stage) — the inverse of
+    :func:`task_config_from_params`."""
+    out: dict[str, Any] = {}
+    for name in names:
+        if name not in TASK_PARAM_FIELDS:
+            raise KeyError(f"TaskConfig.{name} has no ROS parameter")
+        v = getattr(task, name)
+        if name == "stage_half_extents":
+            out[name] = [float(x) for r in v for x in r]
+        elif isinstance(v, tuple):
+            out[name] = [float(x) for x in v]
+        else:
+            out[name] = int(v) if name == "max_episode_steps" else float(v)
+    return out
+
+
+def task_config_from_params(params: Mapping[str, Any], base: TaskConfig | None = None) -> TaskConfig:
+    """A validated TaskConfig from ROS parameter values (any subset of
+    :data:`TASK_PARAM_FIELDS`; the rest from ``base``, default ``TaskConfig()``); raises
+    :class:`ConfigError` naming the parameter."""
+    changes: dict[str, Any] = {}
+    for name in TASK_PARAM_FIELDS:
+        if name not in params:
+            continue
+        v = params[name]
+        if name == "stage_half_extents":
+            flat = [float(x) for x in v]
+            if len(flat) == 0 or len(flat) % 3:
+                raise ConfigError(f"stage_half_extents must hold 3 values (m) per stage, got {len(flat)}")
+            v = tuple(tuple(flat[i : i + 3]) for i in range(0, len(flat), 3))
+        elif name == "goal_center":
+            v = tuple(float(x) for x in v)
+        changes[name] = v
+    try:
+        return dataclasses.replace(base or TaskConfig(), **changes)
+    except (TypeError, ValueError) as exc:
+        raise ConfigError(str(exc)) from exc
+
+
 def _known(cls: type, data: Mapping[str, Any]) -> dict[str, Any]:
     names = {f.name for f in dataclasses.fields(cls)}
     unknown = sorted(set(data) - names)
@@ -340,6 +386,9 @@ __all__ = [
     "NUM_JOINTS",
     "STAGE_HALF_EXTENTS",
     "SimConfig",
+    "TASK_PARAM_FIELDS",
     "TaskConfig",
     "as_vector",
+    "params_from_task_config",
+    "task_config_from_params",
 ]

@@ -24,7 +24,7 @@ from typing import Any, Iterable, Mapping, Sequence
 
 import numpy as np
 
-from iiwa_rl_sim.config import HOME_POSE_DEFAULT, NUM_JOINTS, ConfigError, TaskConfig
+from iiwa_rl_sim.config import HOME_POSE_DEFAULT, NUM_JOINTS, ConfigError, TaskConfig, params_from_task_config
 
 #: Kinds of parameter (the ROS type each is declared with).
 KINDS = ("float", "int", "bool", "str", "floats")
@@ -314,12 +314,13 @@ EXECUTOR = dict(kind="str", default="events", choices=("events", "single"),
 
 
 def _goal_params(task: TaskConfig) -> tuple[ParamSpec, ...]:
+    d = params_from_task_config(task, ("goal_center", "stage_half_extents", "min_start_distance"))
     return (
-        ParamSpec("goal_center", "floats", [float(x) for x in task.goal_center], "[-2, 2]", "m", length=3,
+        ParamSpec("goal_center", "floats", d["goal_center"], "[-2, 2]", "m", length=3,
                   doc="g_c, the centre of every goal box"),
-        ParamSpec("stage_half_extents", "floats", [float(x) for r in task.stage_half_extents for x in r],
+        ParamSpec("stage_half_extents", "floats", d["stage_half_extents"],
                   "[0, 2]", "m", per=3, per_doc="stage (x, y, z)", doc="R_k, the half-extents of each stage's goal box"),
-        ParamSpec("min_start_distance", "float", float(task.min_start_distance), "[0, 2]", "m",
+        ParamSpec("min_start_distance", "float", d["min_start_distance"], "[0, 2]", "m",
                   doc="goals closer than this to the home EE are re-drawn (0: no check)"),
     )
 

@@ -44,7 +44,7 @@ import numpy as np
 
 from iiwa_rl_sim.ros.node import LatestSample, declare_parameters, run_node
 from iiwa_rl_sim.ros.qos import SERVICE_QOS
-from iiwa_rl_sim.config import JOINT_NAMES, ConfigError, SimConfig, TaskConfig
+from iiwa_rl_sim.config import JOINT_NAMES, ConfigError, SimConfig, TaskConfig, task_config_from_params
 from iiwa_rl_sim.params import check_update
 from iiwa_rl_sim.sim_core import (
     SIM_NODE_PARAMS,
@@ -133,15 +133,8 @@ class SimNode(Node):
         )
 
     def _task_config(self) -> TaskConfig:
-        g = lambda n: self.get_parameter(n).value  # noqa: E731
-        extents = list(g("stage_half_extents"))
-        if len(extents) == 0 or len(extents) % 3:
-            raise ConfigError(f"stage_half_extents must hold 3 values (m) per stage, got {len(extents)}")
-        return TaskConfig(
-            goal_center=tuple(g("goal_center")),
-            stage_half_extents=tuple(tuple(extents[i : i + 3]) for i in range(0, len(extents), 3)),
-            min_start_distance=g("min_start_distance"),
-        )
+        names = ("goal_center", "stage_half_extents", "min_start_distance")
+        return task_config_from_params({n: self.get_parameter(n).value for n in names})
 
     # ------------------------------------------------------------------ parameters
     def parameters_callback(self, params) -> SetParametersResult:

@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import array
 import math
+import re
 import subprocess
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
@@ -302,3 +303,32 @@ def test_training_config_seed_and_steps_are_checked():
         with pytest.raises(ConfigError) as err:
             TrainConfig.from_dict(bad)
         assert "\n" not in str(err.value) and next(iter(bad)).split(".")[-1] in str(err.value)
+
+
+# ---------------------------------------------------------------- TaskConfig <-> ROS parameters
+def test_task_config_round_trips_through_ros_parameters():
+    from iiwa_rl_sim.config import TaskConfig, params_from_task_config, task_config_from_params
+
+    task = TaskConfig(goal_center=(0.5, -0.1, 0.6), stage_half_extents=((0.1, 0.1, 0.05), (0.2, 0.3, 0.1)),
+                      distance_threshold=0.04, min_start_distance=0.0, max_episode_steps=250)
+    params = params_from_task_config(task)
+    assert params["stage_half_extents"] == [0.1, 0.1, 0.05, 0.2, 0.3, 0.1]  # flat, 3 per stage
+    assert isinstance(params["max_episode_steps"], int)
+    back = task_config_from_params(params)
+    assert back == task and back.num_stages == 2
+    # a subset keeps the rest of the base
+    partial = task_config_from_params({"distance_threshold": 0.02}, base=task)
+    assert partial == task.replace(distance_threshold=0.02)
+
+
+@pytest.mark.parametrize("params, message", [
+    ({"stage_half_extents": [0.1, 0.1]}, "3 values (m) per stage, got 2"),
+    ({"stage_half_extents": []}, "3 values (m) per stage, got 0"),
+    ({"goal_center": [0.5, 0.0]}, "goal_center must have 3 values"),
+    ({"distance_threshold": 0.0}, "distance_threshold must be > 0"),
+])
+def test_task_config_from_bad_parameters_names_the_parameter(params, message):
+    from iiwa_rl_sim.config import ConfigError, task_config_from_params
+
+    with pytest.raises(ConfigError, match=re.escape(message)):
+        task_config_from_params(params)

@@ -43,7 +43,7 @@ from typing import Any
 
 import numpy as np
 
-from iiwa_rl_sim.config import SimConfig, TaskConfig
+from iiwa_rl_sim.config import SimConfig, TaskConfig, params_from_task_config
 from iiwa_rl_sim.env_core import ReachEnvCore
 from iiwa_rl_sim.observation import action_torque
 from iiwa_rl_sim.ros import dds, launcher
@@ -348,9 +348,7 @@ def yaml_params(cfg: SimConfig, task: TaskConfig) -> dict:
     """The sim node parameters that make it this env's lock-step server."""
     params = params_from_sim_config(cfg)
     params["mode"] = "lockstep"
-    params["goal_center"] = [float(x) for x in task.goal_center]
-    params["stage_half_extents"] = [float(x) for r in task.stage_half_extents for x in r]
-    params["min_start_distance"] = float(task.min_start_distance)
+    params.update(params_from_task_config(task, ("goal_center", "stage_half_extents", "min_start_distance")))
     return params
 
 
