@@ -82,6 +82,13 @@ class SimConfig:
         actuator_gain_range: per-joint actuator gain drawn at each reset: the motors
             apply gain × the commanded torque (before gravity compensation and the
             clip) (future work: ±20 %); (1, 1) = off.
+        joint_velocity_limits: per-joint speed caps, rad/s, (7,), each enforced by
+            PyBullet like ``max_joint_velocity`` (None: ``max_joint_velocity`` on every
+            joint). The LBR iiwa 14 R820's axis limits are :data:`IIWA14_R820_VELOCITY_LIMITS`.
+        joint_torque_limits: per-joint torque limits, N·m, (7,): the torque the motors
+            apply on joint i (command, gravity compensation included) is clipped to
+            ±min(max_torque, limit_i) (None: ±max_torque on every joint). The R820's:
+            :data:`IIWA14_R820_TORQUE_LIMITS`.
         latency_range: control latency, s, drawn at every policy step, (low, high): the
             new command takes effect ``latency`` after the step starts, the previous
             one is held until then (within a physics step, the torque is the
@@ -110,9 +117,18 @@ class SimConfig:
     damping_scale_range: tuple[float, float] = (1.0, 1.0)
     actuator_gain_range: tuple[float, float] = (1.0, 1.0)
     latency_range: tuple[float, float] = (0.0, 0.0)
+    joint_velocity_limits: tuple[float, ...] | None = None
+    joint_torque_limits: tuple[float, ...] | None = None
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "home_pose", tuple(float(x) for x in self.home_pose))
+        for name in ("joint_velocity_limits", "joint_torque_limits"):
+            v = getattr(self, name)
+            if v is not None:
+                v = tuple(float(x) for x in v)
+                _check(len(v) == NUM_JOINTS and all(math.isfinite(x) and x > 0 for x in v),
+                       f"{name} must be 7 finite values > 0 (or null), got {v}")
+                object.__setattr__(self, name, v)
         for name in ("damping_scale_range", "actuator_gain_range", "latency_range"):
             object.__setattr__(self, name, tuple(float(x) for x in getattr(self, name)))
         object.__setattr__(self, "mass_scale_range", tuple(float(x) for x in self.mass_scale_range))
@@ -152,6 +168,19 @@ class SimConfig:
                 len(lo_hi) == 2 and all(math.isfinite(x) for x in lo_hi) and 0 <= lo_hi[0] <= lo_hi[1],
                 f"{name} must be (low, high) with 0 <= low <= high, got {lo_hi}",
             )
+
+    @property
+    def torque_limit(self) -> float | np.ndarray:
+        """The clip of every applied torque, N·m: ``max_torque`` (a float), or with
+        ``joint_torque_limits`` the per-joint ``min(max_torque, limit_i)``, (7,)."""
+        if self.joint_torque_limits is None:
+            return self.max_torque
+        return np.minimum(np.array(self.joint_torque_limits), self.max_torque)
+
+    @property
+    def velocity_limits(self) -> tuple[float, ...]:
+        """Each joint's speed cap, rad/s, (7,)."""
+        return self.joint_velocity_limits or (self.max_joint_velocity,) * NUM_JOINTS
 
     @property
     def perturbs_actuation(self) -> bool:
@@ -313,6 +342,13 @@ class TaskConfig:
         return cls.from_dict(value) if isinstance(value, Mapping) else value
 
 
+#: The LBR iiwa 14 R820's axis speed limits, rad/s (85, 85, 100, 75, 130, 135, 135 °/s;
+#: KUKA's LBR iiwa specification): the arm PyBullet's ``kuka_iiwa/model.urdf`` has the
+#: geometry of (docs/FIDELITY.md, "Joint limits").
+IIWA14_R820_VELOCITY_LIMITS = (1.48, 1.48, 1.75, 1.31, 2.27, 2.36, 2.36)
+#: The LBR iiwa 14 R820's maximum axis torques, N·m.
+IIWA14_R820_TORQUE_LIMITS = (320.0, 320.0, 176.0, 176.0, 110.0, 40.0, 40.0)
+
 #: TaskConfig fields that have ROS parameters of the same name on some node.
 TASK_PARAM_FIELDS = ("goal_center", "stage_half_extents", "distance_threshold", "min_start_distance",
                      "max_episode_steps")
@@ -382,6 +418,8 @@ __all__ = [
     "GOAL_CENTER",
     "HOME_POSE_DEFAULT",
     "HOME_POSE_UPRIGHT",
+    "IIWA14_R820_TORQUE_LIMITS",
+    "IIWA14_R820_VELOCITY_LIMITS",
     "JOINT_NAMES",
     "NUM_JOINTS",
     "STAGE_HALF_EXTENTS",

@@ -69,9 +69,11 @@ class ObservationBuilder:
         }
 
 
-def action_torque(action: np.ndarray, max_torque: float, torque_scale: np.ndarray | None = None) -> np.ndarray:
+def action_torque(action: np.ndarray, max_torque: float | np.ndarray, torque_scale: np.ndarray | None = None) -> np.ndarray:
     """Torque (N·m, (7,)) of a normalized action: clip(a, −1, 1) · scale, clipped to
-    ±max_torque; the scale is ``max_torque`` on every joint unless ``torque_scale`` is given."""
+    ±max_torque; the scale is ``max_torque`` unless ``torque_scale`` is given.
+    ``max_torque`` is a float or, with per-joint limits, (7,) (``SimConfig.torque_limit``:
+    then a = ±1 is each joint's own limit)."""
     a = np.minimum(np.maximum(action, -1.0), 1.0)
     if torque_scale is None:
         return a * max_torque

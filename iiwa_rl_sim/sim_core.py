@@ -56,19 +56,27 @@ SIM_PARAM_FIELDS: tuple[str, ...] = (
     "mass_scale_per_link",
     "lateral_friction_range",
     "gravity_compensation",
+    "joint_velocity_limits",
+    "joint_torque_limits",
 )
 
 MODES = ("free_run", "lockstep")
 
+#: The per-joint limits: a ROS double array of 7, all zeros for "none" (SimConfig's None).
+PER_JOINT_LIMITS = ("joint_velocity_limits", "joint_torque_limits")
+
 
 def params_from_sim_config(cfg: SimConfig) -> dict[str, Any]:
-    """ROS parameter values for ``cfg`` (``joint_limit_force=None`` becomes 0.0)."""
+    """ROS parameter values for ``cfg`` (``joint_limit_force=None`` becomes 0.0, a per-joint
+    limit of None seven zeros)."""
     d = cfg.to_dict()
     out: dict[str, Any] = {}
     for name in SIM_PARAM_FIELDS:
         v = d[name]
         if name == "joint_limit_force":
             v = 0.0 if v is None else float(v)
+        elif name in PER_JOINT_LIMITS:
+            v = [0.0] * NUM_JOINTS if v is None else [float(x) for x in v]
         elif isinstance(v, (tuple, list)):
             v = [float(x) for x in v]
         elif isinstance(v, bool):
@@ -82,7 +90,8 @@ def params_from_sim_config(cfg: SimConfig) -> dict[str, Any]:
 def sim_config_from_params(params: Mapping[str, Any]) -> SimConfig:
     """A validated SimConfig from node parameter values; raises ConfigError with the name.
 
-    ``joint_limit_force <= 0`` means PyBullet's default (the config's ``None``).
+    ``joint_limit_force <= 0`` means PyBullet's default (the config's ``None``); seven zeros
+    in a per-joint limit mean none (the scalar cap on every joint).
     """
     kwargs = {}
     for name in SIM_PARAM_FIELDS:
@@ -91,6 +100,8 @@ def sim_config_from_params(params: Mapping[str, Any]) -> SimConfig:
         v = params[name]
         if name == "joint_limit_force":
             v = None if v is None or float(v) <= 0 else float(v)
+        elif name in PER_JOINT_LIMITS:
+            v = None if v is None or all(float(x) == 0.0 for x in v) else tuple(float(x) for x in v)
         elif name in ("home_pose", "mass_scale_range", "lateral_friction_range"):
             v = tuple(float(x) for x in v)
         kwargs[name] = v
@@ -123,6 +134,10 @@ def _sim_node_params() -> tuple[ParamSpec, ...]:
                   doc="contact friction U[low, high]"),
         ParamSpec("gravity_compensation", "bool", d["gravity_compensation"],
                   doc="add the nominal arm's gravity torque to every command"),
+        ParamSpec("joint_velocity_limits", "floats", d["joint_velocity_limits"], "[0, 1000]", "rad/s",
+                  length=NUM_JOINTS, doc="per-joint speed caps; all 0 = max_joint_velocity on every joint"),
+        ParamSpec("joint_torque_limits", "floats", d["joint_torque_limits"], "[0, 1000]", "N·m",
+                  length=NUM_JOINTS, doc="per-joint torque clip (with max_torque); all 0 = max_torque only"),
     )
     assert tuple(s.name for s in physics) == SIM_PARAM_FIELDS
     return physics + (
@@ -150,12 +165,13 @@ class CommandError(ValueError):
     """An effort command that cannot be applied (the message says why)."""
 
 
-def validate_command(values: Sequence[float], max_torque: float) -> tuple[np.ndarray, bool]:
+def validate_command(values: Sequence[float], max_torque: float | np.ndarray) -> tuple[np.ndarray, bool]:
     """Check an effort command and clip it.
 
     Args:
         values: the command, N·m; must be 7 finite numbers.
-        max_torque: the clip limit, N·m.
+        max_torque: the clip limit, N·m: one for every joint, or (7,) per joint
+            (``SimConfig.torque_limit``).
 
     Returns:
         The clipped torque (7,) float64, and whether clipping changed it.
@@ -185,8 +201,8 @@ class CommandGate:
     Times are steady-clock seconds given by the caller.
     """
 
-    def __init__(self, max_torque: float, timeout: float) -> None:
-        self.max_torque = float(max_torque)
+    def __init__(self, max_torque: float | np.ndarray, timeout: float) -> None:
+        self.max_torque = max_torque if isinstance(max_torque, np.ndarray) else float(max_torque)
         self.timeout = timeout
         self._tau = np.zeros(NUM_JOINTS)
         self._stamp: float | None = None
@@ -481,7 +497,7 @@ class LockstepSim:
         """One policy step with the command ``values`` (N·m); STATUS_REJECTED (and no
         motion) for an invalid command."""
         try:
-            tau, _ = validate_command(values, self.sim.config.max_torque)
+            tau, _ = validate_command(values, self.sim.config.torque_limit)
         except CommandError:
             return self.state(STATUS_REJECTED)
         self.sim.step(tau)

@@ -87,7 +87,7 @@ class SimNode(Node):
         self.config = sim_config_from_params(params)  # cross-field rules; ConfigError -> main() exits 2
         self.mode = values["mode"]
         timeout = values["command_timeout"]
-        self.gate = CommandGate(self.config.max_torque, timeout)
+        self.gate = CommandGate(self.config.torque_limit, timeout)
         self.frame_id = self.get_parameter("frame_id").value
         self.add_on_set_parameters_callback(self.parameters_callback)
 
@@ -127,8 +127,8 @@ class SimNode(Node):
             )
         self.get_logger().info(
             f"ready: mode {self.mode}, {self.config.physics_hz:g} Hz physics, {self.config.substeps} substeps "
-            f"per policy step, torque clip ±{self.config.max_torque:g} N·m, command_timeout {timeout:g} s, "
-            f"speed cap {self.config.max_joint_velocity:g} rad/s, "
+            f"per policy step, torque clip ±{_limit_text(self.config)} N·m, command_timeout {timeout:g} s, "
+            f"speed cap {_limits_text(self.config.velocity_limits)} rad/s, "
             f"gravity compensation {'on' if self.config.gravity_compensation else 'off'}"
         )
 
@@ -164,7 +164,7 @@ class SimNode(Node):
                 self.get_logger().error(f"command rejected: {exc}; keeping the previous command{_held(held)}")
             return
         if clipped and (held := self.clip_log.due(now)) is not None:
-            self.get_logger().warning(f"command clipped to ±{self.config.max_torque:g} N·m{_held(held)}")
+            self.get_logger().warning(f"command clipped to ±{_limit_text(self.config)} N·m{_held(held)}")
 
     def timer_callback(self) -> None:
         if self.paused:
@@ -295,3 +295,13 @@ def main(args=None) -> int:
 
 if __name__ == "__main__":
     sys.exit(main())
+
+
+def _limits_text(values) -> str:
+    """One figure when every joint has it, else the seven."""
+    values = [float(x) for x in np.atleast_1d(values)]
+    return f"{values[0]:g}" if len(set(values)) == 1 else "(" + ", ".join(f"{x:g}" for x in values) + ")"
+
+
+def _limit_text(cfg: SimConfig) -> str:
+    return _limits_text(cfg.torque_limit)

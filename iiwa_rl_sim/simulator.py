@@ -144,6 +144,7 @@ class IiwaSimulator:
         self._zero_forces = [0.0] * NUM_JOINTS
         self.dynamics = DynamicsSample(np.ones(NUM_JOINTS), 0.5)
         self.physics_steps = 0
+        self.speed_clamps = 0  # joint-steps a per-joint speed cap clamped (see _clamp_speeds)
         self._markers: list[tuple[int, list[float], float]] = []
         self._model_cid = self._connect_nominal_model() if self.config.gravity_compensation else -1
         self.reset()
@@ -206,10 +207,15 @@ class IiwaSimulator:
             {"linearDamping": 0.0},
             {"angularDamping": 0.0},
             {"jointDamping": cfg.joint_damping},
-            {"maxJointVelocity": cfg.max_joint_velocity},
         ]
         if cfg.joint_limit_force is not None:
             settings.append({"jointLimitForce": cfg.joint_limit_force})
+        # CRUCIAL: PyBullet's maxJointVelocity is one cap for the whole multibody (the last
+        # call wins, measured): it is set to the highest per-joint cap, and joints with a
+        # lower one are clamped after every physics step (:meth:`_clamp_speeds`).
+        caps = np.array(cfg.velocity_limits, dtype=np.float64)
+        settings.append({"maxJointVelocity": float(caps.max())})
+        self._speed_caps = caps if np.any(caps < caps.max()) else None
         for j in self.joint_indices:
             # CRUCIAL: one property per changeDynamics call. Passed together with
             # maxJointVelocity, jointDamping is silently ignored (measured, FIDELITY.md).
@@ -295,7 +301,7 @@ class IiwaSimulator:
     def clip_torque(self, torque: np.ndarray) -> np.ndarray:
         """Validate a torque command (shape (7,), finite) and clip it to ±max_torque N·m."""
         tau = as_vector(torque, NUM_JOINTS, "torque")
-        limit = self.config.max_torque
+        limit = self.config.torque_limit
         return np.minimum(np.maximum(tau, -limit), limit)
 
     def substep(self, torque: np.ndarray) -> None:
@@ -313,7 +319,7 @@ class IiwaSimulator:
         ``torque_scale``: N·m per unit action, (7,) (None: ``max_torque`` on every joint);
         the torque is clipped to ±max_torque (:func:`action_torque`, which the ROS env uses
         too, so both send the same torques bit for bit)."""
-        self._hold(action_torque(action, self.config.max_torque, torque_scale), self.config.substeps)
+        self._hold(action_torque(action, self.config.torque_limit, torque_scale), self.config.substeps)
 
     def _hold(self, tau: np.ndarray, substeps: int) -> None:
         if self.config.perturbs_actuation:
@@ -322,18 +328,18 @@ class IiwaSimulator:
         # CRUCIAL: a PyBullet torque lasts one stepSimulation only; re-apply it each time.
         rid, joints, cid = self.robot_id, self.joint_indices, self._cid
         if self._model_cid >= 0:  # gravity compensation: command + nominal g(q), every physics step
-            limit = self.config.max_torque
+            limit = self.config.torque_limit
             for _ in range(substeps):
                 total = np.clip(tau + self.gravity_torque(self.joint_state()[0]), -limit, limit)
                 p.setJointMotorControlArray(rid, joints, p.TORQUE_CONTROL, forces=total.tolist(), physicsClientId=cid)
-                p.stepSimulation(physicsClientId=cid)
+                self._step_physics()
             self._torque = total
         else:
             self._torque = tau
             forces = tau.tolist()
             for _ in range(substeps):
                 p.setJointMotorControlArray(rid, joints, p.TORQUE_CONTROL, forces=forces, physicsClientId=cid)
-                p.stepSimulation(physicsClientId=cid)
+                self._step_physics()
         self.physics_steps += substeps
 
     def _hold_perturbed(self, tau: np.ndarray, substeps: int) -> None:
@@ -343,7 +349,7 @@ class IiwaSimulator:
         the torque is the time-weighted mix. The motors apply gain × command (+ the
         nominal gravity torque), clipped to ±max_torque."""
         rid, joints, cid = self.robot_id, self.joint_indices, self._cid
-        dt, limit = self.config.dt, self.config.max_torque
+        dt, limit = self.config.dt, self.config.torque_limit
         latency = draw_range(self._rng, self.config.latency_range)
         prev = self._command
         gain = self.dynamics.actuator_gain
@@ -355,10 +361,29 @@ class IiwaSimulator:
                 total = total + self.gravity_torque(self.joint_state()[0])
             total = np.clip(total, -limit, limit)
             p.setJointMotorControlArray(rid, joints, p.TORQUE_CONTROL, forces=total.tolist(), physicsClientId=cid)
-            p.stepSimulation(physicsClientId=cid)
+            self._step_physics()
         self._torque = total
         self._command = tau
         self.physics_steps += substeps
+
+    def _step_physics(self) -> None:
+        """One ``stepSimulation``, then the per-joint speed caps PyBullet cannot hold."""
+        p.stepSimulation(physicsClientId=self._cid)
+        if self._speed_caps is not None:
+            self._clamp_speeds()
+
+    def _clamp_speeds(self) -> None:
+        """Clamp each joint's speed to its cap, as PyBullet clamps the multibody's (a hard
+        velocity clamp after the solver, the angle left as integrated)."""
+        q, qd = self.joint_state()
+        fast = np.abs(qd) > self._speed_caps
+        if not fast.any():
+            return
+        self.speed_clamps += int(fast.sum())
+        capped = np.clip(qd, -self._speed_caps, self._speed_caps)
+        for j in np.flatnonzero(fast):
+            p.resetJointState(self.robot_id, self.joint_indices[j], float(q[j]), float(capped[j]),
+                              physicsClientId=self._cid)
 
     # ------------------------------------------------------------------ state
     def joint_state(self) -> tuple[np.ndarray, np.ndarray]:

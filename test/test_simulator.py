@@ -79,6 +79,47 @@ def test_speed_cap_holds():
         assert peak <= SimConfig().max_joint_velocity + 1e-6
 
 
+def test_per_joint_limits_hold_on_every_joint():
+    """The R820's axis limits: a bang-bang 1000 N·m command (every joint, reversing every
+    30 policy steps, gravity compensation on) never drives a joint past its own speed cap
+    or applies more than its own torque limit; the unlimited arm goes far past both.
+    PyBullet alone would cap every joint at one speed (its cap is per multibody)."""
+    from iiwa_rl_sim.config import IIWA14_R820_TORQUE_LIMITS as T, IIWA14_R820_VELOCITY_LIMITS as V
+
+    def peaks(cfg):
+        with IiwaSimulator(cfg) as sim:
+            speed, torque = np.zeros(7), np.zeros(7)
+            for k in range(120):
+                sim.step((1 if (k // 30) % 2 == 0 else -1) * np.full(7, 1000.0))
+                speed = np.maximum(speed, np.abs(sim.joint_state()[1]))
+                torque = np.maximum(torque, np.abs(sim.applied_torque))
+            return speed, torque, sim.speed_clamps
+
+    base = dict(randomize=False, gravity_compensation=True, max_torque=320.0)
+    speed, torque, clamps = peaks(SimConfig(**base, joint_velocity_limits=V, joint_torque_limits=T))
+    assert np.all(speed <= np.array(V) + 1e-9), speed
+    assert np.all(speed >= np.array(V) * 0.99), speed  # each joint reached its own cap
+    np.testing.assert_array_equal(torque, np.array(T))
+    assert clamps > 0
+    free_speed, free_torque, free_clamps = peaks(SimConfig(**base))
+    assert np.all(free_speed > np.array(V) * 2) and np.all(free_torque == 320.0) and free_clamps == 0
+
+
+def test_per_joint_limits_reach_the_ros_parameters():
+    from iiwa_rl_sim.config import IIWA14_R820_TORQUE_LIMITS as T, IIWA14_R820_VELOCITY_LIMITS as V
+    from iiwa_rl_sim.sim_core import params_from_sim_config, sim_config_from_params
+
+    cfg = SimConfig(joint_velocity_limits=V, joint_torque_limits=T)
+    params = params_from_sim_config(cfg)
+    assert params["joint_torque_limits"] == list(T)
+    assert sim_config_from_params(params) == cfg
+    none = params_from_sim_config(SimConfig())
+    assert none["joint_velocity_limits"] == [0.0] * 7  # "none": the scalar cap on every joint
+    assert sim_config_from_params(none) == SimConfig()
+    with pytest.raises(ConfigError, match="joint_torque_limits must be 7 finite values > 0"):
+        sim_config_from_params({**none, "joint_torque_limits": [0.0] * 6 + [40.0]})
+
+
 def test_domain_randomization_inside_ranges():
     cfg = SimConfig()
     rng = np.random.default_rng(0)
@@ -122,7 +163,9 @@ def test_each_simulator_has_its_own_client():
 @pytest.mark.parametrize(
     "kwargs",
     [dict(policy_hz=70.0), dict(max_torque=0.0), dict(joint_damping=-1.0), dict(home_pose=(0.0,) * 6),
-     dict(mass_scale_range=(1.1, 0.9)), dict(max_joint_velocity=0.0)],
+     dict(mass_scale_range=(1.1, 0.9)), dict(max_joint_velocity=0.0),
+     dict(joint_velocity_limits=(1.0,) * 6), dict(joint_torque_limits=(100.0,) * 6 + (0.0,)),
+     dict(joint_velocity_limits=(1.0,) * 6 + (float("nan"),))],
 )
 def test_bad_sim_config_rejected(kwargs):
     with pytest.raises(ConfigError):

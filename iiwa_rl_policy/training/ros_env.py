@@ -279,7 +279,7 @@ class RosReachEnv(ReachEnvCore):
 
     def _physics_step(self, action: np.ndarray):
         # the same arithmetic as IiwaSimulator.step_normalized, so the torques are equal bit for bit
-        tau = action_torque(action, self.sim_config.max_torque, self.judge.torque_scale)
+        tau = action_torque(action, self.sim_config.torque_limit, self.judge.torque_scale)
         expected = self._step_count + 1
         state = self._request(
             self._cmd_pub, tau.tolist(),
