@@ -400,6 +400,19 @@ def _check_data(path: Path, data: Mapping[str, Any]) -> None:
         raise ModelFormatError(f"{path}: action space shape {space['_shape']}, expected [{NUM_JOINTS}]")
 
 
+def model_sim_config(model_path: str | Path):
+    """The SimConfig a model was trained with (from the config beside it), or None
+    without one — the physics the policy node commands in (rates, torque limits)."""
+    from iiwa_rl_policy.model_config import model_configs
+    from iiwa_rl_sim.config import ConfigError
+
+    try:
+        configs = model_configs(model_path)
+    except ConfigError as exc:
+        raise ModelFormatError(f"{model_path}: its training config is unusable: {exc}") from exc
+    return None if configs is None else configs[0]
+
+
 def model_task_config(model_path: str | Path):
     """(TaskConfig, source): the task settings a model was trained with — velocity scale,
     previous action in the observation — from the TrainConfig saved beside it

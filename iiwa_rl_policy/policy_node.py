@@ -29,13 +29,13 @@ from pathlib import Path
 import numpy as np
 
 from iiwa_rl_policy.action_grid import ActionGrid
-from iiwa_rl_policy.actor import ModelFormatError, load_actor, model_task_config
+from iiwa_rl_policy.actor import ModelFormatError, load_actor, model_sim_config, model_task_config
 from iiwa_rl_sim.observation import action_torque
 from iiwa_rl_policy.policy_params import POLICY_NODE_PARAMS
 from iiwa_rl_sim.ros.node import declare_parameters, run_node, stamp_seconds
 from iiwa_rl_sim.ros.qos import LATCHED_QOS
 from iiwa_rl_sim.params import check_update
-from iiwa_rl_sim.config import NUM_JOINTS, ConfigError, TaskConfig
+from iiwa_rl_sim.config import NUM_JOINTS, ConfigError, SimConfig, TaskConfig
 from iiwa_rl_sim.observation import ObservationBuilder
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue  # noqa: E402
@@ -75,6 +75,7 @@ class PolicyNode(Node):
         g = lambda n: self.get_parameter(n).value  # noqa: E731
 
         kind = g("policy")
+        sim_config, physics_source = None, "the parameters (no training config)"
         prev_action = False
         torque_scale = None  # N·m per unit action per joint, from the model's training config
         vs = float(g("velocity_scale"))
@@ -87,6 +88,9 @@ class PolicyNode(Node):
 
             torch.set_num_threads(int(g("torch_threads")))
             task, task_source = model_task_config(model)
+            sim_config = model_sim_config(model)
+            if sim_config is not None:
+                physics_source = task_source
             prev_action = task.prev_action_in_obs
             torque_scale = task.torque_scale
             self.policy = load_actor(model, ObservationBuilder(task.velocity_scale, prev_action).obs_dim)
@@ -106,9 +110,7 @@ class PolicyNode(Node):
         # with it; zeroed at every new goal, as the env zeroes it at every reset
         self.builder = ObservationBuilder(vs, prev_action)
         self._prev_action = np.zeros(7)
-        self.max_torque = float(values["max_torque"])
-        self.decimation = int(values["decimation"])
-        self.physics_hz = float(values["physics_hz"])
+        self.max_torque, self.decimation, self.physics_hz = self._physics(values, sim_config, physics_source)
         self.input_timeout = float(values["input_timeout"])
         self.torque_scale = None if torque_scale is None else np.array(torque_scale, dtype=np.float64)
         self.add_on_set_parameters_callback(self.parameters_callback)
@@ -138,9 +140,29 @@ class PolicyNode(Node):
             raise ConfigError(f"trigger must be 'samples' or 'timer', got {self.trigger!r}")
         self.create_timer(float(g("diagnostics_period")), self.diagnostics_callback)
         self._cmd = Float64MultiArray()
-        self.get_logger().info(f"ready: {self.description}; velocity_scale {vs:g} (from {source}); trigger {self.trigger}")
+        self.get_logger().info(f"ready: {self.description}; velocity_scale {vs:g} (from {source}); trigger {self.trigger}; "
+                               f"physics from {physics_source}: decimation {self.decimation}, {self.physics_hz:g} Hz, "
+                               f"torque limit {_figure(self.max_torque)} N·m")
         if kind == "scripted":
             self.get_logger().warning("running the SCRIPTED controller, not a trained policy")
+
+    def _physics(self, values: dict, sim_config, source: str):
+        """(torque limit, decimation, physics_hz): the model's training physics when its
+        config is there (a parameter that disagrees is named and ignored), else the
+        parameters, else the defaults (300 N·m, 4, 240 Hz)."""
+        default = SimConfig()
+        if sim_config is not None:
+            model = {"max_torque": sim_config.torque_limit, "decimation": sim_config.substeps,
+                     "physics_hz": sim_config.physics_hz}
+            for name, want in model.items():
+                given = values[name]
+                if given != -1 and np.any(np.asarray(given) != np.asarray(want)):
+                    self.get_logger().warning(f"parameter {name}={given:g} ignored: the model was trained with "
+                                              f"{_figure(want)} ({source})")
+            return model["max_torque"], int(model["decimation"]), float(model["physics_hz"])
+        pick = lambda name, fallback: fallback if values[name] == -1 else values[name]  # noqa: E731
+        return (float(pick("max_torque", default.max_torque)), int(pick("decimation", default.substeps)),
+                float(pick("physics_hz", default.physics_hz)))
 
     # ------------------------------------------------------------------ parameters
     def parameters_callback(self, params) -> SetParametersResult:
@@ -276,6 +298,12 @@ def parse_cli(argv: list[str]) -> str | None:
     parser.add_argument("--model", help="SB3 SAC .zip (also the ROS parameter 'model')")
     args, _ = parser.parse_known_args(argv)
     return args.model
+
+
+def _figure(value) -> str:
+    """A physics figure for a message: one number, or the seven of a per-joint limit."""
+    v = np.atleast_1d(np.asarray(value, dtype=float))
+    return f"{v[0]:g}" if v.size == 1 or np.all(v == v[0]) else "(" + ", ".join(f"{x:g}" for x in v) + ")"
 
 
 def main(args=None) -> int:

@@ -9,15 +9,22 @@ from __future__ import annotations
 
 from iiwa_rl_sim.params import EXECUTOR, ROS_BUILTIN_PARAMS, ParamSpec
 
+#: What -1 means for the physics parameters: the model's training config decides; a value
+#: given is the fallback for a model without one (and for the scripted policy).
+FROM_MODEL = "from the model's training config, else 300 N·m / 4 / 240 Hz"
+
 #: The policy node's parameters, in declaration order.
 POLICY_NODE_PARAMS: tuple[ParamSpec, ...] = (
     ParamSpec("model", "str", "", doc="SB3 SAC .zip; empty: models/curriculum_sac_her/best_model.zip"),
     ParamSpec("policy", "str", "sac", choices=("sac", "scripted"), doc="the trained actor or the scripted stand-in"),
     ParamSpec("velocity_scale", "float", -1.0, "(0, 100]", special=((-1.0, "from the model's training config"),),
               doc="joint-velocity factor of the observation"),
-    ParamSpec("max_torque", "float", 300.0, "(0, 300]", "N·m", doc="command = max_torque · action"),
-    ParamSpec("decimation", "int", 4, "[1, 1000]", "samples", doc="physics samples per action"),
-    ParamSpec("physics_hz", "float", 240.0, "(0, 10000]", "Hz", doc="the sim's physics rate (sample stamps)"),
+    ParamSpec("max_torque", "float", -1.0, "(0, 1000]", "N·m", special=((-1.0, FROM_MODEL),),
+              doc="command = max_torque · action (clipped; per joint with the model's limits)"),
+    ParamSpec("decimation", "int", -1, "[1, 1000]", "samples", special=((-1, FROM_MODEL),),
+              doc="physics samples per action"),
+    ParamSpec("physics_hz", "float", -1.0, "(0, 10000]", "Hz", special=((-1.0, FROM_MODEL),),
+              doc="the sim's physics rate (sample stamps)"),
     ParamSpec("trigger", "str", "samples", choices=("samples", "timer"),
               doc="act on every decimation-th sample, or on a rate timer"),
     ParamSpec("rate", "float", 60.0, "(0, 1000]", "Hz", doc="timer rate with trigger: timer"),

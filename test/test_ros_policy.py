@@ -173,3 +173,34 @@ def test_policy_applies_the_models_per_joint_torque_scale(stack, probe, tiny_mod
     assert (values <= np.array(scale) + 1e-9).all(), values.max(axis=0)
     # the tiny model's actions are not small: unscaled, joints 5-7 would far exceed their scale
     assert values[:, :4].max() > 10.0 and values[:, 6].max() > 0.0
+
+
+def test_policy_takes_the_physics_from_the_models_config(stack, probe, tiny_model, tmp_path):
+    """A model trained with per-joint torque limits and a 120 Hz policy: the node scales and
+    clips each joint to its own limit and acts every 2nd sample, although the parameters (policy.yaml
+    style) say 300 N·m and 4 — those are only the fallback, named in a warning."""
+    import shutil
+
+    from std_msgs.msg import Float64MultiArray
+
+    from iiwa_rl_policy.training.config import TrainConfig
+
+    limits = [8.0, 8.0, 8.0, 8.0, 2.0, 1.0, 0.5]
+    model = tmp_path / "limited.zip"
+    shutil.copy(tiny_model, model)
+    TrainConfig.from_dict({"sim": {"joint_torque_limits": limits, "policy_hz": 120.0}}).save(
+        tmp_path / "limited.config.yaml")
+    cmds = []
+    probe.node.create_subscription(Float64MultiArray, "effort_controller/commands", lambda m: cmds.append(list(m.data)), 1000)
+    _latched_goal_pub(probe, (0.6, 0.1, 0.3))
+    stack.start("sim")
+    stack.start("policy", params={"max_torque": 300.0, "decimation": 4}, extra=["--model", str(model)])
+    probe.wait_for(lambda: len(cmds) > 30, 60, "policy commands")
+    values = np.abs(np.array(cmds[5:]))
+    assert (values <= np.array(limits) + 1e-9).all(), values.max(axis=0)
+    # a = ±1 is each joint's limit (no torque_scale): the same actions that the 300 N·m
+    # scale turns into > 10 N·m on joints 1-4 (test above) stay within limit · |a| here
+    assert 0.0 < values[:, :4].max() < 8.0, values.max(axis=0)
+    log = stack.log("policy")
+    assert "decimation 2, 240 Hz, torque limit (8, 8, 8, 8, 2, 1, 0.5) N·m" in log, log
+    assert "parameter decimation=4 ignored: the model was trained with 2" in log, log
