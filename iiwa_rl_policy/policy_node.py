@@ -76,7 +76,7 @@ class PolicyNode(Node):
 
         kind = g("policy")
         sim_config, physics_source = None, "the parameters (no training config)"
-        prev_action = False
+        task = TaskConfig()  # the scripted policy's observation: the defaults
         torque_scale = None  # N·m per unit action per joint, from the model's training config
         vs = float(g("velocity_scale"))
         source = "parameter velocity_scale"
@@ -91,9 +91,8 @@ class PolicyNode(Node):
             sim_config = model_sim_config(model)
             if sim_config is not None:
                 physics_source = task_source
-            prev_action = task.prev_action_in_obs
             torque_scale = task.torque_scale
-            self.policy = load_actor(model, ObservationBuilder(task.velocity_scale, prev_action).obs_dim)
+            self.policy = load_actor(model, ObservationBuilder.for_task(task).obs_dim)
             if vs <= 0:
                 vs, source = task.velocity_scale, task_source
             self.description = self.policy.describe()
@@ -108,7 +107,7 @@ class PolicyNode(Node):
         self.kind = kind
         # the previous action (normalized, as the env feeds it) when the model was trained
         # with it; zeroed at every new goal, as the env zeroes it at every reset
-        self.builder = ObservationBuilder(vs, prev_action)
+        self.builder = ObservationBuilder.for_task(task, velocity_scale=vs)
         self._prev_action = np.zeros(7)
         self.max_torque, self.decimation, self.physics_hz = self._physics(values, sim_config, physics_source)
         self.input_timeout = float(values["input_timeout"])
@@ -207,6 +206,7 @@ class PolicyNode(Node):
         actions fall on the :class:`~iiwa_rl_policy.action_grid.ActionGrid` from the goal's
         stamp, and samples here already that are stamped after it are answered now."""
         self._prev_action = np.zeros(7)
+        self.builder.reset()
         if self.trigger == "samples":
             for js, ee in self.grid.new_episode(goal_time):
                 self.act(time.perf_counter(), js, ee)

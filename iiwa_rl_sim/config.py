@@ -255,6 +255,10 @@ class TaskConfig:
             and joint velocities (rad/s, before ``velocity_scale``), (σ_q, σ_q̇) (the
             paper's future work: (0.01, 0.05)); the EE position, goals, reward and
             success stay exact. (0, 0) = off.
+        obs_history: H — append the H previous steps' joint angles, scaled joint
+            velocities and (with ``prev_action_in_obs``) previous actions to
+            ``observation`` (the paper's history-conditioned extension: a policy can then
+            tell an action delay or a payload from its own recent effect); 0 = off.
         action_delay_range: the action applied at step t is a_{t−d} (zero before the
             episode's d-th step), d policy steps drawn per episode from the whole
             numbers in [low, high]; (0, 0) = off.
@@ -273,8 +277,12 @@ class TaskConfig:
     torque_scale: tuple[float, ...] | None = None
     obs_noise_std: tuple[float, float] = (0.0, 0.0)
     action_delay_range: tuple[int, int] = (0, 0)
+    obs_history: int = 0
 
     def __post_init__(self) -> None:
+        _check(isinstance(self.obs_history, (int, np.integer)) and not isinstance(self.obs_history, bool)
+               and 0 <= self.obs_history <= 16,
+               f"obs_history must be a whole number of steps in [0, 16], got {self.obs_history!r}")
         noise = tuple(float(x) for x in self.obs_noise_std)
         _check(len(noise) == 2 and all(math.isfinite(x) and x >= 0 for x in noise),
                f"obs_noise_std must be (σ rad, σ rad/s), each finite and >= 0, got {self.obs_noise_std}")

@@ -178,7 +178,7 @@ class ReachEnvCore(gym.Env):
         self.stage = self.task.check_stage(stage)
         self.terminate_on_success = bool(terminate_on_success)
         self.max_episode_steps = int(self.task_config.max_episode_steps)
-        self.obs_builder = ObservationBuilder(self.task_config.velocity_scale, self.task_config.prev_action_in_obs)
+        self.obs_builder = ObservationBuilder.for_task(self.task_config)
         self.observation_space = self.obs_builder.space
         self.action_space = spaces.Box(-1.0, 1.0, shape=(NUM_JOINTS,), dtype=np.float32)
         self.home_ee = home_ee_position(self.sim_config.home_pose)
@@ -207,6 +207,7 @@ class ReachEnvCore(gym.Env):
         goal = check_goal_option(options["goal"]) if "goal" in options else None
         self.goal, dynamics, (q, qd, ee) = self._physics_reset(seed, goal)
         self.judge.reset()
+        self.obs_builder.reset()
         obs = self._observe(q, qd, ee)
         info = {
             "is_success": self.judge.success_at_reset(self.task.is_success(obs["achieved_goal"], obs["desired_goal"])),

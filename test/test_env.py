@@ -245,3 +245,61 @@ def test_torque_scale_maps_actions_per_joint_and_the_clip_still_holds():
         TaskConfig(torque_scale=(1.0, 2.0))
     with pytest.raises(ConfigError, match="torque_scale"):
         TaskConfig(torque_scale=(300.0,) * 6 + (0.0,))
+
+
+def test_history_observation_holds_the_previous_frames_and_resets_per_episode():
+    """task.obs_history = H: the observation ends with the H previous steps' (q, q̇·scale,
+    a_{t−1}) frames, newest first, zeros at the episode's first step — built by the one
+    ObservationBuilder the ROS env and the policy node use too."""
+    task = TaskConfig(prev_action_in_obs=True, obs_history=2)
+    env = IiwaReachEnv(task_config=task, terminate_on_success=False)
+    try:
+        assert env.observation_space["observation"].shape == (17 + 7 + 2 * 21,)
+        obs, _ = env.reset(seed=3)
+        o = obs["observation"]
+        assert np.all(o[24:] == 0.0)  # nothing before the first step
+        frames = [np.concatenate([o[:14], o[17:24]])]  # (q, q̇·s, a_{t−1}) of step 0
+        rng = np.random.default_rng(0)
+        for _ in range(5):
+            obs, *_ = env.step(rng.uniform(-0.3, 0.3, 7))
+            o = obs["observation"]
+            hist = o[24:].reshape(2, 21)
+            np.testing.assert_array_equal(hist[0], frames[-1])
+            np.testing.assert_array_equal(hist[1], frames[-2] if len(frames) > 1 else np.zeros(21))
+            frames.append(np.concatenate([o[:14], o[17:24]]))
+        obs, _ = env.reset(seed=4)
+        assert np.all(obs["observation"][24:] == 0.0)  # a new episode forgets the last one
+    finally:
+        env.close()
+
+
+def test_history_observation_of_the_policy_node_is_the_envs(tmp_path):
+    """The policy node builds its observation with ObservationBuilder.for_task from the
+    model's config, reset at every new goal and built once per action — driven that way on
+    the env's own states, it gives the env's observations bit for bit."""
+    from iiwa_rl_sim.observation import ObservationBuilder
+
+    task = TaskConfig(prev_action_in_obs=True, obs_history=3)
+    env = IiwaReachEnv(task_config=task)
+    node_builder = ObservationBuilder.for_task(task)  # as PolicyNode.__init__
+    try:
+        rng = np.random.default_rng(1)
+        for seed in (5, 6):
+            obs, _ = env.reset(seed=seed)
+            node_builder.reset()  # as PolicyNode._new_episode
+            prev = np.zeros(7)
+            for _ in range(20):
+                q, qd = env.sim.joint_state()
+                mine = node_builder.build(q, qd, env.sim.ee_position(), env.goal, prev)
+                np.testing.assert_array_equal(mine["observation"], obs["observation"])
+                prev = rng.uniform(-0.2, 0.2, 7)
+                obs, *_ = env.step(prev)
+    finally:
+        env.close()
+
+
+def test_bad_history_setting_is_a_clear_error():
+    with pytest.raises(ConfigError, match="obs_history must be a whole number of steps in \\[0, 16\\]"):
+        TaskConfig(obs_history=-1)
+    with pytest.raises(ConfigError, match="obs_history"):
+        TaskConfig(obs_history=1.5)

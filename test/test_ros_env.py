@@ -174,19 +174,19 @@ def test_training_through_ros_transport(tmp_path):
 
 
 def test_same_rewards_with_penalties_and_previous_action(domain_id):
-    """The step rules are shared (``judge_step``): penalties and the previous action in the
-    observation come out identical over ROS too."""
+    """The step rules are shared (``judge_step``): penalties, the previous action and a
+    two-step history in the observation come out identical over ROS too, across resets."""
     from iiwa_rl_policy.training.ros_env import RosReachEnv
 
     task = TaskConfig(max_episode_steps=60, prev_action_in_obs=True, action_rate_penalty=0.5,
-                      joint_velocity_penalty=0.2)
+                      joint_velocity_penalty=0.2, obs_history=2)
     local = IiwaReachEnv(task_config=task, stage=3)
     remote = RosReachEnv(task_config=task, stage=3, domain_id=domain_id)
     rng = np.random.default_rng(11)
     try:
         a, _ = local.reset(seed=3)
         b, _ = remote.reset(seed=3)
-        assert a["observation"].shape == (24,) == b["observation"].shape
+        assert a["observation"].shape == (24 + 2 * 21,) == b["observation"].shape
         for _ in range(300):
             act = rng.uniform(-1, 1, 7)
             a, ra, ta, tra, ia = local.step(act)

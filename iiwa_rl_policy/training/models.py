@@ -52,7 +52,7 @@ def evaluation_policy(model_path: Path):
         from iiwa_rl_sim.observation import ObservationBuilder
 
         task = cfg.task_config()
-        obs_dim = ObservationBuilder(task.velocity_scale, task.prev_action_in_obs).obs_dim
+        obs_dim = ObservationBuilder.for_task(task).obs_dim
         try:
             return load_actor(model_path, obs_dim).act, cfg
         except ModelFormatError as exc:
