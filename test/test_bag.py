@@ -274,6 +274,79 @@ def test_recover_truncated_file_with_metadata_and_complete_file(tmp_path):
     assert report.messages == 0 and "InvalidMagic" in report.stopped_by
 
 
+def test_split_bag_is_one_bag_to_rosbags_and_to_us(tmp_path, capsys):
+    """max_bag_size splits the bag as rosbag2 does: run_0.mcap, run_1.mcap, … each a finished
+    MCAP with every topic, metadata.yaml listing them in order with their own counts; the
+    independent rosbags reader sees one bag with every message, in order."""
+    messages = _stack_messages(2400)
+    path = tmp_path / "run"
+    with bag.BagWriter(path, max_bag_size=24 * 1024, chunk_size=8 * 1024) as w:
+        _write(w, messages)
+        assert len(w.files) > 1 and w.message_count == len(messages)
+    files = sorted(path.glob("*.mcap"))
+    assert len(files) >= 11  # 2400 steps of the stack (zstd): > 10 files of 24 KiB
+    meta = yaml.safe_load((path / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
+    names = meta["relative_file_paths"]
+    assert names == [f"run_{i}.mcap" for i in range(len(files))]  # run_10 after run_9
+    assert sum(f["message_count"] for f in meta["files"]) == meta["message_count"] == len(messages)
+    for f in files[:-1]:
+        assert 12 * 1024 < f.stat().st_size < 24 * 1024 + 10 * 1024  # split at the first chunk past the size
+    starts = [f["starting_time"]["nanoseconds_since_epoch"] for f in meta["files"]]
+    assert starts == sorted(starts) and starts[0] == T0
+    with Reader(path) as r:
+        assert r.message_count == len(messages)
+        got = [(c.topic, t) for c, t, _ in r.messages()]
+    assert got == [(m[0], m[3]) for m in messages]
+    ours = list(bag.read_messages(path))
+    assert [(m.topic, m.log_time_ns) for m in ours] == got
+    # bag-info: one line per file
+    assert cli.main(["bag-info", str(path)]) == 0
+    out = capsys.readouterr().out
+    assert f"files     {len(files)}" in out and "run_0.mcap" in out and f"run_{len(files) - 1}.mcap" in out
+
+
+def test_split_bag_killed_in_its_last_file_is_recovered_whole(tmp_path):
+    """A split bag whose recorder died: the finished files stay as they are, the last one's
+    complete chunks are kept, and metadata.yaml lists every file."""
+    path = tmp_path / "split"
+    w = bag.BagWriter(path, max_bag_size=32 * 1024, chunk_size=8 * 1024, flush_interval_s=1e9)
+    w.add_topic("/joint_states", "sensor_msgs/msg/JointState", [bag.qos_profile(depth=100)])
+    i = 0
+    while len(w.files) < 4:
+        w.write("/joint_states", rclpy_serialization.serialize_message(_joint_state(i)), T0 + i * 4_166_667)
+        i += 1
+    written = i
+    finished = w.files[:-1]
+    before = [f.read_bytes() for f in finished]
+    for _ in range(200):  # some complete chunks in the last file, then a SIGKILL
+        w.write("/joint_states", rclpy_serialization.serialize_message(_joint_state(i)), T0 + i * 4_166_667)
+        i += 1
+    w.flush()
+    last = w.files[-1]
+    kept_in_last = i - written
+    chunks = w.chunk_count
+    for _ in range(10):  # the open chunk (< 8 KiB): lost
+        w.write("/joint_states", rclpy_serialization.serialize_message(_joint_state(i)), T0 + i * 4_166_667)
+        i += 1
+    assert w.chunk_count == chunks and len(w.files) == 4  # still open, in the last file
+    assert not (path / "metadata.yaml").exists() and not bag.reader._has_footer(last)
+    report = bag.recover(path, keep_original=False)
+    assert report.files == finished + [last] and report.mcap_path == last
+    assert report.messages == written + kept_in_last
+    assert [f.read_bytes() for f in finished] == before  # complete files untouched
+    info = bag.bag_info(path)
+    assert [f.name for f in info.files] == [f.name for f in finished + [last]]
+    store = get_typestore(Stores.ROS2_JAZZY)
+    with Reader(path) as r:
+        seqs = [int(store.deserialize_cdr(raw, c.msgtype).header.frame_id) for c, _, raw in r.messages()]
+    assert seqs == list(range(written + kept_in_last))
+
+
+def test_bad_max_bag_size_is_refused(tmp_path):
+    with pytest.raises(bag.BagError, match="max_bag_size must be >= 0 bytes"):
+        bag.BagWriter(tmp_path / "x", max_bag_size=-1)
+
+
 def test_writer_refuses_a_non_empty_directory(tmp_path):
     (tmp_path / "x").mkdir()
     (tmp_path / "x" / "file").write_text("")

@@ -46,6 +46,7 @@ from .metadata import (  # noqa: F401
     METADATA_FILE,
     TopicInfo,
     BagInfo,
+    FileStats,
     metadata_document,
 )
 from .writer import (  # noqa: F401
@@ -82,6 +83,7 @@ __all__ = [
     "METADATA_FILE",
     "TopicInfo",
     "BagInfo",
+    "FileStats",
     "metadata_document",
     "DEFAULT_CHUNK_SIZE",
     "DEFAULT_FLUSH_INTERVAL_S",

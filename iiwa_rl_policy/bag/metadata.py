@@ -29,6 +29,25 @@ class TopicInfo:
     type_description_hash: str = ""
 
 
+@dataclass(frozen=True)
+class FileStats:
+    """One MCAP file of a bag, as ``metadata.yaml``'s ``files`` entry lists it."""
+
+    name: str
+    start_ns: int
+    end_ns: int
+    message_count: int
+
+    def entry(self) -> dict[str, Any]:
+        count = int(self.message_count)
+        return {
+            "path": self.name,
+            "starting_time": {"nanoseconds_since_epoch": int(self.start_ns) if count else 0},
+            "duration": {"nanoseconds": max(0, int(self.end_ns) - int(self.start_ns)) if count else 0},
+            "message_count": count,
+        }
+
+
 @dataclass
 class BagInfo:
     """What ``metadata.yaml`` says about a bag. Times in ns since the Unix epoch."""
@@ -40,6 +59,7 @@ class BagInfo:
     start_time_ns: int
     duration_ns: int
     compression: str = "zstd"
+    file_stats: list[FileStats] = field(default_factory=list)  # one per file, in order
 
     @property
     def end_time_ns(self) -> int:
@@ -47,12 +67,15 @@ class BagInfo:
 
 
 def metadata_document(
-    mcap_name: str, topics: Sequence[TopicInfo], start_ns: int, end_ns: int
+    files: str | Sequence[FileStats], topics: Sequence[TopicInfo], start_ns: int, end_ns: int
 ) -> dict[str, Any]:
-    """The ``metadata.yaml`` document (rosbag2 version 9) for one MCAP file."""
+    """The ``metadata.yaml`` document (rosbag2 version 9) for one MCAP file (its name) or a
+    bag split into several (their :class:`FileStats`, in order)."""
     count = sum(t.message_count for t in topics)
     start = int(start_ns) if count else 0
     duration = max(0, int(end_ns) - int(start_ns)) if count else 0
+    if isinstance(files, str):
+        files = [FileStats(files, start_ns, end_ns, count)]
     return {
         "rosbag2_bagfile_information": {
             "version": ROSBAG2_VERSION,
@@ -75,15 +98,8 @@ def metadata_document(
             ],
             "compression_format": "",
             "compression_mode": "",
-            "relative_file_paths": [mcap_name],
-            "files": [
-                {
-                    "path": mcap_name,
-                    "starting_time": {"nanoseconds_since_epoch": start},
-                    "duration": {"nanoseconds": duration},
-                    "message_count": count,
-                }
-            ],
+            "relative_file_paths": [f.name for f in files],
+            "files": [f.entry() for f in files],
             "custom_data": {"writer": "iiwa_rl"},
             "ros_distro": "jazzy",
         }
@@ -126,6 +142,12 @@ def _info_from_document(bag: Path, doc: dict) -> BagInfo:
             start_time_ns=int(m["starting_time"]["nanoseconds_since_epoch"]),
             duration_ns=int(m["duration"]["nanoseconds"]),
             compression=m.get("compression_format", "") or "zstd (chunks)",
+            file_stats=[
+                FileStats(Path(f["path"]).name, int(f["starting_time"]["nanoseconds_since_epoch"]),
+                          int(f["starting_time"]["nanoseconds_since_epoch"]) + int(f["duration"]["nanoseconds"]),
+                          int(f["message_count"]))
+                for f in m.get("files") or []
+            ],
         )
     except (KeyError, TypeError, ValueError) as exc:
         raise BagError(f"{bag / METADATA_FILE}: not rosbag2 metadata ({exc!r})") from exc

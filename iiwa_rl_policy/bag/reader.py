@@ -38,7 +38,11 @@ def _bag_dir(path: str | os.PathLike) -> Path:
 
 
 def _mcap_files(bag: Path) -> list[Path]:
-    return sorted(f for f in bag.glob("*.mcap"))
+    """The bag's ``.mcap`` files in split order: ``run_2.mcap`` before ``run_10.mcap``."""
+    def key(f: Path):
+        stem, _, index = f.stem.rpartition("_")
+        return (stem, int(index)) if index.isdigit() else (f.stem, -1)
+    return sorted(bag.glob("*.mcap"), key=key)
 
 
 def _has_footer(path: Path) -> bool:

@@ -126,6 +126,7 @@ def record(
     domain_id: int | None = None,
     chunk_size: int | None = None,
     flush_interval: float | None = None,
+    max_bag_size: int = 0,
 ) -> bagmod.BagInfo:
     """Record until SIGINT/SIGTERM or ``duration`` seconds; returns the closed bag's info."""
     import rclpy
@@ -139,7 +140,7 @@ def record(
         options["chunk_size"] = chunk_size
     if flush_interval is not None:
         options["flush_interval_s"] = flush_interval
-    writer = bagmod.BagWriter(bag_dir, **options)
+    writer = bagmod.BagWriter(bag_dir, max_bag_size=max_bag_size, **options)
     domain = dds.apply_ros_environment(domain_id)
     stop = StopFlag().install()
     node = None
@@ -162,7 +163,8 @@ def record(
             node.destroy_node()
         rclpy.try_shutdown()
         stop.restore()
-    _log(f"closed {info.path}: {info.message_count} messages on {len(info.topics)} topics, "
+    files = f" in {len(info.files)} files" if len(info.files) > 1 else ""
+    _log(f"closed {info.path}: {info.message_count} messages on {len(info.topics)} topics{files}, "
          f"{info.duration_ns / 1e9:.2f} s")
     return info
 
@@ -179,6 +181,8 @@ def add_args(p: argparse.ArgumentParser) -> None:
                    help="uncompressed bytes per MCAP chunk (default 65536)")
     p.add_argument("--flush-interval", type=float, default=None, metavar="S",
                    help="close a chunk at most S seconds after its first message (default 0.5)")
+    p.add_argument("--max-bag-size", type=int, default=0, metavar="BYTES",
+                   help="split the bag into files of about this size, as rosbag2 does (default 0: one file)")
     p.add_argument("--domain-id", type=int, default=None,
                    help="ROS_DOMAIN_ID (default: $ROS_DOMAIN_ID, else a fresh one, printed)")
 
@@ -187,6 +191,8 @@ def run(args: argparse.Namespace) -> int:
     """Entry for ``iiwa-rl record`` and ``python -m iiwa_rl_policy.bag.recorder``."""
     if args.duration is not None and args.duration <= 0:
         raise UserError(f"--duration must be > 0 s, got {args.duration}")
+    if args.max_bag_size < 0:
+        raise UserError(f"--max-bag-size must be >= 0 bytes (0: one file), got {args.max_bag_size}")
     if args.discovery_period <= 0:
         raise UserError(f"--discovery-period must be > 0 s, got {args.discovery_period}")
     try:
@@ -198,6 +204,7 @@ def run(args: argparse.Namespace) -> int:
             domain_id=args.domain_id,
             chunk_size=args.chunk_size,
             flush_interval=args.flush_interval,
+            max_bag_size=args.max_bag_size,
         )
     except (bagmod.BagError, dds.DdsConfigError) as exc:
         raise UserError(str(exc)) from exc

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import os
 import time
 from pathlib import Path
@@ -14,6 +15,7 @@ from mcap.writer import Writer as _McapWriter
 from .errors import BagError, MessageDefinitionError
 from .metadata import (
     METADATA_FILE,
+    FileStats,
     SERIALIZATION_FORMAT,
     BagInfo,
     TopicInfo,
@@ -208,6 +210,11 @@ class McapWriter:
         self.flush()
         return True
 
+    @property
+    def size(self) -> int:
+        """Bytes of the file so far, the open chunk counted uncompressed (an upper bound)."""
+        return self._stream.tell() + self._open_bytes
+
     def flush(self) -> None:
         """Close the open chunk (if any messages) and flush the stream to the OS."""
         self._check_open()
@@ -252,48 +259,114 @@ class McapWriter:
 class BagWriter:
     """Writes a rosbag2 bag directory: ``<dir>/<dir name>_0.mcap`` + ``metadata.yaml``.
 
-    ``path`` must not exist or be an empty directory. Keyword arguments go to
-    ``McapWriter``; ``add_topic``, ``write``, ``maybe_flush`` and ``flush`` are its own.
-    ``metadata.yaml`` is written by ``close()`` (also on leaving a ``with`` block).
+    ``path`` must not exist or be an empty directory. With ``max_bag_size`` > 0 (bytes) the
+    bag is split as rosbag2 splits it: once the open file reaches that size it is finished
+    (summary, footer) and the next, ``<dir name>_1.mcap``, … begins, with every topic
+    registered again; ``metadata.yaml`` lists them all (0 = one file). Other keyword
+    arguments go to ``McapWriter``. ``metadata.yaml`` is written by ``close()`` (also on
+    leaving a ``with`` block).
     """
 
-    def __init__(self, path: str | os.PathLike, **mcap_options):
+    def __init__(self, path: str | os.PathLike, max_bag_size: int = 0, **mcap_options):
         self.path = Path(path)
+        if int(max_bag_size) < 0:
+            raise BagError(f"max_bag_size must be >= 0 bytes (0: no split), got {max_bag_size}")
         if self.path.exists() and (not self.path.is_dir() or any(self.path.iterdir())):
             raise BagError(f"{self.path} exists and is not an empty directory")
         self.path.mkdir(parents=True, exist_ok=True)
-        self.mcap_path = self.path / f"{self.path.name}_0.mcap"
-        self._writer = McapWriter(self.mcap_path, **mcap_options)
-        self.add_topic = self._writer.add_topic
+        self.max_bag_size = int(max_bag_size)
+        self._options = mcap_options
+        self._registrations: list[tuple[tuple, dict]] = []  # add_topic calls, replayed per file
+        self._finished: list[FileStats] = []
+        self._earlier_counts: dict[str, int] = {}  # messages per topic in finished files
+        self._earlier_chunks = 0
+        self._start_ns: int | None = None
+        self._end_ns: int | None = None
+        self._closed = False
+        self._open(0)
+
+    def _open(self, index: int) -> None:
+        self.mcap_path = self.path / f"{self.path.name}_{index}.mcap"
+        self._writer = McapWriter(self.mcap_path, **self._options)
+        for args, kwargs in self._registrations:
+            self._writer.add_topic(*args, **kwargs)
         self.has_topic = self._writer.has_topic
-        self.write = self._writer.write
         self.maybe_flush = self._writer.maybe_flush
         self.flush = self._writer.flush
-        self._closed = False
+
+    def add_topic(self, name: str, type_name: str, offered_qos_profiles: Sequence[dict] | None = None, *,
+                  definition: str | None = None) -> None:
+        """As :meth:`McapWriter.add_topic`; the topic is registered in every later file too."""
+        self._writer.add_topic(name, type_name, offered_qos_profiles, definition=definition)
+        self._registrations.append(((name, type_name, offered_qos_profiles), {"definition": definition}))
+
+    def write(self, topic: str, data: bytes, log_time_ns: int, publish_time_ns: int | None = None) -> None:
+        """As :meth:`McapWriter.write`; then splits the bag if the file reached ``max_bag_size``."""
+        self._writer.write(topic, data, log_time_ns, publish_time_ns)
+        if self.max_bag_size and self._writer.size >= self.max_bag_size:
+            self._split()
+
+    def _split(self) -> None:
+        w = self._writer
+        self._finish_file()
+        self._earlier_chunks += w.chunk_count
+        for t in w.topics:
+            self._earlier_counts[t.name] = self._earlier_counts.get(t.name, 0) + t.message_count
+        self._open(len(self._finished))
+
+    def _finish_file(self) -> None:
+        """Close the open file with its own summary; remember its stats."""
+        w = self._writer
+        stats = FileStats(self.mcap_path.name, w.start_time_ns or 0, w.end_time_ns or 0, w.message_count)
+        doc = metadata_document([stats], w.topics, stats.start_ns, stats.end_ns)
+        w.close(yaml.safe_dump(doc["rosbag2_bagfile_information"], sort_keys=False))
+        if w.message_count:
+            self._start_ns = w.start_time_ns if self._start_ns is None else min(self._start_ns, w.start_time_ns)
+            self._end_ns = w.end_time_ns if self._end_ns is None else max(self._end_ns, w.end_time_ns)
+        self._finished.append(stats)
+
+    @property
+    def files(self) -> list[Path]:
+        """The bag's MCAP files so far, in order (the last one open until ``close``)."""
+        return [self.path / f.name for f in self._finished] + ([] if self._closed else [self.mcap_path])
 
     @property
     def topics(self) -> list[TopicInfo]:
-        return self._writer.topics
+        """Topics in registration order, message counts over every file."""
+        if self._closed:
+            return [dataclasses.replace(t) for t in self._topics_at_close]
+        out = []
+        for t in self._writer.topics:
+            n = t.message_count + self._earlier_counts.get(t.name, 0)
+            out.append(dataclasses.replace(t, message_count=n, offered_qos_profiles=list(t.offered_qos_profiles)))
+        return out
 
     @property
     def message_count(self) -> int:
-        return self._writer.message_count
+        return sum(t.message_count for t in self.topics)
+
+    @property
+    def size(self) -> int:
+        """Bytes written over every file (the open chunk counted uncompressed)."""
+        done = sum((self.path / f.name).stat().st_size for f in self._finished)
+        return done + (0 if self._closed else self._writer.size)
 
     @property
     def chunk_count(self) -> int:
-        return self._writer.chunk_count
+        return self._earlier_chunks + (0 if self._closed else self._writer.chunk_count)
 
     def close(self) -> BagInfo:
-        """Finish the MCAP file and write ``metadata.yaml``; returns the bag's info."""
-        w = self._writer
-        doc = metadata_document(
-            self.mcap_path.name, w.topics, w.start_time_ns or 0, w.end_time_ns or 0
-        )
+        """Finish the open MCAP file and write ``metadata.yaml``; returns the bag's info."""
         if not self._closed:
-            text = yaml.safe_dump(doc, default_flow_style=False, sort_keys=False)
-            w.close(yaml.safe_dump(doc["rosbag2_bagfile_information"], sort_keys=False))
-            _write_text_atomic(self.path / METADATA_FILE, text)
+            topics = self.topics
+            self._earlier_chunks += self._writer.chunk_count
+            self._finish_file()
             self._closed = True
+            self._topics_at_close = topics
+        doc = metadata_document(self._finished, self._topics_at_close, self._start_ns or 0, self._end_ns or 0)
+        text = yaml.safe_dump(doc, default_flow_style=False, sort_keys=False)
+        if not (self.path / METADATA_FILE).is_file():
+            _write_text_atomic(self.path / METADATA_FILE, text)
         return _info_from_document(self.path, doc)
 
     def __enter__(self) -> "BagWriter":

@@ -21,6 +21,8 @@ def _info_dict(info) -> dict:
     return {
         "path": str(info.path),
         "files": [str(f) for f in info.files],
+        "file_stats": [{"path": f.name, "message_count": f.message_count, "start_time_ns": f.start_ns,
+                        "end_time_ns": f.end_ns} for f in info.file_stats],
         "message_count": info.message_count,
         "start_time_ns": info.start_time_ns,
         "duration_ns": info.duration_ns,
@@ -36,7 +38,15 @@ def _print_info(info) -> None:
     size = sum(f.stat().st_size for f in info.files if f.is_file())
     dur = info.duration_ns / 1e9
     print(f"bag       {info.path}")
-    print(f"files     {', '.join(f.name for f in info.files)}  ({size / 1024:.1f} KiB, mcap, zstd chunks)")
+    if len(info.files) == 1:
+        print(f"files     {info.files[0].name}  ({size / 1024:.1f} KiB, mcap, zstd chunks)")
+    else:  # a split bag: one line per file
+        print(f"files     {len(info.files)}  ({size / 1024:.1f} KiB in all, mcap, zstd chunks)")
+        for f in info.file_stats:
+            path = info.path / f.name
+            kib = path.stat().st_size / 1024 if path.is_file() else float("nan")
+            print(f"  {f.name}  {kib:9.1f} KiB  {f.message_count:>8} messages  "
+                  f"{(f.end_ns - f.start_ns) / 1e9:9.3f} s")
     print(f"start     {_fmt_time(info.start_time_ns) if info.message_count else '-'}"
           f"  ({info.start_time_ns} ns)")
     print(f"duration  {dur:.3f} s")
