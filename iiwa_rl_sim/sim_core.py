@@ -27,7 +27,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Any, Mapping, Sequence
+from typing import Any, Callable, Mapping, Sequence
 
 import numpy as np
 from gymnasium.utils import seeding
@@ -493,14 +493,21 @@ class LockstepSim:
         self.episode_step = 0
         return self.state(STATUS_RESET)
 
-    def step(self, values: Sequence[float]) -> np.ndarray:
+    def step(self, values: Sequence[float], on_substep: Callable[[], None] | None = None) -> np.ndarray:
         """One policy step with the command ``values`` (N·m); STATUS_REJECTED (and no
-        motion) for an invalid command."""
+        motion) for an invalid command. ``on_substep`` is called after each physics step
+        (the sim node publishes every 240 Hz sample there, as in free run); the physics is
+        the same as one :meth:`IiwaSimulator.step`."""
         try:
             tau, _ = validate_command(values, self.sim.config.torque_limit)
         except CommandError:
             return self.state(STATUS_REJECTED)
-        self.sim.step(tau)
+        if on_substep is None:
+            self.sim.step(tau)
+        else:
+            for _ in range(self.sim.config.substeps):
+                self.sim.substep(tau)
+                on_substep()
         self.step_count += 1
         self.episode_step += 1
         return self.state(STATUS_STEPPED)

@@ -195,14 +195,13 @@ class SimNode(Node):
             self.get_logger().warning("paused: lock-step command ignored", throttle_duration_sec=1.0)
             state = self.lockstep.state(-1.0)
         else:
-            state = self.lockstep.step(msg.data)
+            # with lockstep_topics every physics sample is published, as in free run
+            state = self.lockstep.step(msg.data, self.publish_state if self.lockstep_topics else None)
             if state[0] < 0:
                 self.get_logger().error(
                     f"lock-step command rejected (need {len(JOINT_NAMES)} finite values in N·m, got "
                     f"{list(msg.data)[:8]}); the simulator did not move", throttle_duration_sec=1.0,
                 )
-            elif self.lockstep_topics:
-                self.publish_state()
         self.publish_lockstep(state)
 
     def lockstep_reset_callback(self, msg: Float64MultiArray) -> None:
@@ -279,6 +278,16 @@ class SimNode(Node):
         super().destroy_node()
 
 
+def _limits_text(values) -> str:
+    """One figure when every joint has it, else the seven."""
+    values = [float(x) for x in np.atleast_1d(values)]
+    return f"{values[0]:g}" if len(set(values)) == 1 else "(" + ", ".join(f"{x:g}" for x in values) + ")"
+
+
+def _limit_text(cfg: SimConfig) -> str:
+    return _limits_text(cfg.torque_limit)
+
+
 def _held(count: int) -> str:
     return f" ({count} more since the last report)" if count else ""
 
@@ -296,12 +305,3 @@ def main(args=None) -> int:
 if __name__ == "__main__":
     sys.exit(main())
 
-
-def _limits_text(values) -> str:
-    """One figure when every joint has it, else the seven."""
-    values = [float(x) for x in np.atleast_1d(values)]
-    return f"{values[0]:g}" if len(set(values)) == 1 else "(" + ", ".join(f"{x:g}" for x in values) + ")"
-
-
-def _limit_text(cfg: SimConfig) -> str:
-    return _limits_text(cfg.torque_limit)

@@ -197,3 +197,73 @@ def test_same_rewards_with_penalties_and_previous_action(domain_id):
                 local.reset(), remote.reset()
     finally:
         local.close(), remote.close()
+
+
+def test_training_over_ros_recorded_and_replayed_like_a_deployment(tmp_path, subprocess_env):
+    """``iiwa-rl train --transport ros --record DIR --max-bag-size N``: every topic of the
+    run in a split MCAP bag — the sim's 240 Hz samples, the commands, each episode's goal —
+    its size in evaluations.json, and the bag replays into a policy node as a deployment bag
+    does (the node acts on every 4th sample of each episode's goal)."""
+    import subprocess
+    import sys
+
+    from rclpy.serialization import deserialize_message
+    from std_msgs.msg import Float64MultiArray
+
+    from conftest import REPO  # noqa: F401  (the repo on sys.path)
+    from iiwa_rl_policy import bag
+    from iiwa_rl_policy.training.config import TrainConfig
+    from iiwa_rl_sim.ros import dds, launcher
+    from rosutil import Probe, Stack
+
+    cli = [sys.executable, "-m", "iiwa_rl_policy"]
+    cfg = tmp_path / "tiny.yaml"
+    TrainConfig.from_dict(dict(
+        steps=300, task={"max_episode_steps": 50},
+        sac={"learning_starts": 100, "buffer_size": 2000, "batch_size": 32, "net_arch": [32, 32]},
+        evaluation={"freq": 300, "episodes": 1}, checkpoint_freq=300,
+    )).save(cfg)
+    bag_dir, run = tmp_path / "bag", tmp_path / "run"
+    out = subprocess.run(cli + ["train", "--config", str(cfg), "--seed", "3", "--out", str(run), "--transport", "ros",
+                                "--record", str(bag_dir), "--max-bag-size", str(64 * 1024), "--no-progress"],
+                         capture_output=True, text=True, timeout=300, env=subprocess_env)
+    assert out.returncode == 0, out.stdout + out.stderr
+    info = bag.bag_info(bag_dir)
+    counts = {t.name: t.message_count for t in info.topics}
+    assert len(info.files) > 1  # split by size
+    assert counts["/effort_controller/commands"] == 300  # every training step
+    episodes = counts["/curriculum/goal"]
+    assert episodes >= 6  # 300 steps of <= 50-step episodes
+    assert counts["/joint_states"] == counts["/ee_position"] == counts["/clock"] == 4 * 300 + episodes
+    import json
+    ev = json.loads((run / "evaluations.json").read_text())["evaluations"]
+    on_disk = sum(f.stat().st_size for f in info.files)
+    assert 0.5 * on_disk < ev[-1]["bag_bytes"] < 2 * on_disk  # at the last evaluation: open chunk uncompressed
+
+    # replay the run's inputs into a policy node running the trained actor
+    domain = dds.fresh_domain_id()
+    (tmp_path / "replay").mkdir()
+    stack, probe = Stack(domain, tmp_path / "replay"), Probe(domain)
+    replayed = []
+    try:
+        probe.node.create_subscription(Float64MultiArray, "/effort_controller/commands",
+                                       lambda m: replayed.append(tuple(m.data)), 1000)
+        stack.start("policy", {"model": str(run / "final_model.zip")})
+        # at a quarter of the recorded pace: the random-action steps before learning starts
+        # ran ~10x faster than real time (a deployment's 240 Hz would not come in bursts)
+        replay = launcher.start(cli + ["replay", str(bag_dir), "--topics", "/joint_states", "/ee_position",
+                                       "/curriculum/goal", "--rate", "0.25", "--wait-for-subscribers", "30", "--quiet",
+                                       "--domain-id", str(domain)],
+                                domain, tmp_path / "replay" / "replayer.log")
+        probe.wait_for(lambda: replay.poll() is not None, 180, "the replay to finish")
+        assert replay.returncode == 0, (tmp_path / "replay" / "replayer.log").read_text()
+        probe.spin_for(1.0)
+    finally:
+        stack.stop_all()
+        dds.release_domain_id(domain)
+        probe.close()
+    recorded = [deserialize_message(m.data, Float64MultiArray).data
+                for m in bag.read_messages(bag_dir, ["/effort_controller/commands"])]
+    # one command per 4 samples of each episode, as in training (an episode's last samples
+    # may fall after the next goal has arrived)
+    assert 0.9 * len(recorded) <= len(replayed) <= len(recorded), (len(replayed), len(recorded), stack.log("policy"))

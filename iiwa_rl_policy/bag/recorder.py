@@ -41,8 +41,8 @@ def _log(text: str) -> None:
 
 
 def make_node(writer: bagmod.BagWriter, topics: Iterable[str] | None = None,
-              discovery_period: float = 0.25):
-    """Build the recorder node (rclpy must be initialised)."""
+              discovery_period: float = 0.25, context=None):
+    """Build the recorder node (rclpy must be initialised; ``context``: rclpy's default)."""
     from rclpy.node import Node
     from rclpy.qos import QoSProfile
 
@@ -52,7 +52,7 @@ def make_node(writer: bagmod.BagWriter, topics: Iterable[str] | None = None,
         """Subscribes (raw) to every discovered topic and writes what arrives into ``writer``."""
 
         def __init__(self):
-            super().__init__("iiwa_rl_recorder")
+            super().__init__("iiwa_rl_recorder", context=context)
             self.writer = writer
             self.wanted = None if topics is None else set(topics)
             self.subscriptions_by_topic: dict = {}
@@ -103,6 +103,45 @@ def make_node(writer: bagmod.BagWriter, topics: Iterable[str] | None = None,
             self.writer.maybe_flush()
 
     return RecorderNode()
+
+
+class InProcessRecorder:
+    """A recorder node that another node's executor spins (``iiwa-rl train --transport ros
+    --record``: the ROS env spins it with its own node, so the bag holds every message of
+    the run — see ``RosReachEnv``). Records every topic but the defaults excluded.
+
+    Args:
+        bag_dir: bag directory to create (new or empty).
+        context: the rclpy context the node lives in.
+        max_bag_size: split the bag into files of about this many bytes (0: one file).
+    """
+
+    def __init__(self, bag_dir: str, context, max_bag_size: int = 0, discovery_period: float = 0.05) -> None:
+        self.writer = bagmod.BagWriter(bag_dir, max_bag_size=max_bag_size)
+        self.node = make_node(self.writer, None, discovery_period, context=context)
+        self.info: bagmod.BagInfo | None = None
+
+    def subscribed(self, topics: Sequence[str]) -> bool:
+        """A subscription on each topic, matched to at least one publisher."""
+        subs = self.node.subscriptions_by_topic
+        return all(t in subs and subs[t].get_publisher_count() >= 1 for t in topics)
+
+    def counts(self) -> dict[str, int]:
+        return {t.name: t.message_count for t in self.writer.topics}
+
+    @property
+    def size(self) -> int:
+        return self.writer.size
+
+    def close(self) -> bagmod.BagInfo:
+        """Close the bag (its metadata.yaml written) and destroy the node; returns the info."""
+        if self.info is None:
+            self.info = self.writer.close()
+            self.node.destroy_node()
+            files = f" in {len(self.info.files)} files" if len(self.info.files) > 1 else ""
+            _log(f"closed {self.info.path}: {self.info.message_count} messages on {len(self.info.topics)} "
+                 f"topics{files}, {self.info.duration_ns / 1e9:.2f} s")
+        return self.info
 
 
 def _drain(executor, writer: bagmod.BagWriter, limit_s: float = 1.0) -> None:

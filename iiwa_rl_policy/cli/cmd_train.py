@@ -38,12 +38,25 @@ def cmd_train(args: argparse.Namespace) -> int:
     except ConfigError as exc:
         raise UserError(str(exc)) from exc
     env_factory = None
+    if args.record is not None and args.transport != "ros":
+        raise UserError("--record needs --transport ros (the in-process env publishes no topics)")
+    if args.max_bag_size < 0 or (args.max_bag_size and args.record is None):
+        raise UserError(f"--max-bag-size must be >= 0 bytes and goes with --record, got {args.max_bag_size}")
+    if args.record is not None and Path(args.record).exists() and (
+            not Path(args.record).is_dir() or any(Path(args.record).iterdir())):
+        raise UserError(f"--record: {args.record} exists and is not an empty directory")
     if args.transport == "ros":
         try:
             from iiwa_rl_policy.training.ros_env import make_ros_env_factory
         except ImportError as exc:
             raise UserError(f"--transport ros is not available: {exc}") from exc
-        env_factory = make_ros_env_factory()
+        recorder = None
+        if args.record is not None:
+            from iiwa_rl_policy.bag.recorder import InProcessRecorder
+
+            def recorder(context, bag_dir=args.record, max_bag_size=args.max_bag_size):
+                return InProcessRecorder(bag_dir, context, max_bag_size)
+        env_factory = make_ros_env_factory(recorder=recorder)
     try:
         result = train(cfg, out, resume=args.resume, progress=not args.no_progress, env_factory=env_factory)
     except TrainingError as exc:
@@ -126,6 +139,10 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--resume", action="store_true", help="continue the run in --out from its last checkpoint")
     p.add_argument("--transport", choices=["inprocess", "ros"], default="inprocess",
                    help="in-process env, or a running sim_node in lock-step over ROS 2")
+    p.add_argument("--record", metavar="DIR", default=None,
+                   help="with --transport ros: record every topic of the run to an MCAP bag in DIR (new or empty)")
+    p.add_argument("--max-bag-size", type=int, default=0, metavar="BYTES",
+                   help="with --record: split the bag into files of about this size, as rosbag2 does (0: one file)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.set_defaults(func=cmd_train)
 

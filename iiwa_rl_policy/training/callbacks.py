@@ -72,6 +72,14 @@ class TrainingCallback(BaseCallback):
                              mininterval=2.0 if tty else 60.0, maxinterval=600.0 if tty else 120.0,
                              dynamic_ncols=tty, ascii=not tty, desc=self.cfg.algo)
 
+    def _recorded_bytes(self) -> int | None:
+        """Size of the run's bag (``train --transport ros --record``), or None."""
+        try:
+            values = self.training_env.get_attr("recorded_bytes")
+        except AttributeError:
+            return None
+        return values[0] if values and values[0] is not None else None
+
     def _on_step(self) -> bool:
         infos, dones = self.locals.get("infos", []), self.locals.get("dones", [])
         for info, done in zip(infos, dones):
@@ -100,8 +108,11 @@ class TrainingCallback(BaseCallback):
             # evaluation and checkpoints: what the ETA needs)
             rate = (n - self._window[1]) / max(now - self._window[0], 1e-9)
             eta = (self.cfg.steps - n) / rate if rate > 0 else None
-            entry = self.trainer.run_evaluation(extra={"steps_per_s": round(rate, 2),
-                                                       "eta_s": None if eta is None else round(eta, 1)})
+            extra = {"steps_per_s": round(rate, 2), "eta_s": None if eta is None else round(eta, 1)}
+            bag_bytes = self._recorded_bytes()
+            if bag_bytes is not None:
+                extra["bag_bytes"] = bag_bytes
+            entry = self.trainer.run_evaluation(extra=extra)
             self.logger.record("eval/success_rate", entry["success_rate"])
             self.logger.record("eval/mean_return", entry["mean_return"])
             self.logger.record("eval/mean_length", entry["mean_length"])
@@ -112,7 +123,7 @@ class TrainingCallback(BaseCallback):
             self.logger.dump(n)
             msg = (f"[{self.cfg.algo} seed {self.cfg.seed}] step {n}: eval success {entry['success_rate']:.2f} "
                    f"return {entry['mean_return']:.1f} stage {entry['stage']}, {rate:.0f} steps/s, "
-                   f"ETA {_fmt_duration(eta)}")
+                   f"ETA {_fmt_duration(eta)}" + ("" if bag_bytes is None else f", bag {bag_bytes / 2**20:.1f} MiB"))
             (self._bar.write if self._bar else print)(msg)
             self._t_last = time.perf_counter()  # evaluation time is not training fps
         if n % self.cfg.checkpoint_freq == 0:

@@ -14,6 +14,13 @@ physics runs in a separate ``sim_node`` process in **lock-step** mode:
 * ``step`` publishes 300 N·m · clip(a, −1, 1) on ``/effort_controller/commands``; the node
   does exactly one policy step (4 substeps) and replies with the new state; the
   observation is built by the same :class:`~iiwa_rl_sim.observation.ObservationBuilder`.
+* with ``publish_topics`` (the default) the run looks like a deployment on the public
+  topics: the sim node publishes every physics sample (``/joint_states``,
+  ``/ee_position``, ``/clock`` at 240 Hz of sim time), and this env publishes each
+  episode's goal on ``/curriculum/goal`` (latched, stamped at the reset) unless a
+  curriculum node does. ``record=DIR`` records all of it to MCAP (``iiwa-rl train
+  --transport ros --record DIR [--max-bag-size BYTES]``). The lock-step extras beyond the
+  public topics are the two private ones above: the reset request and the state reply.
 
 Same seed + same actions ⇒ identical observations (``test/test_ros_env.py`` checks
 ≥ 1,000 steps across resets, randomization on).
@@ -39,7 +46,7 @@ from __future__ import annotations
 import os
 import tempfile
 from pathlib import Path
-from typing import Any
+from typing import Any, Callable, Protocol
 
 import numpy as np
 
@@ -56,6 +63,26 @@ from iiwa_rl_sim.sim_core import (
     ResetRequest,
     params_from_sim_config,
 )
+
+
+#: Seconds between our node seeing the recorder's readers and the first request.
+RECORDER_SETTLE_S = 1.0
+
+
+class TopicRecorder(Protocol):
+    """What :class:`RosReachEnv` needs of a recorder it spins (the bag package's
+    ``InProcessRecorder`` is one; training does not import the bag package)."""
+
+    node: Any  # an rclpy Node in the env's context
+
+    def subscribed(self, topics: list[str]) -> bool: ...  # a matched subscription on each
+
+    def counts(self) -> dict[str, int]: ...  # messages written per topic
+
+    @property
+    def size(self) -> int: ...  # bytes written
+
+    def close(self) -> Any: ...
 
 
 class RosTransportError(RuntimeError):
@@ -79,6 +106,11 @@ class RosReachEnv(ReachEnvCore):
         publish_topics: the started sim node also publishes ``/joint_states``,
             ``/ee_position`` and ``/clock`` on every step (for recording and viewing);
             False saves that work (sim parameter ``lockstep_topics``).
+        recorder: ``context -> recorder`` (see :class:`TopicRecorder`; ``iiwa-rl train
+            --record`` passes :class:`iiwa_rl_policy.bag.recorder.InProcessRecorder`): a
+            recorder node spun by this env's executor on its domain. The first request
+            waits until it has matched every topic of the run, and :meth:`close` until it
+            has every message sent, so the bag holds the whole run. Needs ``publish_topics``.
     """
 
     metadata = {"render_modes": [], "render_fps": 60}
@@ -93,12 +125,20 @@ class RosReachEnv(ReachEnvCore):
         curriculum_node: bool = False,
         log: str | Path | None = None,
         publish_topics: bool = True,
+        recorder: Callable[[Any], "TopicRecorder"] | None = None,
     ) -> None:
         self._closed = True  # until the core is built (close() may run from __del__)
         super().__init__(sim_config, task_config, stage, terminate_on_success)
         _refuse_untransported(self.sim_config, self.task_config)
         self.timeout = float(timeout)
         self.use_curriculum_node = bool(curriculum_node)
+        if recorder is not None and not publish_topics:
+            raise ValueError("a recorder needs publish_topics (the sim node's /joint_states, /ee_position, /clock)")
+        self.publish_topics = bool(publish_topics)
+        self._make_recorder = recorder
+        self.recorder: TopicRecorder | None = None
+        self._recorder_seen: float | None = None
+        self._sent: dict[str, int] = {}  # messages this env published per topic, and replies heard
         self._closed = False
         self._proc = None
         self._ctx = None
@@ -149,21 +189,66 @@ class RosReachEnv(ReachEnvCore):
         self._cmd_pub = self._node.create_publisher(Float64MultiArray, "effort_controller/commands", qos)
         self._reset_pub = self._node.create_publisher(Float64MultiArray, "/sim/lockstep/reset", qos)
         self._state_sub = self._node.create_subscription(Float64MultiArray, "/sim/lockstep/state", self._state_callback, qos)
+        self._goal_pub = None
+        if self.publish_topics and not self.use_curriculum_node:
+            # this env is the run's curriculum: each episode's goal on /curriculum/goal,
+            # latched and stamped at the reset's sim time, as curriculum_node publishes it
+            from geometry_msgs.msg import PointStamped
+
+            self._PointStamped = PointStamped
+            self._goal_pub = self._node.create_publisher(PointStamped, "/curriculum/goal", LATCHED_QOS)
         if self.use_curriculum_node:
             self._outcome_pub = self._node.create_publisher(Bool, "/curriculum/outcome", 10)
             self._stage_sub = self._node.create_subscription(Int32, "/curriculum/stage", self._stage_callback, LATCHED_QOS)
         self._executor = make_executor("events", self._ctx)
         self._executor.add_node(self._node)
+        if self._make_recorder is not None:
+            self.recorder = self._make_recorder(self._ctx)
+            self._executor.add_node(self.recorder.node)
         deadline = time.monotonic() + startup_timeout
         while not self._connected():
             if self._proc is not None and self._proc.poll() is not None:
                 raise RosTransportError(f"sim_node exited with status {self._proc.returncode}; see {self.log_path}")
             if time.monotonic() > deadline:
-                missing = "a curriculum_node (judge:=false) answering" if self._sim_connected() else "a lock-step sim_node"
+                missing = ("a lock-step sim_node" if not self._sim_connected()
+                           else "the recorder subscribed to every topic" if not self._recorder_connected()
+                           else "a curriculum_node (judge:=false) answering")
                 raise RosTransportError(f"no {missing} found on DDS domain {self.domain_id} within {startup_timeout:g} s")
             self._executor.spin_once(timeout_sec=0.05)
         if self._proc is None:
             self._check_remote_parameters(max(5.0, deadline - time.monotonic()))
+
+    def _recorder_connected(self) -> bool:
+        """The recorder has a subscription, matched to its publisher, on every topic of the
+        run; then a moment more, so the sim node's writers have matched it too (they learn
+        of its readers from the same discovery traffic)."""
+        import time
+
+        if self.recorder is None:
+            return True
+        if self._recorder_seen is not None:
+            return time.monotonic() - self._recorder_seen >= RECORDER_SETTLE_S
+        if self.recorder.subscribed(self._run_topics()) and self._cmd_pub.get_subscription_count() >= 2:
+            self._recorder_seen = time.monotonic()
+        return False
+
+    def _run_topics(self) -> list[str]:
+        topics = ["/joint_states", "/ee_position", "/clock", "/effort_controller/commands",
+                  "/sim/lockstep/reset", "/sim/lockstep/state"]
+        return topics + (["/curriculum/goal"] if self._goal_pub is not None else [])
+
+    @property
+    def recorded_bytes(self) -> int | None:
+        """Bytes of the run's bag so far (every file of a split bag), or None when not recording."""
+        return None if self.recorder is None else self.recorder.size
+
+    def _expected_recording(self) -> dict[str, int]:
+        """Messages the bag must hold once everything sent has arrived."""
+        n = dict(self._sent)
+        samples = self.sim_config.substeps * n.get("/effort_controller/commands", 0) + n.get("/sim/lockstep/reset", 0)
+        for topic in ("/joint_states", "/ee_position", "/clock"):
+            n[topic] = samples
+        return n
 
     def _sim_connected(self) -> bool:
         return bool(self._cmd_pub.get_subscription_count() and self._reset_pub.get_subscription_count()
@@ -175,7 +260,7 @@ class RosReachEnv(ReachEnvCore):
         readers see their writers, and the curriculum node's latched stage has arrived
         (so the first reset already uses it). Publishing before the match is what lost
         outcomes (the writer had 0 subscribers)."""
-        if not self._sim_connected():
+        if not self._sim_connected() or not self._recorder_connected():
             return False
         if not self.use_curriculum_node:
             return True
@@ -218,6 +303,7 @@ class RosReachEnv(ReachEnvCore):
             raise RosTransportError("the running sim node does not match this env: " + ", ".join(wrong))
 
     def _state_callback(self, msg) -> None:
+        self._sent["/sim/lockstep/state"] = self._sent.get("/sim/lockstep/state", 0) + 1
         try:
             self._replies.append(LockstepState.decode(msg.data))
         except ValueError:
@@ -242,6 +328,8 @@ class RosReachEnv(ReachEnvCore):
         msg.data = data
         self._replies.clear()
         pub.publish(msg)
+        topic = pub.topic_name
+        self._sent[topic] = self._sent.get(topic, 0) + 1
         start = time.monotonic()
         while True:
             while self._replies:
@@ -274,6 +362,8 @@ class RosReachEnv(ReachEnvCore):
             lambda r: r.status == STATUS_RESET or _raise_rejected(r, "reset"),
         )
         self._step_count = state.step
+        if self._goal_pub is not None:
+            self._publish_goal(state)
         dynamics = {"mass_scale": state.mass_scale.copy(), "lateral_friction": state.lateral_friction}
         return state.goal, dynamics, (state.position, state.velocity, state.ee_position)
 
@@ -288,6 +378,16 @@ class RosReachEnv(ReachEnvCore):
         self._step_count = state.step
         return state.position, state.velocity, state.ee_position
 
+    def _publish_goal(self, state: LockstepState) -> None:
+        from iiwa_rl_sim.sim_core import split_stamp
+
+        msg = self._PointStamped()
+        msg.header.frame_id = "world"
+        msg.header.stamp.sec, msg.header.stamp.nanosec = split_stamp(state.sim_time)
+        msg.point.x, msg.point.y, msg.point.z = (float(v) for v in state.goal)
+        self._goal_pub.publish(msg)
+        self._sent["/curriculum/goal"] = self._sent.get("/curriculum/goal", 0) + 1
+
     def _episode_end(self, done: bool, info: dict[str, Any]) -> None:
         if self.use_curriculum_node and done:
             self._outcome_pub.publish(self._Bool(data=bool(info["is_success"])))
@@ -298,6 +398,8 @@ class RosReachEnv(ReachEnvCore):
             return
         self._closed = True
         try:
+            if self.recorder is not None:
+                self._drain_recorder()
             if self._executor is not None:
                 self._executor.shutdown(timeout_sec=1.0)
             if self._node is not None:
@@ -311,6 +413,25 @@ class RosReachEnv(ReachEnvCore):
                 launcher.stop([self._proc])
             if self._own_domain:
                 dds.release_domain_id(self.domain_id)
+
+    def _drain_recorder(self, timeout: float = 10.0) -> None:
+        """Spin until the recorder has every message sent (all of it is on this host
+        already), then close the bag; a shortfall after ``timeout`` s is said, not hidden."""
+        import sys
+        import time
+
+        want = self._expected_recording()
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline:
+            got = self.recorder.counts()
+            if all(got.get(t, 0) >= n for t, n in want.items()):
+                break
+            self._executor.spin_once(timeout_sec=0.01)
+        got = self.recorder.counts()
+        short = {t: (got.get(t, 0), n) for t, n in want.items() if got.get(t, 0) < n}
+        if short:
+            print(f"RosReachEnv: the bag misses messages (recorded, sent): {short}", file=sys.stderr)
+        self.recorder.close()
 
     def __del__(self) -> None:  # pragma: no cover
         try:

@@ -1,0 +1,16 @@
+# Screening candidate for the `fast` profile (#12), kept reproducible:
+#   iiwa-rl train --profile screening/fast_a --seed 701 --out runs/fast/fast_a/seed701
+# SAC+HER straight on Stage 3 (no curriculum), the rl-zoo3 Fetch/Panda-reach sizes: [64, 64],
+# learning rate 1e-3, γ 0.95, evaluations every 2,000 steps (30 episodes, the protocol's).
+# Result that decided it: not run yet (README "Speed").
+algo: sac-her
+profile: default
+steps: 20000
+sac:
+  learning_rate: 1.0e-3
+  gamma: 0.95
+  net_arch: [64, 64]
+  buffer_size: 100000
+  learning_starts: 1000
+evaluation: {freq: 2000}
+checkpoint_freq: 10000
