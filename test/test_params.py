@@ -332,3 +332,22 @@ def test_task_config_from_bad_parameters_names_the_parameter(params, message):
 
     with pytest.raises(ConfigError, match=re.escape(message)):
         task_config_from_params(params)
+
+
+def test_rollout_takes_a_training_config(tmp_path, capsys):
+    """``iiwa-rl rollout --config YAML``: the config's own sim and task (here the deploy
+    screening candidate: a 30-step dwell, so the zero action reaches nothing in 2 Stage-1
+    episodes); a bad file is one line, exit 2."""
+    from iiwa_rl_policy.cli.main import main
+
+    cfg = Path(__file__).resolve().parents[1] / "config" / "train" / "screening" / "deploy_a.yaml"
+    assert main(["rollout", "--policy", "zero", "--episodes", "2", "--config", str(cfg), "--json"]) == 0
+    import json
+
+    out = json.loads(capsys.readouterr().out)
+    assert out["success_rate"] == 0.0 and out["mean_steps"] == 500.0
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("task: {success_dwell_steps: 0}\n")
+    assert main(["rollout", "--config", str(bad)]) == 2
+    err = capsys.readouterr().err
+    assert len(err.strip().splitlines()) == 1 and "success_dwell_steps" in err, err

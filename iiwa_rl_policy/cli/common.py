@@ -56,11 +56,20 @@ def _parse_overrides(items: Sequence[str] | None, flag: str) -> dict:
 
 
 def _configs(args: argparse.Namespace):
-    """Sim and task configs from ``--profile`` plus ``--sim``/``--task`` overrides."""
+    """Sim and task configs from ``--profile`` (or a training ``--config``) plus
+    ``--sim``/``--task`` overrides."""
     from iiwa_rl_sim.config import ConfigError, SimConfig, TaskConfig
 
     sim_cfg = SimConfig.paper() if args.profile == "paper" else SimConfig()
     task_cfg = TaskConfig.paper() if args.profile == "paper" else TaskConfig()
+    if getattr(args, "config", None):
+        from iiwa_rl_policy.training.config import TrainConfig
+
+        try:
+            train_cfg = TrainConfig.load(args.config)
+            sim_cfg, task_cfg = train_cfg.sim_config(), train_cfg.task_config()
+        except (OSError, ConfigError) as exc:
+            raise UserError(f"--config {args.config}: {exc}") from exc
     try:
         sim_cfg = sim_cfg.replace(**_parse_overrides(args.sim, "--sim"))
         task_cfg = task_cfg.replace(**_parse_overrides(args.task, "--task"))
@@ -74,6 +83,8 @@ def _configs(args: argparse.Namespace):
 def _add_config_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--profile", choices=["default", "paper"], default="default",
                    help="sim/task preset: measured defaults or the paper's choices")
+    p.add_argument("--config", metavar="YAML", default=None,
+                   help="take sim and task from a training config instead (e.g. config/train/smooth.yaml)")
     p.add_argument("--sim", action="append", metavar="KEY=VALUE",
                    help="override a SimConfig field, e.g. --sim joint_damping=0.5 (repeatable)")
     p.add_argument("--task", action="append", metavar="KEY=VALUE",
