@@ -101,11 +101,12 @@ class ObservationBuilder:
 
 
 def action_torque(action: np.ndarray, max_torque: float | np.ndarray, torque_scale: np.ndarray | None = None) -> np.ndarray:
-    """Torque (N·m, (7,)) of a normalized action: clip(a, −1, 1) · scale, clipped to
-    ±max_torque; the scale is ``max_torque`` unless ``torque_scale`` is given.
+    """Torque (N·m, (7,)) of a normalized action ``a`` already in [-1, 1] (the env core's
+    ``check_action`` and the policy node clip it, once, where it enters): a · scale,
+    clipped to ±max_torque; the scale is ``max_torque`` unless ``torque_scale`` is given.
     ``max_torque`` is a float or, with per-joint limits, (7,) (``SimConfig.torque_limit``:
     then a = ±1 is each joint's own limit)."""
-    a = np.minimum(np.maximum(action, -1.0), 1.0)
+    a = action
     if torque_scale is None:
         return a * max_torque
     return np.minimum(np.maximum(a * torque_scale, -max_torque), max_torque)

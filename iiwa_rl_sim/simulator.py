@@ -315,7 +315,7 @@ class IiwaSimulator:
 
     def step_normalized(self, action: np.ndarray, torque_scale: np.ndarray | None = None) -> None:
         """Hold ``scale · action`` for one policy step; ``action`` must already be a
-        checked finite (7,) float array (the env validates it); it is clipped to [-1, 1].
+        checked finite (7,) float array in [-1, 1] (the env core validates and clips it).
         ``torque_scale``: N·m per unit action, (7,) (None: ``max_torque`` on every joint);
         the torque is clipped to ±max_torque (:func:`action_torque`, which the ROS env uses
         too, so both send the same torques bit for bit)."""

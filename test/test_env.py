@@ -238,8 +238,11 @@ def test_torque_scale_maps_actions_per_joint_and_the_clip_still_holds():
     a = np.array([0.5, -0.2, 1.0, -1.0, 0.5, -0.5, 1.0])
     env.step(a)
     np.testing.assert_allclose(env.sim.applied_torque, a * np.array(scale))
-    np.testing.assert_array_equal(action_torque(np.full(7, 2.0), 300.0, np.full(7, 500.0)), np.full(7, 300.0))
-    np.testing.assert_array_equal(action_torque(a, 300.0), np.clip(a, -1, 1) * 300.0)
+    np.testing.assert_array_equal(action_torque(np.full(7, 1.0), 300.0, np.full(7, 500.0)), np.full(7, 300.0))
+    np.testing.assert_array_equal(action_torque(a, 300.0), a * 300.0)
+    # out-of-range actions are clipped once, where they enter the env
+    env.step(np.full(7, 2.0))
+    np.testing.assert_array_equal(env.sim.applied_torque, np.array(scale))
     env.close()
     with pytest.raises(ConfigError, match="torque_scale"):
         TaskConfig(torque_scale=(1.0, 2.0))
