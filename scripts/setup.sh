@@ -14,7 +14,7 @@ fi
 # torch first and pinned: 2.13.0 is the CPU wheel on this machine's disk; an unpinned
 # request would download a multi-GB CUDA build.
 "$VENV/bin/python" -m pip install -q torch==2.13.0
-"$VENV/bin/python" -m pip install -q ".[test,colcon,ray]" 2>&1 | grep -v -i -e "warning" -e "^ *$" -e "!!" -e "\*\*\*" || true
+"$VENV/bin/python" -m pip install -q ".[test,colcon,ray,sbx]" 2>&1 | grep -v -i -e "warning" -e "^ *$" -e "!!" -e "\*\*\*" || true
 "$VENV/bin/python" -c "import iiwa_rl_sim, rclpy, pybullet, stable_baselines3" 2>/dev/null \
     || { echo "setup: the install is broken (see pip output above)" >&2; exit 1; }
 rm -rf build ./*.egg-info

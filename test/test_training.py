@@ -320,3 +320,58 @@ def test_a_checkpoint_pickled_before_the_package_layout_resumes(tmp_path):
     out = train(cfg, run, resume=True, progress=False)
     assert [e["step"] for e in out["evaluations"]] == [150, 300]
     assert trainer_mod.PICKLE_RENAMES["iiwa_rl_policy.her"] == GoalTerminalHerReplayBuffer.__module__
+
+
+# ---------------------------------------------------------------------- the SBX backend
+def test_sbx_backend_trains_resumes_and_exports_an_actor_the_node_loads(tmp_path):
+    """``backend: sbx``: SBX's JAX SAC behind the same trainer — same files, the
+    evaluations; ``best_model.zip``/``final_model.zip`` are the actor in SB3's zip format
+    (loaded weights-only by the policy node's loader, giving SBX's own deterministic
+    actions to float32 rounding); the native ``.sbx.zip`` and the checkpoint resume."""
+    pytest.importorskip("sbx", reason="the sbx extra is not installed (pip install '.[sbx]')")
+    from stable_baselines3.common.vec_env import DummyVecEnv
+
+    from iiwa_rl_policy.actor import load_actor
+    from iiwa_rl_policy.training.her import GoalTerminalHerReplayBuffer
+    from iiwa_rl_policy.training.models import load_for_evaluation  # noqa: F401  (the CLI's loader)
+    from iiwa_rl_policy.training.sbx_backend import sac_class
+
+    cfg = TrainConfig.from_dict({**SMALL, "algo": "curriculum-sac-her", "seed": 3, "backend": "sbx"})
+    out = train(cfg, tmp_path / "sbx", progress=False)
+    assert [e["step"] for e in out["evaluations"]] == [150, 300]
+    run = tmp_path / "sbx"
+    for name in ("best_model.zip", "best_model.sbx.zip", "final_model.zip", "final_model.sbx.zip"):
+        assert (run / name).is_file()
+    safe = load_actor(run / "final_model.zip")  # the policy node's loader: weights only
+    task = cfg.task_config()
+    native = sac_class().load(run / "final_model.sbx.zip", device="cpu",
+                              env=DummyVecEnv([lambda: IiwaReachEnv(task_config=task)]),
+                              custom_objects={"replay_buffer_class": GoalTerminalHerReplayBuffer})
+    env = IiwaReachEnv(task_config=task)
+    try:
+        obs, _ = env.reset(seed=0)
+        gap = 0.0
+        for _ in range(40):
+            a = native.predict(obs, deterministic=True)[0]
+            gap = max(gap, float(np.abs(a - safe.act(obs)).max()))
+            obs, *_ = env.step(a)
+    finally:
+        env.close()
+    assert gap < 1e-5, gap
+    # resume: the checkpoint holds the SBX model; extend the budget
+    cfg.steps = 450
+    more = train(cfg, run, resume=True, progress=False)
+    assert [e["step"] for e in more["evaluations"]] == [150, 300, 450]
+    # the CLI evaluates the exported actor like any SAC model
+    res = subprocess.run([sys.executable, "-m", "iiwa_rl_policy", "evaluate", str(run / "best_model.zip"),
+                          "--episodes", "2", "--json"], capture_output=True, text=True, timeout=300,
+                         env={**os.environ, "PYTHONPATH": str(REPO)})
+    assert res.returncode == 0, res.stderr
+    assert json.loads(res.stdout)["episodes"] == 2
+
+
+def test_sbx_backend_refuses_ddpg_and_unknown_backends():
+    with pytest.raises(ConfigError, match="backend sbx runs the SAC algorithms only"):
+        TrainConfig.from_dict({"algo": "ddpg", "backend": "sbx"})
+    with pytest.raises(ConfigError, match="backend must be one of"):
+        TrainConfig.from_dict({"backend": "tf"})

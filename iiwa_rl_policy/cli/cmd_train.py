@@ -26,7 +26,7 @@ def cmd_train(args: argparse.Namespace) -> int:
             if not stored.is_file():
                 raise UserError(f"{out}: no config.yaml, nothing to resume; start without --resume")
             cfg = TrainConfig.load(stored)
-            for name, value in (("algo", args.algo), ("seed", args.seed)):
+            for name, value in (("algo", args.algo), ("seed", args.seed), ("backend", args.backend)):
                 if value is not None and getattr(cfg, name) != value:
                     raise UserError(f"--resume: the run in {out} has {name}={getattr(cfg, name)!r}, not {value!r}")
             if args.steps is not None:
@@ -34,6 +34,8 @@ def cmd_train(args: argparse.Namespace) -> int:
         else:
             path = Path(args.config) if args.config else profile_path(args.profile)
             cfg = TrainConfig.load(path, algo=args.algo, seed=args.seed, steps=args.steps)
+            if args.backend is not None:
+                cfg.backend = args.backend
         cfg.validate()
     except ConfigError as exc:
         raise UserError(str(exc)) from exc
@@ -57,6 +59,13 @@ def cmd_train(args: argparse.Namespace) -> int:
             def recorder(context, bag_dir=args.record, max_bag_size=args.max_bag_size):
                 return InProcessRecorder(bag_dir, context, max_bag_size)
         env_factory = make_ros_env_factory(recorder=recorder)
+    if cfg.backend == "sbx":
+        import importlib.util
+
+        from iiwa_rl_policy.training.sbx_backend import INSTALL_HINT
+
+        if importlib.util.find_spec("sbx") is None:
+            raise UserError(INSTALL_HINT)
     try:
         result = train(cfg, out, resume=args.resume, progress=not args.no_progress, env_factory=env_factory)
     except TrainingError as exc:
@@ -137,6 +146,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--out", required=True, help="run directory")
     p.add_argument("--steps", type=cli_type(STEPS), default=None, help="budget in env steps (default: the config's, 300000)")
     p.add_argument("--resume", action="store_true", help="continue the run in --out from its last checkpoint")
+    p.add_argument("--backend", choices=["sb3", "sbx"], default=None,
+                   help="sb3 (the reference, default) or sbx (SBX's JAX SAC: pip install '.[sbx]')")
     p.add_argument("--transport", choices=["inprocess", "ros"], default="inprocess",
                    help="in-process env, or a running sim_node in lock-step over ROS 2")
     p.add_argument("--record", metavar="DIR", default=None,

@@ -25,6 +25,9 @@ from iiwa_rl_sim.config import ConfigError, SimConfig, TaskConfig
 
 ALGOS = ("curriculum-sac-her", "sac-her", "ddpg", "ddpg-her")
 
+#: Training backends: SB3 (the paper's library, the reference) and SBX (its JAX port).
+BACKENDS = ("sb3", "sbx")
+
 #: Largest run seed: SB3 seeds NumPy's legacy generator, which takes 32 bits.
 MAX_SEED = 2**32 - 1
 
@@ -48,6 +51,7 @@ class SacConfig:
     ent_coef: str | float = "auto"  # automatic entropy tuning
     train_freq: int = 1  # env steps per update round
     gradient_steps: int = 1  # updates per round
+    n_critics: int = 2  # Q networks (SAC's twin critics; rl-zoo3's Fetch/Panda-reach TQC uses 1)
 
 
 @dataclass
@@ -123,6 +127,7 @@ class TrainConfig:
     evaluation: EvalConfig = field(default_factory=EvalConfig)
     checkpoint_freq: int = 10_000
     torch_threads: int = 1
+    backend: str = "sb3"  # "sb3" (the reference) or "sbx" (SBX's JAX SAC; iiwa_rl_policy.training.sbx_backend)
 
     def __post_init__(self) -> None:
         self.validate()
@@ -161,6 +166,9 @@ class TrainConfig:
         need(e.best_by in ("success", "control"), f"evaluation.best_by must be 'success' or 'control', got {e.best_by!r}")
         need(self.checkpoint_freq >= 1, "checkpoint_freq must be >= 1")
         need(self.torch_threads >= 1, "torch_threads must be >= 1")
+        need(_whole(s.n_critics) and s.n_critics >= 1, f"sac.n_critics must be an integer >= 1, got {s.n_critics!r}")
+        need(self.backend in BACKENDS, f"backend must be one of {BACKENDS}, got {self.backend!r}")
+        need(self.backend == "sb3" or not self.is_ddpg, f"backend sbx runs the SAC algorithms only, not {self.algo}")
         need(_whole(self.penalty_ramp_steps) and self.penalty_ramp_steps >= 0,
              f"penalty_ramp_steps must be an integer >= 0, got {self.penalty_ramp_steps!r}")
         self.sim_config()  # the overrides must be valid too

@@ -133,6 +133,8 @@ def build_model(cfg: TrainConfig, vec_env, tb_dir: Path | None):
         tensorboard_log=str(tb_dir) if tb_dir else None,
         device="cpu",
     )
+    if s.n_critics != 2:  # SB3's and SBX's default, left out of the kwargs so old runs' configs stay equal
+        common["policy_kwargs"]["n_critics"] = s.n_critics
     if cfg.uses_her:
         common["replay_buffer_class"] = GoalTerminalHerReplayBuffer
         common["replay_buffer_kwargs"] = dict(
@@ -149,6 +151,10 @@ def build_model(cfg: TrainConfig, vec_env, tb_dir: Path | None):
         else:
             noise = NormalActionNoise(np.zeros(n), cfg.ddpg.noise_sigma * np.ones(n))
         return DDPG("MultiInputPolicy", vec_env, action_noise=noise, **common)
+    if cfg.backend == "sbx":
+        from iiwa_rl_policy.training import sbx_backend
+
+        return sbx_backend.sac_class()("MultiInputPolicy", vec_env, ent_coef=s.ent_coef, **common)
     return SAC("MultiInputPolicy", vec_env, ent_coef=s.ent_coef, **common)
 
 
@@ -186,8 +192,23 @@ def load_model(cfg: TrainConfig, path: Path, vec_env):
     from iiwa_rl_policy.training.her import GoalTerminalHerReplayBuffer
 
     cls = DDPG if cfg.is_ddpg else SAC
+    if cfg.backend == "sbx":
+        from iiwa_rl_policy.training import sbx_backend
+
+        cls = sbx_backend.sac_class()
     custom = {"replay_buffer_class": GoalTerminalHerReplayBuffer} if cfg.uses_her else None
     return cls.load(str(path), env=vec_env, device="cpu", custom_objects=custom)
+
+
+def save_model(cfg: TrainConfig, model, path: Path) -> None:
+    """A best/final model file: SB3's own zip, or for the SBX backend the actor in SB3's
+    zip format plus the native ``<stem>.sbx.zip`` (see :mod:`~iiwa_rl_policy.training.sbx_backend`)."""
+    if cfg.backend == "sbx":
+        from iiwa_rl_policy.training import sbx_backend
+
+        sbx_backend.save(model, path)
+    else:
+        model.save(path)
 
 
 def predictor(model) -> Callable[[dict[str, np.ndarray]], np.ndarray]:
@@ -405,7 +426,7 @@ class Trainer:
             self.state.best_success, self.state.best_return = res.success_rate, res.mean_return
             self.state.best_key = list(key)
             self.state.best_step = step
-            self.model.save(self.run_dir / "best_model.zip")
+            save_model(self.cfg, self.model, self.run_dir / "best_model.zip")
             self._write_bundle_config()
         self._write_evaluations()
         return entry
@@ -427,7 +448,7 @@ class Trainer:
             self.model.learn(total_timesteps=remaining, reset_num_timesteps=False, callback=callback,
                              tb_log_name="run", log_interval=10)
             callback.close()
-        self.model.save(self.run_dir / "final_model.zip")
+        save_model(self.cfg, self.model, self.run_dir / "final_model.zip")
         self._write_evaluations()
         return summary(self.cfg, self.state, self.scheduler)
 

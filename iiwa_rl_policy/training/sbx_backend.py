@@ -1,0 +1,101 @@
+"""The SBX backend (``iiwa-rl train --backend sbx``): SAC from SBX, the JAX port of SB3 by
+its authors (``pip install .[sbx]``), behind the same trainer, configs, protocol and files.
+
+What differs from the SB3 path, and why:
+
+* the networks and their update are JAX's (``sbx.SAC``), with the same replay buffer
+  (our :class:`~iiwa_rl_policy.training.her.GoalTerminalHerReplayBuffer`: SBX samples
+  through SB3's buffer API), the same env, curriculum, callbacks, evaluation and
+  checkpoints (an SBX model pickles like an SB3 one);
+* ``best_model.zip`` / ``final_model.zip`` are written in SB3's format for the actor —
+  ``policy.pth`` holding ``actor.latent_pi.*`` / ``actor.mu.*`` / ``actor.log_std.*`` tensors
+  and a plain ``data`` JSON — so the policy node, ``iiwa-rl evaluate`` and the robustness
+  suite load them weights-only, exactly as an SB3 model; the native SBX file (needed to
+  continue training, it holds pickles) is ``<name>.sbx.zip`` beside it;
+* XLA is limited to one intra-op thread (the project's one-thread-per-run rule), set
+  before JAX is first imported.
+"""
+
+from __future__ import annotations
+
+import io
+import json
+import os
+import zipfile
+from pathlib import Path
+from typing import Any
+
+#: What a missing SBX says.
+INSTALL_HINT = "the sbx backend needs SBX and JAX: pip install '.[sbx]' (sbx-rl)"
+
+
+def limit_threads(n: int = 1) -> None:
+    """One XLA CPU thread per run (must run before ``import jax``; later calls are no-ops)."""
+    flags = os.environ.get("XLA_FLAGS", "")
+    if "intra_op_parallelism_threads" not in flags:
+        os.environ["XLA_FLAGS"] = (flags + f" --xla_cpu_multi_thread_eigen=false intra_op_parallelism_threads={n}").strip()
+
+
+def sac_class():
+    """``sbx.SAC``, or ImportError with :data:`INSTALL_HINT`."""
+    limit_threads()
+    try:
+        from sbx import SAC
+    except ImportError as exc:
+        raise ImportError(f"{INSTALL_HINT} ({exc})") from exc
+    return SAC
+
+
+def actor_state_dict(model) -> dict[str, Any]:
+    """The SBX SAC actor's weights under SB3's names, as torch tensors: flax ``Dense_i``
+    (kernel (in, out)) -> ``actor.latent_pi.{2i}.weight`` (out, in); the layer after the
+    hidden ones is the mean (``actor.mu``), the last the log-std (``actor.log_std``)."""
+    import numpy as np
+    import torch
+
+    params = model.policy.actor_state.params
+    params = params.get("params", params)
+    dense = sorted((k for k in params if k.startswith("Dense_")), key=lambda k: int(k.split("_")[1]))
+    if len(dense) < 3:
+        raise ValueError(f"an SBX SAC actor has hidden layers, a mean and a log-std layer; got {dense}")
+
+    def t(x) -> torch.Tensor:
+        return torch.tensor(np.asarray(x, dtype=np.float32))
+
+    out: dict[str, Any] = {}
+    for i, name in enumerate(dense[:-2]):
+        out[f"actor.latent_pi.{2 * i}.weight"] = t(params[name]["kernel"]).T.contiguous()
+        out[f"actor.latent_pi.{2 * i}.bias"] = t(params[name]["bias"])
+    for name, key in zip(dense[-2:], ("actor.mu", "actor.log_std")):
+        out[f"{key}.weight"] = t(params[name]["kernel"]).T.contiguous()
+        out[f"{key}.bias"] = t(params[name]["bias"])
+    return out
+
+
+def save(model, path: Path) -> None:
+    """``path``: the actor in SB3's zip format (weights only); ``<stem>.sbx.zip``: the whole
+    SBX model (to resume or fine-tune)."""
+    import torch
+
+    path = Path(path)
+    model.save(native_path(path))
+    buf = io.BytesIO()
+    torch.save(actor_state_dict(model), buf)
+    data = {
+        "backend": "sbx",
+        "policy_kwargs": {"net_arch": list(model.policy.net_arch_pi), "activation_fn": "ReLU"},
+        "action_space": {"_shape": list(model.action_space.shape)},
+        "use_sde": False,
+        "num_timesteps": int(model.num_timesteps),
+    }
+    tmp = path.with_name(path.name + ".tmp")
+    with zipfile.ZipFile(tmp, "w") as zf:
+        zf.writestr("data", json.dumps(data))
+        zf.writestr("policy.pth", buf.getvalue())
+    os.replace(tmp, path)
+
+
+def native_path(path: Path) -> Path:
+    """``best_model.zip`` -> ``best_model.sbx.zip``."""
+    path = Path(path)
+    return path.with_name(path.stem + ".sbx.zip")
