@@ -208,7 +208,11 @@ def test_run_on_from_stage_switches_termination():
 def test_every_shipped_training_profile_is_valid(path):
     cfg = TrainConfig.load(path)
     cfg.sim_config(), cfg.task_config()
-    assert cfg.steps == 300_000 and cfg.evaluation.freq == 10_000 and cfg.evaluation.episodes == 30
+    assert cfg.evaluation.episodes == 30  # the paper's protocol, every profile
+    if path.stem.startswith("fast"):  # the fast profile's budget: 20k steps, evaluated every 2k
+        assert cfg.steps == 20_000 and cfg.evaluation.freq == 2_000
+    else:
+        assert cfg.steps == 300_000 and cfg.evaluation.freq == 10_000
 
 
 def test_screening_candidates_load_by_their_folder_and_by_their_recorded_name():
@@ -220,7 +224,7 @@ def test_screening_candidates_load_by_their_folder_and_by_their_recorded_name():
     shipped = {p.stem for p in (REPO / "config" / "train").glob("*.yaml")}
     assert shipped == {"default", "paper", "smooth"}
     screening = sorted(p.stem for p in (REPO / "config" / "train" / "screening").glob("*.yaml"))
-    assert screening == [f"smooth_{x}" for x in "abcdefghij"]
+    assert screening == sorted([f"smooth_{x}" for x in "abcdefghij"] + ["deploy_a"] + [f"fast_{x}" for x in "abcd"])
     for name in screening:
         path = profile_path(f"screening/{name}")
         assert path == profile_path(name) and path.parent.name == "screening"
