@@ -70,6 +70,28 @@ def test_command_gate_keeps_previous_on_reject_and_zeroes_when_stale():
         gate.timeout = 0.0
 
 
+def test_command_gate_and_lockstep_clip_each_joint_to_its_own_limit():
+    """Per-joint torque limits (SimConfig.torque_limit) at the sim node's two command paths:
+    the free-run gate and the lock-step server."""
+    from iiwa_rl_sim.config import IIWA14_R820_TORQUE_LIMITS as T
+    from iiwa_rl_sim.simulator import IiwaSimulator
+    from iiwa_rl_sim.sim_core import LockstepSim
+    from iiwa_rl_sim.task import ReachTask
+
+    cfg = SimConfig(max_torque=320.0, joint_torque_limits=T, randomize=False)
+    gate = CommandGate(cfg.torque_limit, timeout=0.05)
+    assert gate.submit([1000.0] * 7, now=1.0) is True  # clipped
+    assert gate.torque(1.01).tolist() == list(T)
+    assert gate.submit([-39.0] * 7, now=1.02) is False  # within every joint's limit (40 N·m on 6-7)
+    assert gate.torque(1.03).tolist() == [-39.0] * 7
+    with IiwaSimulator(cfg) as sim:
+        server = LockstepSim(sim, ReachTask(TaskConfig()))
+        server.reset()
+        samples = []
+        server.step([-1000.0] * 7, on_substep=lambda: samples.append(sim.applied_torque.copy()))
+        assert len(samples) == cfg.substeps and all(s.tolist() == [-x for x in T] for s in samples)
+
+
 def test_log_throttle_counts_what_it_holds_back():
     t = LogThrottle(1.0)
     assert t.due(10.0) == 0
