@@ -103,9 +103,10 @@ class RosReachEnv(ReachEnvCore):
         startup_timeout: seconds to wait for the node to start and be discovered.
         curriculum_node: follow ``/curriculum/stage`` and report ``/curriculum/outcome``.
         log: file for the sim node's output (default: a temporary file).
-        publish_topics: the started sim node also publishes ``/joint_states``,
-            ``/ee_position`` and ``/clock`` on every step (for recording and viewing);
-            False saves that work (sim parameter ``lockstep_topics``).
+        publish_topics: the sim node also publishes ``/joint_states``, ``/ee_position``
+            and ``/clock`` at every physics step (sim parameter ``lockstep_topics``), and
+            the observation is read from those samples, as a deployed policy reads them;
+            False: from the lock-step reply only (less work, nothing to record or view).
         recorder: ``context -> recorder`` (see :class:`TopicRecorder`; ``iiwa-rl train
             --record`` passes :class:`iiwa_rl_policy.bag.recorder.InProcessRecorder`): a
             recorder node spun by this env's executor on its domain. The first request
@@ -189,6 +190,15 @@ class RosReachEnv(ReachEnvCore):
         self._cmd_pub = self._node.create_publisher(Float64MultiArray, "effort_controller/commands", qos)
         self._reset_pub = self._node.create_publisher(Float64MultiArray, "/sim/lockstep/reset", qos)
         self._state_sub = self._node.create_subscription(Float64MultiArray, "/sim/lockstep/state", self._state_callback, qos)
+        self._samples: dict[str, dict[tuple[int, int], Any]] = {"js": {}, "ee": {}}
+        self._js_sub = self._ee_sub = None
+        if self.publish_topics:
+            # the observation comes from the public state topics, as a deployed policy's does
+            from geometry_msgs.msg import PointStamped
+            from sensor_msgs.msg import JointState
+
+            self._js_sub = self._node.create_subscription(JointState, "/joint_states", self._js_callback, 100)
+            self._ee_sub = self._node.create_subscription(PointStamped, "/ee_position", self._ee_callback, 100)
         self._goal_pub = None
         if self.publish_topics and not self.use_curriculum_node:
             # this env is the run's curriculum: each episode's goal on /curriculum/goal,
@@ -251,8 +261,9 @@ class RosReachEnv(ReachEnvCore):
         return n
 
     def _sim_connected(self) -> bool:
+        topics = self._js_sub is None or (self._js_sub.get_publisher_count() and self._ee_sub.get_publisher_count())
         return bool(self._cmd_pub.get_subscription_count() and self._reset_pub.get_subscription_count()
-                    and self._state_sub.get_publisher_count())
+                    and self._state_sub.get_publisher_count() and topics)
 
     def _connected(self) -> bool:
         """Every endpoint matched before the first request, so no sample can be lost: our
@@ -274,6 +285,7 @@ class RosReachEnv(ReachEnvCore):
         from rcl_interfaces.srv import GetParameters
 
         expected = yaml_params(self.sim_config, self.task_config)
+        expected["lockstep_topics"] = self.publish_topics
         client = self._node.create_client(GetParameters, "/sim/get_parameters")
         deadline = time.monotonic() + timeout
         while not client.service_is_ready():
@@ -301,6 +313,39 @@ class RosReachEnv(ReachEnvCore):
         self._node.destroy_client(client)
         if wrong:
             raise RosTransportError("the running sim node does not match this env: " + ", ".join(wrong))
+
+    def _js_callback(self, msg) -> None:
+        self._keep("js", msg.header.stamp, (np.array(msg.position, dtype=np.float64),
+                                            np.array(msg.velocity, dtype=np.float64)))
+
+    def _ee_callback(self, msg) -> None:
+        self._keep("ee", msg.header.stamp, np.array([msg.point.x, msg.point.y, msg.point.z], dtype=np.float64))
+
+    def _keep(self, kind: str, stamp, value) -> None:
+        store = self._samples[kind]
+        store[(stamp.sec, stamp.nanosec)] = value
+        while len(store) > 64:  # the last few steps' samples are all a request can need
+            store.pop(next(iter(store)))
+
+    def _public_state(self, state: LockstepState) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(q, q̇, EE) from the ``/joint_states`` and ``/ee_position`` samples stamped at the
+        reply's sim time — the same doubles the reply carries, read as a deployed policy
+        reads them. Without ``publish_topics``, the reply's own."""
+        import time
+
+        if self._js_sub is None:
+            return state.position, state.velocity, state.ee_position
+        from iiwa_rl_sim.sim_core import split_stamp
+
+        key = split_stamp(state.sim_time)
+        deadline = time.monotonic() + self.timeout
+        while key not in self._samples["js"] or key not in self._samples["ee"]:
+            if time.monotonic() > deadline:
+                raise RosTransportError(f"no /joint_states + /ee_position sample stamped {key} within "
+                                        f"{self.timeout:g} s of the sim node's reply")
+            self._executor.spin_once(timeout_sec=0.01)
+        q, qd = self._samples["js"][key]
+        return q, qd, self._samples["ee"][key]
 
     def _state_callback(self, msg) -> None:
         self._sent["/sim/lockstep/state"] = self._sent.get("/sim/lockstep/state", 0) + 1
@@ -365,7 +410,7 @@ class RosReachEnv(ReachEnvCore):
         if self._goal_pub is not None:
             self._publish_goal(state)
         dynamics = {"mass_scale": state.mass_scale.copy(), "lateral_friction": state.lateral_friction}
-        return state.goal, dynamics, (state.position, state.velocity, state.ee_position)
+        return state.goal, dynamics, self._public_state(state)
 
     def _physics_step(self, action: np.ndarray):
         # the same arithmetic as IiwaSimulator.step_normalized, so the torques are equal bit for bit
@@ -376,7 +421,7 @@ class RosReachEnv(ReachEnvCore):
             lambda r: (r.status == STATUS_STEPPED and r.step == expected) or _raise_rejected(r, "command"),
         )
         self._step_count = state.step
-        return state.position, state.velocity, state.ee_position
+        return self._public_state(state)
 
     def _publish_goal(self, state: LockstepState) -> None:
         from iiwa_rl_sim.sim_core import split_stamp
