@@ -31,7 +31,7 @@ from iiwa_rl_sim.config import TASK_PARAM_FIELDS, ConfigError, task_config_from_
 from iiwa_rl_sim.kinematics import home_ee_position
 from iiwa_rl_sim.params import check_update
 from iiwa_rl_sim.ros.node import declare_parameters, run_node, stamp_seconds
-from iiwa_rl_sim.ros.qos import EPISODE_QOS, LATCHED_QOS, SERVICE_QOS
+from iiwa_rl_sim.ros.qos import EPISODE_QOS, LATCHED_QOS, SAMPLE_STREAM_QOS, SERVICE_QOS
 from iiwa_rl_sim.sim_core import CommandError, LogThrottle, validate_command
 
 from geometry_msgs.msg import PointStamped  # noqa: E402
@@ -74,7 +74,7 @@ class CurriculumNode(Node):
         self.goal_pub = self.create_publisher(PointStamped, "~/goal", LATCHED_QOS)
         self.stage_pub = self.create_publisher(Int32, "~/stage", LATCHED_QOS)
         self.episode_pub = self.create_publisher(Float64MultiArray, "~/episode", EPISODE_QOS)
-        self.create_subscription(PointStamped, "ee_position", self.ee_callback, 10)
+        self.create_subscription(PointStamped, "ee_position", self.ee_callback, SAMPLE_STREAM_QOS)
         self.create_subscription(Bool, "~/outcome", self.outcome_callback, 10)
         self.create_service(Trigger, "~/advance", self.advance_callback, qos_profile=SERVICE_QOS)
         self.create_service(Trigger, "~/reset", self.reset_callback, qos_profile=SERVICE_QOS)

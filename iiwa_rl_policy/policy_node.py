@@ -33,8 +33,8 @@ from iiwa_rl_policy.actor import ModelFormatError, load_actor, model_sim_config,
 from iiwa_rl_sim.observation import action_torque
 from iiwa_rl_policy.policy_params import POLICY_NODE_PARAMS
 from iiwa_rl_sim.ros.node import declare_parameters, run_node, stamp_seconds
-from iiwa_rl_sim.ros.qos import LATCHED_QOS
-from iiwa_rl_sim.params import check_update
+from iiwa_rl_sim.ros.qos import LATCHED_QOS, SAMPLE_STREAM_QOS
+from iiwa_rl_sim.params import check_update, limits_text
 from iiwa_rl_sim.config import NUM_JOINTS, ConfigError, SimConfig, TaskConfig
 from iiwa_rl_sim.observation import ObservationBuilder
 
@@ -129,8 +129,8 @@ class PolicyNode(Node):
 
         self.cmd_pub = self.create_publisher(Float64MultiArray, "effort_controller/commands", 10)
         self.diag_pub = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
-        self.create_subscription(JointState, "joint_states", self.joint_state_callback, 10)
-        self.create_subscription(PointStamped, "ee_position", self.ee_callback, 10)
+        self.create_subscription(JointState, "joint_states", self.joint_state_callback, SAMPLE_STREAM_QOS)
+        self.create_subscription(PointStamped, "ee_position", self.ee_callback, SAMPLE_STREAM_QOS)
         self.create_subscription(PointStamped, "curriculum/goal", self.goal_callback, LATCHED_QOS)
         self.trigger = g("trigger")
         if self.trigger == "timer":
@@ -141,7 +141,7 @@ class PolicyNode(Node):
         self._cmd = Float64MultiArray()
         self.get_logger().info(f"ready: {self.description}; velocity_scale {vs:g} (from {source}); trigger {self.trigger}; "
                                f"physics from {physics_source}: decimation {self.decimation}, {self.physics_hz:g} Hz, "
-                               f"torque limit {_figure(self.max_torque)} N·m")
+                               f"torque limit {limits_text(self.max_torque)} N·m")
         if kind == "scripted":
             self.get_logger().warning("running the SCRIPTED controller, not a trained policy")
 
@@ -157,7 +157,7 @@ class PolicyNode(Node):
                 given = values[name]
                 if given != -1 and np.any(np.asarray(given) != np.asarray(want)):
                     self.get_logger().warning(f"parameter {name}={given:g} ignored: the model was trained with "
-                                              f"{_figure(want)} ({source})")
+                                              f"{limits_text(want)} ({source})")
             return model["max_torque"], int(model["decimation"]), float(model["physics_hz"])
         pick = lambda name, fallback: fallback if values[name] == -1 else values[name]  # noqa: E731
         return (float(pick("max_torque", default.max_torque)), int(pick("decimation", default.substeps)),
@@ -298,12 +298,6 @@ def parse_cli(argv: list[str]) -> str | None:
     parser.add_argument("--model", help="SB3 SAC .zip (also the ROS parameter 'model')")
     args, _ = parser.parse_known_args(argv)
     return args.model
-
-
-def _figure(value) -> str:
-    """A physics figure for a message: one number, or the seven of a per-joint limit."""
-    v = np.atleast_1d(np.asarray(value, dtype=float))
-    return f"{v[0]:g}" if v.size == 1 or np.all(v == v[0]) else "(" + ", ".join(f"{x:g}" for x in v) + ")"
 
 
 def main(args=None) -> int:

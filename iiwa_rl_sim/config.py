@@ -168,14 +168,18 @@ class SimConfig:
                 len(lo_hi) == 2 and all(math.isfinite(x) for x in lo_hi) and 0 <= lo_hi[0] <= lo_hi[1],
                 f"{name} must be (low, high) with 0 <= low <= high, got {lo_hi}",
             )
+        # Derived once: the physics substeps read it hundreds of times a second.
+        limit = self.max_torque if self.joint_torque_limits is None else \
+            np.minimum(np.array(self.joint_torque_limits), self.max_torque)
+        if isinstance(limit, np.ndarray):
+            limit.setflags(write=False)
+        object.__setattr__(self, "_torque_limit", limit)
 
     @property
     def torque_limit(self) -> float | np.ndarray:
         """The clip of every applied torque, N·m: ``max_torque`` (a float), or with
         ``joint_torque_limits`` the per-joint ``min(max_torque, limit_i)``, (7,)."""
-        if self.joint_torque_limits is None:
-            return self.max_torque
-        return np.minimum(np.array(self.joint_torque_limits), self.max_torque)
+        return self._torque_limit
 
     @property
     def velocity_limits(self) -> tuple[float, ...]:

@@ -249,6 +249,13 @@ def show(value: Any) -> str:
     return repr(value)
 
 
+def limits_text(values: Any) -> str:
+    """A physical limit for a message: one figure when every joint has it, else the seven,
+    ``40`` or ``(320, 320, 176, 176, 110, 40, 40)``."""
+    v = np.atleast_1d(np.asarray(values, dtype=float))
+    return f"{v[0]:g}" if np.all(v == v[0]) else "(" + ", ".join(f"{x:g}" for x in v) + ")"
+
+
 def table(specs: Iterable[ParamSpec]) -> dict[str, ParamSpec]:
     """name -> spec, refusing duplicate names."""
     out: dict[str, ParamSpec] = {}

@@ -43,9 +43,9 @@ import time
 import numpy as np
 
 from iiwa_rl_sim.ros.node import LatestSample, declare_parameters, run_node
-from iiwa_rl_sim.ros.qos import SERVICE_QOS
+from iiwa_rl_sim.ros.qos import SAMPLE_STREAM_QOS, SERVICE_QOS
 from iiwa_rl_sim.config import JOINT_NAMES, ConfigError, SimConfig, TaskConfig, task_config_from_params
-from iiwa_rl_sim.params import check_update
+from iiwa_rl_sim.params import check_update, limits_text
 from iiwa_rl_sim.sim_core import (
     SIM_NODE_PARAMS,
     SIM_PARAM_FIELDS,
@@ -95,8 +95,8 @@ class SimNode(Node):
         self.rng = _rng(self.get_parameter("seed").value)
         self.paused = False
 
-        self.joint_pub = self.create_publisher(JointState, "joint_states", 10)
-        self.ee_pub = self.create_publisher(PointStamped, "ee_position", 10)
+        self.joint_pub = self.create_publisher(JointState, "joint_states", SAMPLE_STREAM_QOS)
+        self.ee_pub = self.create_publisher(PointStamped, "ee_position", SAMPLE_STREAM_QOS)
         self.clock_pub = self.create_publisher(ClockMsg, "/clock", 10)
         self.create_service(Trigger, "~/reset", self.reset_callback, qos_profile=SERVICE_QOS)
         self.create_service(SetBool, "~/pause", self.pause_callback, qos_profile=SERVICE_QOS)
@@ -127,8 +127,8 @@ class SimNode(Node):
             )
         self.get_logger().info(
             f"ready: mode {self.mode}, {self.config.physics_hz:g} Hz physics, {self.config.substeps} substeps "
-            f"per policy step, torque clip ±{_limit_text(self.config)} N·m, command_timeout {timeout:g} s, "
-            f"speed cap {_limits_text(self.config.velocity_limits)} rad/s, "
+            f"per policy step, torque clip ±{limits_text(self.config.torque_limit)} N·m, command_timeout {timeout:g} s, "
+            f"speed cap {limits_text(self.config.velocity_limits)} rad/s, "
             f"gravity compensation {'on' if self.config.gravity_compensation else 'off'}"
         )
 
@@ -164,7 +164,7 @@ class SimNode(Node):
                 self.get_logger().error(f"command rejected: {exc}; keeping the previous command{_held(held)}")
             return
         if clipped and (held := self.clip_log.due(now)) is not None:
-            self.get_logger().warning(f"command clipped to ±{_limit_text(self.config)} N·m{_held(held)}")
+            self.get_logger().warning(f"command clipped to ±{limits_text(self.config.torque_limit)} N·m{_held(held)}")
 
     def timer_callback(self) -> None:
         if self.paused:
@@ -276,16 +276,6 @@ class SimNode(Node):
             self.commands.destroy()
         self.sim.close()
         super().destroy_node()
-
-
-def _limits_text(values) -> str:
-    """One figure when every joint has it, else the seven."""
-    values = [float(x) for x in np.atleast_1d(values)]
-    return f"{values[0]:g}" if len(set(values)) == 1 else "(" + ", ".join(f"{x:g}" for x in values) + ")"
-
-
-def _limit_text(cfg: SimConfig) -> str:
-    return _limits_text(cfg.torque_limit)
 
 
 def _held(count: int) -> str:

@@ -32,3 +32,14 @@ SERVICE_QOS = QoSProfile(depth=1000, history=HistoryPolicy.KEEP_LAST, reliabilit
 #: :class:`~iiwa_rl_sim.ros.node.LatestSample`'s subscriptions: keep-last 1, reliable
 #: (DDS overwrites older samples; the owner takes the newest when it wants one).
 LATEST_SAMPLE_QOS = QoSProfile(depth=1, history=HistoryPolicy.KEEP_LAST, reliability=ReliabilityPolicy.RELIABLE)
+
+#: The 240 Hz sample streams (``/joint_states``, ``/ee_position``): reliable, volatile,
+#: keep-last **100** (0.42 s of samples) on the sim's writers and on the readers that act on
+#: every sample — the policy node places its actions on a grid of sample stamps, the
+#: curriculum node counts dwell samples. With keep-last 10 a node starved of CPU for more
+#: than 42 ms lost samples (measured: a bag replayed into a fresh policy node while both
+#: cores trained reproduced 115 of 140 recorded commands; a lost grid sample changes every
+#: later action of a policy that feeds back its previous action). Backlogged samples are
+#: cheap to take (only every 4th runs the actor) and the sim applies the newest command.
+SAMPLE_STREAM_QOS = QoSProfile(depth=100, history=HistoryPolicy.KEEP_LAST, reliability=ReliabilityPolicy.RELIABLE,
+                               durability=DurabilityPolicy.VOLATILE)
