@@ -55,8 +55,12 @@ class CurriculumNode(Node):
         if values["stage"] > task.num_stages:
             raise ConfigError(f"parameter stage must be an integer in [1, {task.num_stages}] (the stages of "
                               f"stage_half_extents), got {values['stage']}")
+        if len(g("window_outcomes")) > g("window"):
+            raise ConfigError(f"parameter window_outcomes must hold at most window ({g('window')}) outcomes, "
+                              f"got {len(g('window_outcomes'))}")
         try:
             scheduler = CurriculumScheduler(task.num_stages, g("window"), g("threshold"), g("stage"))
+            scheduler.load_window(c == "1" for c in g("window_outcomes"))
         except CurriculumError as exc:
             raise ConfigError(str(exc)) from exc
         home_ee = home_ee_position(g("home_pose"))

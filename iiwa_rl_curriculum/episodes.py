@@ -220,6 +220,9 @@ def _curriculum_node_params() -> tuple[ParamSpec, ...]:
         ParamSpec("threshold", "float", 0.8, "(0, 1]", read_only=False,
                   doc="mean success in a full window that advances the stage"),
         ParamSpec("stage", "int", 1, "[1, 100]", doc="starting stage (at most the number of stages)"),
+        ParamSpec("window_outcomes", "str", "", pattern=r"[01]*", pattern_doc="a string of 0s and 1s",
+                  doc="outcomes already in the window at the start, oldest first (1 success, 0 failure): "
+                      "a resumed training run's"),
         ParamSpec("seed", **SEED, doc="goal generator seed"),
         ParamSpec("hold_time", "float", 0.0, "[0, 3600]", "s", doc="sim time an episode runs on after the first reach"),
         ParamSpec("judge", "bool", True, doc="judge episodes from /ee_position; false: outcomes on /curriculum/outcome"),

@@ -14,7 +14,7 @@ from __future__ import annotations
 import json
 from collections import deque
 from dataclasses import dataclass
-from typing import Any, Mapping
+from typing import Any, Iterable, Mapping
 
 
 class CurriculumError(ValueError):
@@ -82,6 +82,20 @@ class CurriculumScheduler:
         """Mean success over the outcomes in the window (0.0 when empty)."""
         return sum(self._outcomes) / len(self._outcomes) if self._outcomes else 0.0
 
+    @property
+    def window_outcomes(self) -> list[bool]:
+        """The outcomes in the window, oldest first."""
+        return list(self._outcomes)
+
+    def load_window(self, outcomes: Iterable[Any]) -> None:
+        """Fill the window with ``outcomes`` (oldest first), as a resumed run had it; no
+        stage changes on them (they were judged when they were recorded)."""
+        outcomes = [bool(x) for x in outcomes]
+        if len(outcomes) > self.window:
+            raise CurriculumError(f"{len(outcomes)} outcomes exceed the window of {self.window}")
+        self._outcomes.clear()
+        self._outcomes.extend(outcomes)
+
     # ------------------------------------------------------------------ updates
     def record(self, success: bool) -> bool:
         """Record one episode's outcome; return True if the stage advanced."""
@@ -141,10 +155,7 @@ class CurriculumScheduler:
         try:
             sched = cls(state["num_stages"], state["window"], state["threshold"], state["stage"])
             sched.episodes = int(state["episodes"])
-            outcomes = list(state["outcomes"])
-            if len(outcomes) > sched.window:
-                raise CurriculumError(f"{len(outcomes)} outcomes exceed the window of {sched.window}")
-            sched._outcomes.extend(bool(x) for x in outcomes)
+            sched.load_window(state["outcomes"])
             sched.history = [StageChange(**h) for h in state["history"]]
         except (KeyError, TypeError) as exc:
             raise CurriculumError(f"not a curriculum state: {exc}") from exc

@@ -71,7 +71,9 @@ def bad_values(spec: ParamSpec) -> list[tuple[str, object]]:
         if spec.choices:
             out += [("not a choice", "nope"), ("empty", "")]
         elif spec.pattern:
-            out += [("not a name", "bad name!"), ("empty", "")]
+            out += [("not a match", "bad name!")]
+            if re.fullmatch(spec.pattern, "") is None:
+                out += [("empty", "")]
         elif spec.nonempty:
             out += [("empty", "")]
     return out

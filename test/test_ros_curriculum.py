@@ -75,6 +75,25 @@ def test_trainer_outcomes_advance_the_stage(stack, probe):
     probe.wait_for(lambda: seen["stage"][-1] == 2, 10, "stage 2")
 
 
+def test_a_node_started_with_window_outcomes_continues_that_window(stack, probe):
+    """``window_outcomes`` (a resumed training run's): 3 of the window of 5 already in, so
+    two more successes advance (4/5 with a failure among the 3), and not one before."""
+    from std_msgs.msg import Bool
+
+    seen = _listen(probe)
+    stack.start("curriculum", {"judge": False, "window": 5, "threshold": 0.8, "stage": 2, "window_outcomes": "101"})
+    pub = probe.node.create_publisher(Bool, "/curriculum/outcome", 10)
+    probe.wait_for(lambda: seen["stage"] and pub.get_subscription_count(), 60, "curriculum up")
+    assert seen["stage"][-1] == 2
+    pub.publish(Bool(data=True))
+    probe.wait_for(lambda: len(seen["episode"]) == 1, 10, "1 episode result")
+    assert seen["episode"][0][6] == 0.0 and abs(seen["episode"][0][5] - 0.75) < 1e-12  # 3/4, window not full
+    pub.publish(Bool(data=True))
+    probe.wait_for(lambda: len(seen["episode"]) == 2, 10, "2 episode results")
+    assert seen["episode"][1][6] == 1.0  # 4/5 = 0.8 -> advanced
+    probe.wait_for(lambda: seen["stage"][-1] == 3, 10, "stage 3")
+
+
 def test_judged_episodes_with_sim_and_scripted_policy(stack, probe):
     seen = _listen(probe)
     stack.start("sim", {"seed": 0})

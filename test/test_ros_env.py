@@ -1,5 +1,7 @@
 """RosReachEnv (lock-step over ROS 2) reproduces IiwaReachEnv exactly."""
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 
@@ -9,6 +11,15 @@ from iiwa_rl_sim.env import IiwaReachEnv
 
 def _flat(obs):
     return np.concatenate([obs["observation"], obs["achieved_goal"], obs["desired_goal"]])
+
+
+def _step_both(local, remote, act):
+    """One step of each env with the same action: same reward, ends and success; returns
+    both observations, whether the episode ended, and the largest observation difference."""
+    a, ra, ta, tra, inf_a = local.step(act)
+    b, rb, tb, trb, inf_b = remote.step(act)
+    assert (ra, ta, tra, inf_a["is_success"]) == (rb, tb, trb, inf_b["is_success"])
+    return a, b, ta or tra, float(np.abs(_flat(a) - _flat(b)).max())
 
 
 @pytest.fixture
@@ -32,12 +43,10 @@ def test_same_seed_same_actions_same_observations_across_resets(ros_env):
         worst = np.abs(_flat(a) - _flat(b)).max()
         while steps < 1100:
             act = rng.uniform(-1.2, 1.2, 7).astype(np.float32)  # a little outside [-1, 1]: clipping too
-            a, ra, ta, tra, inf_a = local.step(act)
-            b, rb, tb, trb, inf_b = ros_env.step(act)
+            a, b, done, delta = _step_both(local, ros_env, act)
             steps += 1
-            worst = max(worst, float(np.abs(_flat(a) - _flat(b)).max()))
-            assert (ra, ta, tra, inf_a["is_success"]) == (rb, tb, trb, inf_b["is_success"])
-            if ta or tra:
+            worst = max(worst, delta)
+            if done:
                 resets += 1
                 kw = plan.get(resets, {})
                 a, ia = local.reset(**kw)
@@ -157,6 +166,71 @@ def test_with_the_curriculum_node_outcomes_and_stage(stack, probe, domain_id):
         env.close()
 
 
+def test_goals_from_the_curriculum_node_same_observations_as_in_process(domain_id):
+    """The default of ``iiwa-rl train --transport ros``: a curriculum node (started by the
+    env) draws every goal; fed the same goals, the in-process env gives identical
+    observations over >= 1,000 steps and 10+ resets, and the goals are the node's
+    (its generator, seeded, draws the same sequence here)."""
+    from iiwa_rl_curriculum.episodes import EpisodeManager
+    from iiwa_rl_curriculum.scheduler import CurriculumScheduler
+    from iiwa_rl_policy.training.ros_env import RosReachEnv, curriculum_node_params
+    from iiwa_rl_sim.config import SimConfig
+    from iiwa_rl_sim.kinematics import home_ee_position
+
+    sim, task = SimConfig(), TaskConfig(max_episode_steps=60)
+    params = curriculum_node_params(sim, task, seed=11, stage=2)
+    remote = RosReachEnv(sim, task, stage=2, start_curriculum=params, domain_id=domain_id)
+    local = IiwaReachEnv(sim, task, stage=2)
+    expected = EpisodeManager(task, CurriculumScheduler(3, 100, 0.8, 2), home_ee_position(sim.home_pose), seed=11)
+    rng = np.random.default_rng(5)
+    steps, goals = 0, []
+    try:
+        b, ib = remote.reset(seed=4)
+        a, ia = local.reset(seed=4, options={"goal": remote.goal})
+        goals.append(remote.goal.copy())
+        worst = np.abs(_flat(a) - _flat(b)).max()
+        while steps < 1000 or len(goals) < 11:
+            act = rng.uniform(-1, 1, 7)
+            a, b, done, delta = _step_both(local, remote, act)
+            steps += 1
+            worst = max(worst, delta)
+            if done:
+                b, ib = remote.reset()
+                a, ia = local.reset(options={"goal": remote.goal})
+                goals.append(remote.goal.copy())
+                worst = max(worst, float(np.abs(_flat(a) - _flat(b)).max()))
+                assert ia["stage"] == ib["stage"] == 2
+                np.testing.assert_array_equal(ia["mass_scale"], ib["mass_scale"])
+    finally:
+        local.close(), remote.close()
+    assert worst <= 1e-9, worst
+    drawn = [expected.goal.copy()]
+    for _ in goals[1:]:
+        expected.finish(False)
+        expected.new_goal()
+        drawn.append(expected.goal.copy())
+    np.testing.assert_array_equal(np.array(goals), np.array(drawn))
+    assert len({tuple(g) for g in goals}) == len(goals)
+
+
+def test_a_trainer_stage_the_curriculum_node_does_not_share_is_refused(domain_id):
+    """A scheduler that mirrors the node (``set_stage``) must agree with it at each reset."""
+    from iiwa_rl_policy.training.ros_env import RosReachEnv, RosTransportError, curriculum_node_params
+    from iiwa_rl_sim.config import SimConfig
+
+    sim, task = SimConfig(), TaskConfig(max_episode_steps=5)
+    env = RosReachEnv(sim, task, stage=1, start_curriculum=curriculum_node_params(sim, task, seed=1, stage=1),
+                      domain_id=domain_id, timeout=2.0)
+    try:
+        env.set_stage(1)
+        assert env.reset(seed=0)[1]["stage"] == 1
+        env.set_stage(2)  # the node saw no outcome that would advance it
+        with pytest.raises(RosTransportError, match="at stage 1, the trainer's scheduler at 2"):
+            env.reset()
+    finally:
+        env.close()
+
+
 def test_training_through_ros_transport(tmp_path):
     """``Trainer`` with the ROS transport: the same trainer, a lock-step sim_node child."""
     from iiwa_rl_policy.training.ros_env import make_ros_env_factory
@@ -171,6 +245,28 @@ def test_training_through_ros_transport(tmp_path):
     out = train(cfg, tmp_path / "ros", progress=False, env_factory=make_ros_env_factory())
     assert [e["step"] for e in out["evaluations"]] == [200]
     assert (tmp_path / "ros" / "checkpoint" / "state.json").is_file()
+
+    # resumed: the curriculum node starts where the run's scheduler was (stage, window, goals on)
+    import json
+
+    import yaml
+
+    from iiwa_rl_policy.training.trainer import Trainer
+
+    saved = json.loads((tmp_path / "ros" / "checkpoint" / "state.json").read_text())["scheduler"]
+    assert saved["episodes"] >= 5 and saved["outcomes"]
+    cfg.steps = 300
+    trainer = Trainer(cfg, tmp_path / "ros", progress=False, env_factory=make_ros_env_factory())
+    try:
+        trainer.start(resume=True)
+        env = trainer.base_env
+        started = yaml.safe_load((Path(env._tmp_c.name) / "curriculum.yaml").read_text())["curriculum"]["ros__parameters"]
+        assert started["window_outcomes"] == "".join(str(o) for o in saved["outcomes"])
+        assert started["stage"] == saved["stage"] and started["seed"] == (4 + 1_000_003 * saved["episodes"]) % 2**32
+        trainer.learn()
+        assert trainer.model.num_timesteps == 300 and trainer.scheduler.episodes > saved["episodes"]
+    finally:
+        trainer.close()
 
 
 def test_same_rewards_with_penalties_and_previous_action(domain_id):
@@ -234,6 +330,9 @@ def test_training_over_ros_recorded_and_replayed_like_a_deployment(tmp_path, sub
     assert counts["/effort_controller/commands"] == 300  # every training step
     episodes = counts["/curriculum/goal"]
     assert episodes >= 6  # 300 steps of <= 50-step episodes
+    # the curriculum node's side of the run: its first goal, then one outcome -> one result -> one goal
+    assert counts["/curriculum/outcome"] == counts["/curriculum/episode"] == episodes - 1
+    assert counts["/curriculum/stage"] >= 1
     assert counts["/joint_states"] == counts["/ee_position"] == counts["/clock"] == 4 * 300 + episodes
     import json
     ev = json.loads((run / "evaluations.json").read_text())["evaluations"]
@@ -264,6 +363,9 @@ def test_training_over_ros_recorded_and_replayed_like_a_deployment(tmp_path, sub
         probe.close()
     recorded = [deserialize_message(m.data, Float64MultiArray).data
                 for m in bag.read_messages(bag_dir, ["/effort_controller/commands"])]
-    # one command per 4 samples of each episode, as in training (an episode's last samples
-    # may fall after the next goal has arrived)
-    assert 0.9 * len(recorded) <= len(replayed) <= len(recorded), (len(replayed), len(recorded), stack.log("policy"))
+    # one command per 4 samples of each episode, as in training; the curriculum node stamps
+    # each goal with its sim clock, which may lag the reset by a few physics ticks, so the
+    # node may act once more per episode on the previous episode's last samples (and an
+    # episode's last samples may fall after the next goal has arrived: one fewer)
+    assert 0.9 * len(recorded) <= len(replayed) <= len(recorded) + episodes, (
+        len(replayed), len(recorded), episodes, stack.log("policy"))

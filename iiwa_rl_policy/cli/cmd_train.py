@@ -149,7 +149,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--backend", choices=["sb3", "sbx"], default=None,
                    help="sb3 (the reference, default) or sbx (SBX's JAX SAC: pip install '.[sbx]')")
     p.add_argument("--transport", choices=["inprocess", "ros"], default="inprocess",
-                   help="in-process env, or a running sim_node in lock-step over ROS 2")
+                   help="in-process env, or over ROS 2: a lock-step sim_node and a curriculum_node (judge:=false) "
+                        "started for the run, goals and stages from their topics")
     p.add_argument("--record", metavar="DIR", default=None,
                    help="with --transport ros: record every topic of the run to an MCAP bag in DIR (new or empty)")
     p.add_argument("--max-bag-size", type=int, default=0, metavar="BYTES",

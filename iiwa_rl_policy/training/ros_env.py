@@ -34,11 +34,17 @@ starts its own ``sim_node`` (installed executable, lock-step mode, the physics o
 ``start_sim=False`` it connects to a lock-step ``sim_node`` already running on
 ``domain_id``; its parameters (physics, goal boxes, ``mode: lockstep``) are read through
 ``/sim/get_parameters`` and any difference raises :class:`RosTransportError`.
-With ``curriculum_node=True`` the stage of each reset is taken from ``/curriculum/stage``
-and each finished episode's success is reported on ``/curriculum/outcome`` (run
-``curriculum_node`` with ``judge:=false``); by default the stage is the env's own
-(``set_stage``, as with ``IiwaReachEnv``, so the trainer's curriculum callback works
-unchanged).
+With ``curriculum_node=True`` a ``curriculum_node`` (``judge:=false``) is the run's
+curriculum, on its public topics: each reset takes the episode's goal from
+``/curriculum/goal`` (a new one after every reported outcome; a reset that ends no episode
+keeps the current goal) and its stage from ``/curriculum/stage``, and each finished
+episode's success goes to ``/curriculum/outcome``. ``start_curriculum={params}`` starts
+that node as a child process with these parameters (``iiwa-rl train --transport ros`` does,
+from the run's config and scheduler: see :func:`curriculum_node_params`). When the
+trainer's scheduler also calls :meth:`set_stage` (its ``CurriculumWrapper`` sees the same
+outcomes, so it mirrors the node), a reset waits until the node's stage is the one set and
+raises :class:`RosTransportError` if they part. Without a curriculum node the stage is the
+env's own (``set_stage``, as with ``IiwaReachEnv``) and the sim node draws the goals.
 """
 
 from __future__ import annotations
@@ -101,7 +107,10 @@ class RosReachEnv(ReachEnvCore):
         start_sim: start a lock-step ``sim_node`` child process (and stop it on close).
         timeout: seconds to wait for any reply of the sim node.
         startup_timeout: seconds to wait for the node to start and be discovered.
-        curriculum_node: follow ``/curriculum/stage`` and report ``/curriculum/outcome``.
+        curriculum_node: goals from ``/curriculum/goal``, stages from ``/curriculum/stage``,
+            outcomes to ``/curriculum/outcome`` (a ``curriculum_node`` with ``judge:=false``).
+        start_curriculum: parameters of a ``curriculum_node`` to start as a child process
+            (and stop on close); implies ``curriculum_node``.
         log: file for the sim node's output (default: a temporary file).
         publish_topics: the sim node also publishes ``/joint_states``, ``/ee_position``
             and ``/clock`` at every physics step (sim parameter ``lockstep_topics``), and
@@ -127,12 +136,13 @@ class RosReachEnv(ReachEnvCore):
         log: str | Path | None = None,
         publish_topics: bool = True,
         recorder: Callable[[Any], "TopicRecorder"] | None = None,
+        start_curriculum: dict[str, Any] | None = None,
     ) -> None:
         self._closed = True  # until the core is built (close() may run from __del__)
         super().__init__(sim_config, task_config, stage, terminate_on_success)
         _refuse_untransported(self.sim_config, self.task_config)
         self.timeout = float(timeout)
-        self.use_curriculum_node = bool(curriculum_node)
+        self.use_curriculum_node = bool(curriculum_node) or start_curriculum is not None
         if recorder is not None and not publish_topics:
             raise ValueError("a recorder needs publish_topics (the sim node's /joint_states, /ee_position, /clock)")
         self.publish_topics = bool(publish_topics)
@@ -142,11 +152,18 @@ class RosReachEnv(ReachEnvCore):
         self._sent: dict[str, int] = {}  # messages this env published per topic, and replies heard
         self._closed = False
         self._proc = None
+        self._curriculum_proc = None
         self._ctx = None
         self._node = None
         self._executor = None
         self._replies: list[LockstepState] = []
         self._stage_seen = False
+        self._node_stage: int | None = None  # the curriculum node's, as last heard
+        self._stage_wanted: int | None = None  # set_stage's, when a trainer's scheduler mirrors the node
+        self._node_goal: np.ndarray | None = None
+        self._goals_heard = 0  # /curriculum/goal messages received
+        self._goals_taken = 0  # ... when the current episode took its goal
+        self._outcome_pending = False  # an outcome sent since the last reset: a new goal is due
         self._own_domain = False
 
         if domain_id is None:
@@ -164,6 +181,13 @@ class RosReachEnv(ReachEnvCore):
                 log = log or Path(self._tmp.name) / "sim_node.log"
                 self.log_path = Path(log)
                 self._proc = launcher.start(launcher.node_command("sim", params_file=params), self.domain_id, log)
+            if start_curriculum is not None:
+                self._tmp_c = tempfile.TemporaryDirectory(prefix="iiwa-rl-rosenv-curriculum-")
+                params = Path(self._tmp_c.name) / "curriculum.yaml"
+                params.write_text(_node_yaml("curriculum", start_curriculum))
+                self.curriculum_log_path = Path(self._tmp_c.name) / "curriculum_node.log"
+                self._curriculum_proc = launcher.start(launcher.node_command("curriculum", params_file=params),
+                                                       self.domain_id, self.curriculum_log_path)
             self._connect(startup_timeout)
         except BaseException:
             self.close()
@@ -208,8 +232,12 @@ class RosReachEnv(ReachEnvCore):
             self._PointStamped = PointStamped
             self._goal_pub = self._node.create_publisher(PointStamped, "/curriculum/goal", LATCHED_QOS)
         if self.use_curriculum_node:
+            from geometry_msgs.msg import PointStamped
+
             self._outcome_pub = self._node.create_publisher(Bool, "/curriculum/outcome", 10)
             self._stage_sub = self._node.create_subscription(Int32, "/curriculum/stage", self._stage_callback, LATCHED_QOS)
+            self._goal_sub = self._node.create_subscription(PointStamped, "/curriculum/goal", self._goal_callback,
+                                                            LATCHED_QOS)
         self._executor = make_executor("events", self._ctx)
         self._executor.add_node(self._node)
         if self._make_recorder is not None:
@@ -219,6 +247,9 @@ class RosReachEnv(ReachEnvCore):
         while not self._connected():
             if self._proc is not None and self._proc.poll() is not None:
                 raise RosTransportError(f"sim_node exited with status {self._proc.returncode}; see {self.log_path}")
+            if self._curriculum_proc is not None and self._curriculum_proc.poll() is not None:
+                raise RosTransportError(f"curriculum_node exited with status {self._curriculum_proc.returncode}: "
+                                        + _tail(self.curriculum_log_path))
             if time.monotonic() > deadline:
                 missing = ("a lock-step sim_node" if not self._sim_connected()
                            else "the recorder subscribed to every topic" if not self._recorder_connected()
@@ -245,6 +276,8 @@ class RosReachEnv(ReachEnvCore):
     def _run_topics(self) -> list[str]:
         topics = ["/joint_states", "/ee_position", "/clock", "/effort_controller/commands",
                   "/sim/lockstep/reset", "/sim/lockstep/state"]
+        if self.use_curriculum_node:
+            return topics + ["/curriculum/goal", "/curriculum/stage", "/curriculum/outcome", "/curriculum/episode"]
         return topics + (["/curriculum/goal"] if self._goal_pub is not None else [])
 
     @property
@@ -258,6 +291,9 @@ class RosReachEnv(ReachEnvCore):
         samples = self.sim_config.substeps * n.get("/effort_controller/commands", 0) + n.get("/sim/lockstep/reset", 0)
         for topic in ("/joint_states", "/ee_position", "/clock"):
             n[topic] = samples
+        if self.use_curriculum_node:  # the curriculum node's: one result per outcome, and what we heard
+            n["/curriculum/episode"] = n.get("/curriculum/outcome", 0)
+            n["/curriculum/goal"] = self._goals_heard
         return n
 
     def _sim_connected(self) -> bool:
@@ -276,7 +312,7 @@ class RosReachEnv(ReachEnvCore):
         if not self.use_curriculum_node:
             return True
         return bool(self._outcome_pub.get_subscription_count() and self._stage_sub.get_publisher_count()
-                    and self._stage_seen)
+                    and self._stage_seen and self._goals_heard)
 
     def _check_remote_parameters(self, timeout: float) -> None:
         """A sim node we did not start must run lock-step with our physics and goal boxes."""
@@ -356,10 +392,52 @@ class RosReachEnv(ReachEnvCore):
 
     def _stage_callback(self, msg) -> None:
         try:
-            self.stage = self.task.check_stage(int(msg.data))
+            self._node_stage = self.task.check_stage(int(msg.data))
             self._stage_seen = True
         except ValueError:
             pass
+        self._sent["/curriculum/stage"] = self._sent.get("/curriculum/stage", 0) + 1
+
+    def _goal_callback(self, msg) -> None:
+        goal = np.array([msg.point.x, msg.point.y, msg.point.z], dtype=np.float64)
+        if np.all(np.isfinite(goal)):
+            self._node_goal = goal
+            self._goals_heard += 1
+
+    def set_stage(self, stage: int) -> None:
+        """As :meth:`IiwaReachEnv.set_stage`; with a curriculum node the next reset also
+        waits until the node is at this stage (a trainer's scheduler mirrors the node)."""
+        super().set_stage(stage)
+        if self.use_curriculum_node:
+            self._stage_wanted = self.stage
+
+    def _curriculum_goal(self) -> np.ndarray:
+        """The goal (and stage) of the episode a reset starts, from the curriculum node:
+        after an outcome a goal newer than the last one taken, else the current one; with
+        a mirroring scheduler, once the node's stage is the one :meth:`set_stage` set."""
+        import time
+
+        need = self._goals_taken + 1 if self._outcome_pending else 1
+        deadline = time.monotonic() + self.timeout
+        for _ in range(10):  # pick up what has arrived (an advance by service, a new stage)
+            self._executor.spin_once(timeout_sec=0.0)
+        while self._goals_heard < need or (self._stage_wanted is not None and self._node_stage != self._stage_wanted):
+            if time.monotonic() > deadline:
+                if self._goals_heard < need:
+                    raise RosTransportError(f"the curriculum node sent no new goal within {self.timeout:g} s of the "
+                                            "episode's outcome" + self._curriculum_alive())
+                raise RosTransportError(f"the curriculum node is at stage {self._node_stage}, the trainer's "
+                                        f"scheduler at {self._stage_wanted}: they saw different outcomes")
+            self._executor.spin_once(timeout_sec=0.01)
+        self._goals_taken, self._outcome_pending = self._goals_heard, False
+        self.stage = self._node_stage
+        return self._node_goal.copy()
+
+    def _curriculum_alive(self) -> str:
+        proc = self._curriculum_proc
+        if proc is None or proc.poll() is None:
+            return ""
+        return f" (it exited with status {proc.returncode}: {_tail(self.curriculum_log_path)})"
 
     def _request(self, pub, data: list[float], accept) -> LockstepState:
         """Publish ``data`` and wait for the first reply ``accept`` takes.
@@ -399,8 +477,8 @@ class RosReachEnv(ReachEnvCore):
 
     def _physics_reset(self, seed: int | None, goal: np.ndarray | None):
         if self.use_curriculum_node:
-            for _ in range(10):  # pick up a stage change that has arrived
-                self._executor.spin_once(timeout_sec=0.0)
+            node_goal = self._curriculum_goal()
+            goal = node_goal if goal is None else goal  # a goal given in options wins
         request = ResetRequest(None if seed is None else int(seed), self.stage, goal)
         state = self._request(
             self._reset_pub, request.encode(),
@@ -436,6 +514,8 @@ class RosReachEnv(ReachEnvCore):
     def _episode_end(self, done: bool, info: dict[str, Any]) -> None:
         if self.use_curriculum_node and done:
             self._outcome_pub.publish(self._Bool(data=bool(info["is_success"])))
+            self._sent["/curriculum/outcome"] = self._sent.get("/curriculum/outcome", 0) + 1
+            self._outcome_pending = True
 
     def close(self) -> None:
         """Stop the sim node (if started here) and the ROS context; safe to call twice."""
@@ -454,8 +534,7 @@ class RosReachEnv(ReachEnvCore):
 
                 rclpy.try_shutdown(context=self._ctx)
         finally:
-            if self._proc is not None:
-                launcher.stop([self._proc])
+            launcher.stop([p for p in (self._proc, self._curriculum_proc) if p is not None])
             if self._own_domain:
                 dds.release_domain_id(self.domain_id)
 
@@ -519,21 +598,61 @@ def yaml_params(cfg: SimConfig, task: TaskConfig) -> dict:
 
 
 def _params_yaml(cfg: SimConfig, task: TaskConfig, publish_topics: bool = True) -> str:
-    import yaml
-
     params = yaml_params(cfg, task)
     params["lockstep_topics"] = bool(publish_topics)
-    return yaml.safe_dump({"sim": {"ros__parameters": params}}, sort_keys=False)
+    return _node_yaml("sim", params)
 
 
-def make_ros_env_factory(**kwargs: Any):
-    """``(cfg, stage, terminate_on_success) -> RosReachEnv`` for :class:`~iiwa_rl_policy.training.Trainer`:
-    ``iiwa-rl train --transport ros`` trains through a lock-step ``sim_node`` child
-    process over real DDS, with the same trainer as the in-process transport.
+def _node_yaml(node: str, params: dict[str, Any]) -> str:
+    import yaml
+
+    return yaml.safe_dump({node: {"ros__parameters": dict(params)}}, sort_keys=False)
+
+
+def _tail(log: Path, lines: int = 3) -> str:
+    try:
+        return " | ".join(log.read_text(errors="replace").strip().splitlines()[-lines:]) or "(no output)"
+    except OSError:
+        return "(no log)"
+
+
+def curriculum_node_params(sim: SimConfig, task: TaskConfig, seed: int, stage: int,
+                           scheduler: Any | None = None) -> dict[str, Any]:
+    """The parameters of the ``curriculum_node`` a training run over ROS starts: the run's
+    goal boxes, δ and time limit, ``judge: false`` (the env reports outcomes), no sim
+    resets of its own (lock-step resets carry its goal), goals stamped in sim time, and the
+    trainer's scheduler (``CurriculumScheduler``: window, threshold, stage and the outcomes
+    in its window, so a resumed run's node starts where the scheduler was); without one
+    (a baseline without curriculum) the fixed ``stage``. Goal generator seed: ``seed``, and
+    on a resume after ``n`` episodes ``seed + 1000003 n`` (mod 2^32): a fresh goal sequence
+    that does not repeat the first."""
+    params = params_from_task_config(task)
+    episodes = 0 if scheduler is None else int(scheduler.episodes)
+    params.update(
+        policy_hz=float(sim.policy_hz), home_pose=[float(x) for x in sim.home_pose],
+        judge=False, reset_sim=False, wait_for_commands=False, use_sim_time=True, hold_time=0.0,
+        seed=(int(seed) + 1_000_003 * episodes) % 2**32,  # the node's seed range [0, 2^32 - 1]
+        stage=int(stage if scheduler is None else scheduler.stage),
+        window=100 if scheduler is None else int(scheduler.window),
+        threshold=0.8 if scheduler is None else float(scheduler.threshold),
+        window_outcomes="" if scheduler is None else "".join("1" if o else "0" for o in scheduler.window_outcomes),
+    )
+    return params
+
+
+def make_ros_env_factory(start_curriculum: bool = True, **kwargs: Any):
+    """``(cfg, stage, terminate_on_success, scheduler=None) -> RosReachEnv`` for
+    :class:`~iiwa_rl_policy.training.Trainer`: ``iiwa-rl train --transport ros`` trains
+    through a lock-step ``sim_node`` child process and, with ``start_curriculum``, a
+    ``curriculum_node`` child (:func:`curriculum_node_params` from the run's config, seed
+    and scheduler) over real DDS, with the same trainer as the in-process transport.
     ``kwargs`` go to :class:`RosReachEnv` (e.g. ``start_sim=False`` to use a running node)."""
 
-    def factory(cfg, stage: int, terminate_on_success: bool) -> RosReachEnv:
-        return RosReachEnv(cfg.sim_config(), cfg.task_config(), stage=stage,
-                           terminate_on_success=terminate_on_success, **kwargs)
+    def factory(cfg, stage: int, terminate_on_success: bool, scheduler=None) -> RosReachEnv:
+        sim, task = cfg.sim_config(), cfg.task_config()
+        extra = dict(kwargs)
+        if start_curriculum:
+            extra["start_curriculum"] = curriculum_node_params(sim, task, cfg.seed, stage, scheduler)
+        return RosReachEnv(sim, task, stage=stage, terminate_on_success=terminate_on_success, **extra)
 
     return factory

@@ -100,8 +100,11 @@ def run_info(cfg: TrainConfig) -> dict[str, Any]:
     }
 
 
-def make_env(cfg: TrainConfig, stage: int, terminate_on_success: bool | None = None) -> IiwaReachEnv:
-    """The training/evaluation env of a config (in-process transport)."""
+def make_env(cfg: TrainConfig, stage: int, terminate_on_success: bool | None = None,
+             scheduler: CurriculumScheduler | None = None) -> IiwaReachEnv:
+    """The training/evaluation env of a config (in-process transport). ``scheduler`` is
+    not needed here (the trainer's ``CurriculumWrapper`` sets the stage); the ROS
+    transport's factory starts its curriculum node from it."""
     return IiwaReachEnv(
         cfg.sim_config(),
         cfg.task_config(),
@@ -273,8 +276,9 @@ class Trainer:
         cfg: the run's configuration.
         run_dir: its directory (created).
         progress: show a progress bar on stderr.
-        env_factory: ``(cfg, stage, terminate_on_success) -> env`` for the training env
-            (in-process by default; the ROS transport passes its own).
+        env_factory: ``(cfg, stage, terminate_on_success, scheduler=None) -> env`` for the
+            training env (in-process by default; the ROS transport passes its own, which
+            starts a curriculum node from the scheduler — restored first on a resume).
     """
 
     def __init__(self, cfg: TrainConfig, run_dir: Path, progress: bool = True,
@@ -292,18 +296,20 @@ class Trainer:
         return self.scheduler.stage if self.scheduler else self.cfg.num_stages
 
     # ------------------------------------------------------------------ setup
-    def _make_vec_env(self):
+    def _make_vec_env(self, scheduler_state: Mapping[str, Any] | None = None):
         from stable_baselines3.common.monitor import Monitor
         from stable_baselines3.common.vec_env import DummyVecEnv
 
         cfg = self.cfg
         if cfg.uses_curriculum:
-            self.scheduler = CurriculumScheduler(cfg.num_stages, cfg.curriculum.window, cfg.curriculum.threshold)
-            stage = 1
+            self.scheduler = (CurriculumScheduler.from_state_dict(scheduler_state) if scheduler_state else
+                              CurriculumScheduler(cfg.num_stages, cfg.curriculum.window, cfg.curriculum.threshold))
+            stage = self.scheduler.stage
         else:
             stage = cfg.num_stages
         run_on_now = cfg.run_on_from_stage is not None and stage >= cfg.run_on_from_stage
-        env = self.env_factory(cfg, stage, cfg.terminate_on_success and (self.scheduler is not None or not run_on_now))
+        env = self.env_factory(cfg, stage, cfg.terminate_on_success and (self.scheduler is not None or not run_on_now),
+                               scheduler=self.scheduler)
         self.base_env = env
         if self.scheduler is not None:
             env = CurriculumWrapper(env, self.scheduler, cfg.run_on_from_stage)
@@ -323,7 +329,7 @@ class Trainer:
         if not resume and (self.run_dir / EVALUATIONS).exists():
             raise TrainingError(f"{self.run_dir} already holds a run; pass --resume to continue it "
                                 "or choose another --out")
-        vec = self._make_vec_env()
+        vec = self._make_vec_env(self._checkpoint_scheduler(ckpt) if resume else None)
         self.eval_env = make_env(self.cfg, self.cfg.evaluation.stage, terminate_on_success=False)
         if resume:
             self.model = self._restore(ckpt, vec)
@@ -369,6 +375,16 @@ class Trainer:
             os.replace(final, old)
         os.replace(tmp, final)
         shutil.rmtree(old, ignore_errors=True)
+
+    def _checkpoint_scheduler(self, ckpt: Path) -> dict | None:
+        """The scheduler state a checkpoint holds (the env is made from it on a resume)."""
+        try:
+            state = json.loads((ckpt / "state.json").read_text())["scheduler"]
+            if state is not None:
+                CurriculumScheduler.from_state_dict(state)  # CurriculumError (a ValueError) if not one
+            return state
+        except (OSError, ValueError, KeyError) as exc:
+            raise TrainingError(f"checkpoint {ckpt} is unreadable ({exc}); the run cannot resume") from exc
 
     def _restore(self, ckpt: Path, vec):
         try:

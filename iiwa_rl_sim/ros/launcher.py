@@ -91,6 +91,8 @@ def _param_text(value: object) -> str:
         if value in (float("inf"), float("-inf")):
             return ".inf" if value > 0 else "-.inf"
         return repr(value)
+    if isinstance(value, str):  # quoted: `-p` values are YAML, where 101, true or 1e3 are no strings
+        return "'" + value.replace("'", "''") + "'"
     return str(value)
 
 
