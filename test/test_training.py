@@ -38,7 +38,7 @@ def test_smoke_run_each_algorithm(tmp_path, algo):
     for name in ("best_model.zip", "final_model.zip", "config.yaml", "run_info.json", "evaluations.json"):
         assert (tmp_path / algo / name).is_file()
     info = json.loads((tmp_path / algo / "run_info.json").read_text())
-    assert info["seed"] == 3 and info["versions"]["stable_baselines3"]
+    assert info["seed"] == 3 and info["versions"]["stable_baselines3"] and info["cpu"]
     e = out["evaluations"][-1]
     for key in ("success_rate", "mean_return", "mean_length", "stage", "hold_fraction", "chatter_per_joint",
                 "action_rate", "mean_ee_speed_at_reach", "mean_steps_to_reach", "steps_per_s", "eta_s"):
