@@ -1,5 +1,6 @@
 """Env steps/s over ROS 2 (RosReachEnv, lock-step sim_node) vs in-process (IiwaReachEnv),
-and SAC+HER training wall-clock for a fixed number of steps through each.
+and SAC+HER training wall-clock for a fixed number of steps through each; the ROS side as
+``iiwa-rl train --transport ros`` runs it: a curriculum_node child draws every goal.
 
     .venv/bin/python benchmarks/ros_env_step.py [--steps 3000] [--train-steps 1500]
 
@@ -17,7 +18,8 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from iiwa_rl_policy.training.ros_env import RosReachEnv  # noqa: E402
+from iiwa_rl_policy.training.ros_env import RosReachEnv, curriculum_node_params  # noqa: E402
+from iiwa_rl_sim.config import SimConfig, TaskConfig  # noqa: E402
 from iiwa_rl_sim.env import IiwaReachEnv  # noqa: E402
 
 
@@ -60,11 +62,14 @@ def main() -> None:
         c = steps_per_second(quiet, args.steps)
     finally:
         quiet.close()
-    ros = RosReachEnv()
+    def with_node(task: TaskConfig = TaskConfig()) -> RosReachEnv:
+        return RosReachEnv(task_config=task, start_curriculum=curriculum_node_params(SimConfig(), task, 0, 1))
+
+    ros = with_node()
     try:
         a = steps_per_second(local, args.steps)
         b = steps_per_second(ros, args.steps)
-        print(f"env steps/s   in-process {a:9.0f}   over ROS (lock-step) {b:7.0f}   "
+        print(f"env steps/s   in-process {a:9.0f}   over ROS (lock-step, curriculum node) {b:7.0f}   "
               f"ratio in-process/ROS {a / b:.1f}x   ({1e3 / b:.3f} ms per ROS step)")
         print(f"              over ROS without /joint_states, /ee_position, /clock per step {c:7.0f} "
               f"({1e3 / c:.3f} ms per step)")
@@ -72,11 +77,9 @@ def main() -> None:
             import torch
 
             torch.set_num_threads(1)
-            from iiwa_rl_sim.config import TaskConfig
-
             # 50-step episodes so HER can sample after learning_starts=100 (updates on 90 % of the steps)
             short = TaskConfig(max_episode_steps=50)
-            local_t, ros_t = IiwaReachEnv(task_config=short), RosReachEnv(task_config=short)
+            local_t, ros_t = IiwaReachEnv(task_config=short), with_node(short)
             ta, tb = float("inf"), float("inf")
             try:
                 for _ in range(args.repeats):  # alternate, so a load change hits both
