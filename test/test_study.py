@@ -153,6 +153,26 @@ def test_study_status_cli(tmp_path):
         ("default/curriculum-sac-her/seed1", "left", 0), ("default/ddpg/seed2", "left", 0)]
 
 
+def test_study_robustness_cli_on_the_runs_finished_so_far(tmp_path):
+    """``iiwa-rl study robustness``: the suite on each finished run of the robustness groups,
+    once (a result newer than its model is kept); an unknown directory is one line, exit 2."""
+    path = _study(tmp_path, groups=[{"name": "A", "algo": "curriculum-sac-her", "profile": "default", "seeds": [1]}])
+    data = yaml.safe_load(path.read_text())
+    data["robustness"] = {"groups": ["A"], "episodes": 1, "seed": 3}
+    path.write_text(yaml.safe_dump(data))
+    root = tmp_path / "study"
+    cli = [sys.executable, "-m", "iiwa_rl_policy", "study", "robustness", str(path), "--dir", str(root)]
+    out = subprocess.run(cli, capture_output=True, text=True)
+    assert out.returncode == 2 and "not a study directory" in out.stderr and len(out.stderr.strip().splitlines()) == 1
+    assert run_study(path, root, jobs=1, report=lambda m: None) == {"default/curriculum-sac-her/seed1": "exit 0"}
+    out = subprocess.run(cli, capture_output=True, text=True)
+    assert out.returncode == 0 and "1 new result" in out.stdout, out.stdout + out.stderr
+    res = json.loads((root / "robustness" / "default" / "curriculum-sac-her" / "seed1.json").read_text())
+    assert res["run"] == "default/curriculum-sac-her/seed1" and len(res["conditions"]) > 10
+    again = subprocess.run(cli, capture_output=True, text=True)
+    assert again.returncode == 0 and "0 new result" in again.stdout, again.stdout
+
+
 def test_robustness_runner_on_a_tiny_model(tmp_path):
     """Every condition runs and is reported; the perturbations change what the arm does."""
     from iiwa_rl_policy.study.robustness import CONDITIONS, FAMILIES, robustness, select

@@ -47,6 +47,24 @@ def cmd_study_run(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_study_robustness(args: argparse.Namespace) -> int:
+    """The robustness suite alone, on the runs finished so far (results newer than their
+    model are kept): a study that spans sessions gets each run's figures as it finishes."""
+    from iiwa_rl_policy.study.runner import Study, StudyError, run_robustness
+
+    try:
+        study = Study.load(args.study)
+    except StudyError as exc:
+        raise _study_error(exc) from exc
+    root = Path(args.dir or Path("runs") / study.name)
+    if not root.is_dir():
+        raise UserError(f"{root} is not a study directory (run `iiwa-rl study run {args.study}` first)")
+    log = lambda msg: print(f"[study {time.strftime('%H:%M:%S')}] {msg}", flush=True)  # noqa: E731
+    written = run_robustness(study, root, log)
+    log(f"robustness: {len(written)} new result(s); `iiwa-rl study report {root}`")
+    return 0
+
+
 def _fmt_eta(s: float | None) -> str:
     if s is None:
         return "-"
@@ -136,6 +154,11 @@ def register(sub: argparse._SubParsersAction) -> None:
     r.add_argument("--address", default=None, help="Ray cluster address (default: a local Ray)")
     r.add_argument("--no-robustness", action="store_true", help="train only")
     r.set_defaults(func=cmd_study_run)
+
+    rb = ss.add_parser("robustness", help="the robustness suite on the runs finished so far (no training)")
+    rb.add_argument("study", help="study file, e.g. config/studies/paper.yaml")
+    rb.add_argument("--dir", help="study directory (default runs/<study name>)")
+    rb.set_defaults(func=cmd_study_robustness)
 
     s = ss.add_parser("status", help="runs done / running / left, each run's step, stage and ETA")
     s.add_argument("dir", help="study directory")
