@@ -1,0 +1,32 @@
+#!/usr/bin/env bash
+# Continue a study in the background, from a snapshot install so the development venv can
+# be reinstalled while it trains (the runner skips finished runs and resumes checkpoints).
+# On a fresh machine it first restores the committed finished runs (results/<study>/runs).
+# Prints the runner's PID; its log is <dir>/study.log.
+#
+# Usage: bash scripts/study_continue.sh [STUDY_FILE=config/studies/paper.yaml] [DIR=runs/paper] [JOBS=2]
+#   IIWA_RL_SNAPSHOT (default /work/snap-study) and IIWA_RL_STUDY_VENV (default /root/venv-study)
+#   choose the snapshot worktree and its venv; an existing pair is reused as it is.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+STUDY=${1:-config/studies/paper.yaml}
+DIR=${2:-runs/paper}
+JOBS=${3:-2}
+SNAP=${IIWA_RL_SNAPSHOT:-/work/snap-study}
+VENV=${IIWA_RL_STUDY_VENV:-/root/venv-study}
+NAME=$(basename "$DIR")
+if [ ! -d "$DIR" ] && [ -d "results/$NAME/runs" ]; then
+    mkdir -p "$DIR" && cp -r "results/$NAME/runs/." "$DIR/"
+    echo "restored the finished runs of results/$NAME/runs into $DIR"
+fi
+mkdir -p "$DIR"
+if [ ! -x "$VENV/bin/iiwa-rl" ] || [ ! -d "$SNAP" ]; then
+    [ -d "$SNAP" ] || git worktree add --detach "$SNAP" HEAD
+    (cd "$SNAP" && IIWA_RL_VENV="$VENV" bash scripts/setup.sh)
+fi
+ABS_DIR=$(cd "$DIR" && pwd)
+echo "snapshot $SNAP at $(git -C "$SNAP" rev-parse --short HEAD), venv $VENV"
+cd "$SNAP"
+IIWA_RL_CLI="$VENV/bin/iiwa-rl" setsid nohup "$VENV/bin/iiwa-rl" study run "$STUDY" --dir "$ABS_DIR" --jobs "$JOBS" \
+    >> "$ABS_DIR/study.log" 2>&1 < /dev/null &
+echo "study runner PID $! (log $ABS_DIR/study.log; watch: iiwa-rl study status $DIR)"
