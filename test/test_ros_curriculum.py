@@ -81,7 +81,7 @@ def test_a_node_started_with_window_outcomes_continues_that_window(stack, probe)
     from std_msgs.msg import Bool
 
     seen = _listen(probe)
-    stack.start("curriculum", {"judge": False, "window": 5, "threshold": 0.8, "stage": 2, "window_outcomes": "101"})
+    stack.start("curriculum", {"judge": False, "window": 5, "threshold": 0.8, "stage": 2, "window_outcomes": "'101'"})
     pub = probe.node.create_publisher(Bool, "/curriculum/outcome", 10)
     probe.wait_for(lambda: seen["stage"] and pub.get_subscription_count(), 60, "curriculum up")
     assert seen["stage"][-1] == 2

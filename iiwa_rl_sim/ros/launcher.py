@@ -91,9 +91,7 @@ def _param_text(value: object) -> str:
         if value in (float("inf"), float("-inf")):
             return ".inf" if value > 0 else "-.inf"
         return repr(value)
-    if isinstance(value, str):  # quoted: `-p` values are YAML, where 101, true or 1e3 are no strings
-        return "'" + value.replace("'", "''") + "'"
-    return str(value)
+    return str(value)  # a str is YAML text, as on a command line: "'101'" for the string 101
 
 
 def _die_with_parent() -> None:  # pragma: no cover - runs in the child
