@@ -36,11 +36,19 @@ def test_child_environment_sets_everything():
 def test_running_nodes_and_this_process_bind_only_loopback(stack, probe):
     from sensor_msgs.msg import JointState
 
-    got = []
+    from std_msgs.msg import Int32
+
+    from iiwa_rl_sim.ros.qos import LATCHED_QOS
+
+    got, stages = [], []
     probe.node.create_subscription(JointState, "joint_states", got.append, 10)
+    probe.node.create_subscription(Int32, "/curriculum/stage", stages.append, LATCHED_QOS)
     sim = stack.start("sim")
     cur = stack.start("curriculum")
+    # both nodes are participants once they have sent something (a loaded machine can take
+    # seconds to import one): the sim's samples, the curriculum node's latched stage
     probe.wait_for(lambda: len(got) > 5, 60, "/joint_states from the sim node")
+    probe.wait_for(lambda: stages, 60, "/curriculum/stage from the curriculum node")
     for proc in (sim, cur, None):
         pid = os.getpid() if proc is None else proc.pid
         socks = bound_sockets(pid)
