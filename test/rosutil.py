@@ -78,16 +78,21 @@ class Probe:
         rclpy.try_shutdown(context=self.context)
 
 
-def bound_sockets(pid: int) -> list[tuple[str, str]]:
-    """(protocol, local address:port) of every inet socket open in process ``pid``."""
-    inodes = set()
+def fd_targets(pid: int) -> list[str]:
+    """What each open file descriptor of process ``pid`` points at (``socket:[inode]``,
+    a path); descriptors closed while we look are skipped."""
+    out = []
     for fd in os.listdir(f"/proc/{pid}/fd"):
         try:
-            link = os.readlink(f"/proc/{pid}/fd/{fd}")
+            out.append(os.readlink(f"/proc/{pid}/fd/{fd}"))
         except OSError:
             continue
-        if link.startswith("socket:["):
-            inodes.add(link[8:-1])
+    return out
+
+
+def bound_sockets(pid: int) -> list[tuple[str, str]]:
+    """(protocol, local address:port) of every inet socket open in process ``pid``."""
+    inodes = {link[8:-1] for link in fd_targets(pid) if link.startswith("socket:[")}
     out = []
     for proto in ("udp", "udp6", "tcp", "tcp6", "raw", "raw6"):
         with open(f"/proc/{pid}/net/{proto}") as f:

@@ -6,7 +6,7 @@ import xml.etree.ElementTree as ET
 import pytest
 
 from iiwa_rl_sim.ros import dds
-from rosutil import bound_sockets, is_loopback
+from rosutil import bound_sockets, fd_targets, is_loopback
 
 NS = {"f": "http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles"}
 
@@ -91,14 +91,7 @@ def test_domain_ids_are_reserved_on_the_host(subprocess_env):
 
 def _shm_files_of(pid: int) -> set[str]:
     """The /dev/shm file names process ``pid`` has open or mapped."""
-    names = set()
-    for fd in os.listdir(f"/proc/{pid}/fd"):
-        try:
-            target = os.readlink(f"/proc/{pid}/fd/{fd}")
-        except OSError:
-            continue
-        if target.startswith("/dev/shm/"):
-            names.add(target[len("/dev/shm/"):])
+    names = {t[len("/dev/shm/"):] for t in fd_targets(pid) if t.startswith("/dev/shm/")}
     with open(f"/proc/{pid}/maps") as f:
         names |= {line.split("/dev/shm/", 1)[1].split()[0] for line in f if "/dev/shm/" in line}
     return names
