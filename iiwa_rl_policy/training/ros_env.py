@@ -51,6 +51,7 @@ from __future__ import annotations
 
 import os
 import tempfile
+from collections import Counter
 from pathlib import Path
 from typing import Any, Callable, Protocol
 
@@ -149,7 +150,7 @@ class RosReachEnv(ReachEnvCore):
         self._make_recorder = recorder
         self.recorder: TopicRecorder | None = None
         self._recorder_seen: float | None = None
-        self._sent: dict[str, int] = {}  # messages this env published per topic, and replies heard
+        self._sent: Counter[str] = Counter()  # messages this env published per topic, and replies heard
         self._closed = False
         self._proc = None
         self._curriculum_proc = None
@@ -157,7 +158,6 @@ class RosReachEnv(ReachEnvCore):
         self._node = None
         self._executor = None
         self._replies: list[LockstepState] = []
-        self._stage_seen = False
         self._node_stage: int | None = None  # the curriculum node's, as last heard
         self._stage_wanted: int | None = None  # set_stage's, when a trainer's scheduler mirrors the node
         self._node_goal: np.ndarray | None = None
@@ -384,7 +384,7 @@ class RosReachEnv(ReachEnvCore):
         return q, qd, self._samples["ee"][key]
 
     def _state_callback(self, msg) -> None:
-        self._sent["/sim/lockstep/state"] = self._sent.get("/sim/lockstep/state", 0) + 1
+        self._sent["/sim/lockstep/state"] += 1
         try:
             self._replies.append(LockstepState.decode(msg.data))
         except ValueError:
@@ -393,10 +393,14 @@ class RosReachEnv(ReachEnvCore):
     def _stage_callback(self, msg) -> None:
         try:
             self._node_stage = self.task.check_stage(int(msg.data))
-            self._stage_seen = True
         except ValueError:
             pass
-        self._sent["/curriculum/stage"] = self._sent.get("/curriculum/stage", 0) + 1
+        self._sent["/curriculum/stage"] += 1
+
+    @property
+    def _stage_seen(self) -> bool:
+        """The curriculum node's latched stage has arrived."""
+        return self._node_stage is not None
 
     def _goal_callback(self, msg) -> None:
         goal = np.array([msg.point.x, msg.point.y, msg.point.z], dtype=np.float64)
@@ -452,7 +456,7 @@ class RosReachEnv(ReachEnvCore):
         self._replies.clear()
         pub.publish(msg)
         topic = pub.topic_name
-        self._sent[topic] = self._sent.get(topic, 0) + 1
+        self._sent[topic] += 1
         start = time.monotonic()
         while True:
             while self._replies:
@@ -509,12 +513,12 @@ class RosReachEnv(ReachEnvCore):
         msg.header.stamp.sec, msg.header.stamp.nanosec = split_stamp(state.sim_time)
         msg.point.x, msg.point.y, msg.point.z = (float(v) for v in state.goal)
         self._goal_pub.publish(msg)
-        self._sent["/curriculum/goal"] = self._sent.get("/curriculum/goal", 0) + 1
+        self._sent["/curriculum/goal"] += 1
 
     def _episode_end(self, done: bool, info: dict[str, Any]) -> None:
         if self.use_curriculum_node and done:
             self._outcome_pub.publish(self._Bool(data=bool(info["is_success"])))
-            self._sent["/curriculum/outcome"] = self._sent.get("/curriculum/outcome", 0) + 1
+            self._sent["/curriculum/outcome"] += 1
             self._outcome_pending = True
 
     def close(self) -> None:

@@ -308,14 +308,14 @@ class Trainer:
         return self.scheduler.stage if self.scheduler else self.cfg.num_stages
 
     # ------------------------------------------------------------------ setup
-    def _make_vec_env(self, scheduler_state: Mapping[str, Any] | None = None):
+    def _make_vec_env(self, restored: CurriculumScheduler | None = None):
         from stable_baselines3.common.monitor import Monitor
         from stable_baselines3.common.vec_env import DummyVecEnv
 
         cfg = self.cfg
         if cfg.uses_curriculum:
-            self.scheduler = (CurriculumScheduler.from_state_dict(scheduler_state) if scheduler_state else
-                              CurriculumScheduler(cfg.num_stages, cfg.curriculum.window, cfg.curriculum.threshold))
+            self.scheduler = restored or CurriculumScheduler(cfg.num_stages, cfg.curriculum.window,
+                                                             cfg.curriculum.threshold)
             stage = self.scheduler.stage
         else:
             stage = cfg.num_stages
@@ -388,13 +388,12 @@ class Trainer:
         os.replace(tmp, final)
         shutil.rmtree(old, ignore_errors=True)
 
-    def _checkpoint_scheduler(self, ckpt: Path) -> dict | None:
-        """The scheduler state a checkpoint holds (the env is made from it on a resume)."""
+    def _checkpoint_scheduler(self, ckpt: Path) -> CurriculumScheduler | None:
+        """The scheduler a checkpoint holds, restored (the env is made from it on a resume,
+        so a curriculum node starts where it was)."""
         try:
             state = json.loads((ckpt / "state.json").read_text())["scheduler"]
-            if state is not None:
-                CurriculumScheduler.from_state_dict(state)  # CurriculumError (a ValueError) if not one
-            return state
+            return None if state is None else CurriculumScheduler.from_state_dict(state)  # CurriculumError: a ValueError
         except (OSError, ValueError, KeyError) as exc:
             raise TrainingError(f"checkpoint {ckpt} is unreadable ({exc}); the run cannot resume") from exc
 
@@ -416,10 +415,6 @@ class Trainer:
             scheduler=state["scheduler"], wall_time=state["wall_time"],
             stage_steps=state.get("stage_steps", []), best_key=state.get("best_key"),
         )
-        if self.scheduler is not None and state["scheduler"] is not None:
-            restored = CurriculumScheduler.from_state_dict(state["scheduler"])
-            self.scheduler.__dict__.update(restored.__dict__)
-            self.wrapped_env.sync_stage()
         import torch
 
         random.setstate(rng["python"])
