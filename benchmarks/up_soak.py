@@ -2,7 +2,7 @@
 
     .venv/bin/python benchmarks/up_soak.py [--seconds 3600] [--interval 30] [--warmup 60] [-- UP ARGS...]
 
-Runs ``iiwa-rl up --episodes <unbounded>`` (the bundled model unless UP ARGS say otherwise,
+Runs ``iiwa-rl up --episodes <the most it takes, 100000: ≈ 3 h at ≈ 9 episodes/s>`` (the bundled model unless UP ARGS say otherwise,
 e.g. ``-- --scripted``) for ``--seconds``, and every ``--interval`` s samples the resident
 memory (VmRSS) of ``iiwa-rl up`` and of each of its children, and the sim's ``/joint_states``
 rate over the last interval as received by this process. Prints one line per sample and at
@@ -31,6 +31,7 @@ sys.path.insert(0, str(REPO))
 
 from iiwa_rl_sim.ros import dds  # noqa: E402
 from iiwa_rl_sim.ros.launcher import pid_alive  # noqa: E402
+from iiwa_rl_policy.cli.common import EPISODES  # noqa: E402
 
 
 def rss_mb(pid: int) -> float:
@@ -66,7 +67,7 @@ def main() -> int:
     domain = dds.fresh_domain_id()
     log_dir = Path(tempfile.mkdtemp(prefix="iiwa-rl-soak-"))
     out_path = log_dir / "up.out"
-    up = [str(Path(sys.executable).parent / "iiwa-rl"), "up", "--episodes", "1000000000", "--domain-id", str(domain),
+    up = [str(Path(sys.executable).parent / "iiwa-rl"), "up", "--episodes", str(int(EPISODES.bounds[1])), "--domain-id", str(domain),
           "--log-dir", str(log_dir), *args.up_args]
     print(f"soak: {' '.join(up)}  ({args.seconds:g} s; output in {out_path}; load average {os.getloadavg()[0]:.1f})",
           flush=True)
