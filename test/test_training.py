@@ -379,3 +379,35 @@ def test_sbx_backend_refuses_ddpg_and_unknown_backends():
         TrainConfig.from_dict({"algo": "ddpg", "backend": "sbx"})
     with pytest.raises(ConfigError, match="backend must be one of"):
         TrainConfig.from_dict({"backend": "tf"})
+
+
+def test_droq_critics_on_sbx_only(tmp_path):
+    """``sac.critic_layer_norm`` / ``sac.critic_dropout`` (DroQ) reach SBX's critics —
+    their parameters hold a LayerNorm, the actor's do not, so the exported actor is the
+    plain one — and are refused on SB3, whose SAC has neither; a bad rate is one line."""
+    with pytest.raises(ConfigError, match="need backend sbx"):
+        TrainConfig.from_dict({"sac": {"critic_layer_norm": True}})
+    with pytest.raises(ConfigError, match=r"sac.critic_dropout must be in \[0, 1\)"):
+        TrainConfig.from_dict({"backend": "sbx", "sac": {"critic_dropout": 1.5}})
+    pytest.importorskip("sbx", reason="the sbx extra is not installed (pip install '.[sbx]')")
+    from iiwa_rl_policy.actor import load_actor
+
+    cfg = TrainConfig.from_dict({**SMALL, "algo": "sac-her", "seed": 3, "backend": "sbx",
+                                 "sac": {**SMALL["sac"], "critic_layer_norm": True, "critic_dropout": 0.01,
+                                         "gradient_steps": 2}})
+    train(cfg, tmp_path / "droq", progress=False)
+    from iiwa_rl_policy.training.sbx_backend import sac_class
+
+    from stable_baselines3.common.vec_env import DummyVecEnv
+
+    from iiwa_rl_policy.training.her import GoalTerminalHerReplayBuffer
+
+    task = cfg.task_config()
+    native = sac_class().load(tmp_path / "droq" / "final_model.sbx.zip", device="cpu",
+                              env=DummyVecEnv([lambda: IiwaReachEnv(task_config=task)]),
+                              custom_objects={"replay_buffer_class": GoalTerminalHerReplayBuffer})
+    assert native.policy.layer_norm is True and native.policy.dropout_rate == 0.01
+    critic = str(native.policy.qf_state.params)
+    assert "LayerNorm" in critic, critic[:300]
+    assert "LayerNorm" not in str(native.policy.actor_state.params)
+    load_actor(tmp_path / "droq" / "final_model.zip")  # the policy node's loader still takes it

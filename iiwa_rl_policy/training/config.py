@@ -52,6 +52,10 @@ class SacConfig:
     train_freq: int = 1  # env steps per update round
     gradient_steps: int = 1  # updates per round
     n_critics: int = 2  # Q networks (SAC's twin critics; rl-zoo3's Fetch/Panda-reach TQC uses 1)
+    # DroQ (Hiraoka et al. 2022: SAC with dropout and layer norm in the critics, for many
+    # updates per env step); the SBX backend only (SB3's SAC has neither)
+    critic_layer_norm: bool = False
+    critic_dropout: float = 0.0  # dropout rate in the critics, [0, 1)
 
 
 @dataclass
@@ -169,6 +173,11 @@ class TrainConfig:
         need(_whole(s.n_critics) and s.n_critics >= 1, f"sac.n_critics must be an integer >= 1, got {s.n_critics!r}")
         need(self.backend in BACKENDS, f"backend must be one of {BACKENDS}, got {self.backend!r}")
         need(self.backend == "sb3" or not self.is_ddpg, f"backend sbx runs the SAC algorithms only, not {self.algo}")
+        need(isinstance(s.critic_layer_norm, bool), f"sac.critic_layer_norm must be true or false, got {s.critic_layer_norm!r}")
+        need(isinstance(s.critic_dropout, (int, float)) and not isinstance(s.critic_dropout, bool)
+             and 0 <= s.critic_dropout < 1, f"sac.critic_dropout must be in [0, 1), got {s.critic_dropout!r}")
+        need(self.backend == "sbx" or not (s.critic_layer_norm or s.critic_dropout),
+             "sac.critic_layer_norm and sac.critic_dropout (DroQ) need backend sbx (SB3's SAC has neither)")
         need(_whole(self.penalty_ramp_steps) and self.penalty_ramp_steps >= 0,
              f"penalty_ramp_steps must be an integer >= 0, got {self.penalty_ramp_steps!r}")
         self.sim_config()  # the overrides must be valid too

@@ -150,6 +150,8 @@ def build_model(cfg: TrainConfig, vec_env, tb_dir: Path | None):
     )
     if s.n_critics != 2:  # SB3's and SBX's default, left out of the kwargs so old runs' configs stay equal
         common["policy_kwargs"]["n_critics"] = s.n_critics
+    if s.critic_layer_norm or s.critic_dropout:  # DroQ; validate() allows it on sbx only
+        common["policy_kwargs"].update(layer_norm=s.critic_layer_norm, dropout_rate=float(s.critic_dropout))
     if cfg.uses_her:
         common["replay_buffer_class"] = GoalTerminalHerReplayBuffer
         common["replay_buffer_kwargs"] = dict(
