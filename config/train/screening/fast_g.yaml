@@ -1,0 +1,18 @@
+# Screening candidate for the `fast` profile (#12), kept reproducible:
+#   iiwa-rl train --config config/train/screening/fast_g.yaml --seed 701 --out runs/fast/fast_g/seed701
+# fast_e with 3 updates per env step instead of 4 (a quarter less update time per step, for
+# the 3-minute budget).
+# Result that decided it: not run yet (README "Speed").
+algo: sac-her
+profile: default
+steps: 20000
+backend: sbx
+sac:
+  learning_rate: 1.0e-3
+  gamma: 0.95
+  net_arch: [64, 64]
+  buffer_size: 100000
+  learning_starts: 1000
+  gradient_steps: 3
+evaluation: {freq: 2000}
+checkpoint_freq: 10000
