@@ -14,7 +14,8 @@ for i in $(seq 1 "$N"); do
     last=$(printf '%s\n' "$out" | tail -1)
     if [ $rc -ne 0 ]; then
         fails=$((fails + 1))
-        printf '%s\n' "$out" | grep -E "^(FAILED|ERROR)|^E " | head -5
+        printf '%s\n' "$out" | grep -E "^E " | head -4
+        printf '%s\n' "$out" | grep -E "^(FAILED|ERROR) "
     fi
     echo "run $i/$N: rc=$rc $last (load $(cut -d' ' -f1 /proc/loadavg))"
 done

@@ -37,6 +37,14 @@ def test_every_service_answers_100_concurrent_calls(stack, probe):
     params = _burst(probe, GetParameters, "/sim/get_parameters", GetParameters.Request(names=["mode"]))
     assert all(r.values[0].string_value == "free_run" for r in params)
     # the curriculum node's own /sim/reset calls (one per new goal: 102) were answered too
-    probe.wait_for(lambda: stack.log("sim").count("reset to the home pose") >= 2 * N + 2, 30,
-                   "the sim to answer the curriculum node's resets")
+    need = 2 * N + 2
+
+    def sim_resets() -> int:
+        return stack.log("sim").count("reset to the home pose")
+
+    try:
+        probe.wait_for(lambda: sim_resets() >= need, 30, "the sim to answer the curriculum node's resets")
+    except AssertionError as exc:
+        notes = [line for line in stack.log("curriculum").splitlines() if "WARN" in line or "ERROR" in line]
+        raise AssertionError(f"{exc}: {sim_resets()} of {need} in the sim's log; curriculum: {notes[:4]}") from None
     assert "sim reset failed" not in stack.log("curriculum")
