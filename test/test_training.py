@@ -351,13 +351,16 @@ def test_sbx_backend_trains_resumes_and_exports_an_actor_the_node_loads(tmp_path
     native = sac_class().load(run / "final_model.sbx.zip", device="cpu",
                               env=DummyVecEnv([lambda: IiwaReachEnv(task_config=task)]),
                               custom_objects={"replay_buffer_class": GoalTerminalHerReplayBuffer})
+    from iiwa_rl_policy.training.trainer import predictor
+
+    in_training = predictor(native, "sbx")  # what the trainer's evaluations run
     env = IiwaReachEnv(task_config=task)
     try:
         obs, _ = env.reset(seed=0)
         gap = 0.0
         for _ in range(40):
             a = native.predict(obs, deterministic=True)[0]
-            gap = max(gap, float(np.abs(a - safe.act(obs)).max()))
+            gap = max(gap, float(np.abs(a - safe.act(obs)).max()), float(np.abs(a - in_training(obs)).max()))
             obs, *_ = env.step(a)
     finally:
         env.close()

@@ -72,6 +72,18 @@ def actor_state_dict(model) -> dict[str, Any]:
     return out
 
 
+def safe_actor(model):
+    """The SBX model's deterministic actor as the policy node runs it
+    (:class:`~iiwa_rl_policy.actor.SafeActor`, from :func:`actor_state_dict`): the trainer's
+    evaluations use it instead of ``model.predict``, one JAX dispatch per step."""
+    from iiwa_rl_policy.actor import SafeActor, actor_tensors
+    from iiwa_rl_sim.observation import GOAL_DIM
+
+    obs_dim = int(model.observation_space["observation"].shape[0])
+    hidden, mu = actor_tensors(actor_state_dict(model), "the SBX model in training", 2 * GOAL_DIM + obs_dim)
+    return SafeActor(hidden, mu, "the SBX model in training", obs_dim)
+
+
 def save(model, path: Path) -> None:
     """``path``: the actor in SB3's zip format (weights only); ``<stem>.sbx.zip``: the whole
     SBX model (to resume or fine-tune)."""

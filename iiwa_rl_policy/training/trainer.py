@@ -228,8 +228,15 @@ def save_model(cfg: TrainConfig, model, path: Path) -> None:
         model.save(path)
 
 
-def predictor(model) -> Callable[[dict[str, np.ndarray]], np.ndarray]:
-    """Deterministic ``obs -> action`` (the actor's mean) of an SB3 model."""
+def predictor(model, backend: str = "sb3") -> Callable[[dict[str, np.ndarray]], np.ndarray]:
+    """Deterministic ``obs -> action`` (the actor's mean): SB3's ``model.predict``; for
+    the SBX backend the actor's weights copied once into a :class:`~iiwa_rl_policy.actor.SafeActor`
+    (NumPy float32; the same actions as SBX's own to float32 rounding, at a fraction of a
+    JAX dispatch per step, 0.9 ms here, which made the evaluations most of a fast run)."""
+    if backend == "sbx":
+        from iiwa_rl_policy.training import sbx_backend
+
+        return sbx_backend.safe_actor(model).act
     return lambda obs: model.predict(obs, deterministic=True)[0]
 
 
@@ -435,7 +442,7 @@ class Trainer:
         cfg = self.cfg
         step = int(self.model.num_timesteps)
         t0 = time.perf_counter()
-        res = evaluate(self.eval_env, predictor(self.model), cfg.evaluation.episodes,
+        res = evaluate(self.eval_env, predictor(self.model, cfg.backend), cfg.evaluation.episodes,
                        cfg.seed + cfg.evaluation.seed_offset)
         entry = {"step": step, **res.to_dict()}
         entry.pop("successes")
