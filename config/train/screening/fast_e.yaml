@@ -2,8 +2,8 @@
 #   iiwa-rl train --config config/train/screening/fast_e.yaml --seed 701 --out runs/fast/fast_e/seed701
 # fast_d with four updates per env step (fast_d, seed 701: success 0.80 at 14k, 0.77 at 16k,
 # 0.80 at 18k, 1.00 at 20k: not converged by 20k).
-# Result that decided it: seed 701 (2026-12-18, under load): success 0.00/0.07/0.30/0.13/0.47/0.60/0.80/1.00/1.00/1.00
-#   at 2k..20k — converged at 14,000.
+# Result that decided it: seeds 701, 702, 703 (2026-12-18/19, one core, the other busy): converged at 14,000,
+#   16,000 and 8,000 (curves in README "Speed"). The leading candidate; 3-minute budget not met yet.
 algo: sac-her
 profile: default
 steps: 20000

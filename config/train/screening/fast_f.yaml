@@ -3,7 +3,8 @@
 # fast_e (SAC+HER on Stage 3, SBX, [64, 64], lr 1e-3, γ 0.95, 4 updates per env step) with
 # DroQ's critics (layer norm, dropout 0.01): the regularization DroQ adds for many updates
 # per step.
-# Result that decided it: not run yet (README "Speed").
+# Result that decided it: seed 701 (2026-12-19, one core, the other busy): success .10 .13 .17 .30 .63 .83 1.0 .97
+#   1.0 1.0 at 2k..20k, converged at 12,000; 651 s (slower per step than fast_e).
 algo: sac-her
 profile: default
 steps: 20000

@@ -2,7 +2,8 @@
 #   iiwa-rl train --config config/train/screening/fast_g.yaml --seed 701 --out runs/fast/fast_g/seed701
 # fast_e with 3 updates per env step instead of 4 (a quarter less update time per step, for
 # the 3-minute budget).
-# Result that decided it: not run yet (README "Speed").
+# Result that decided it: seed 701: converged at 16,000; seed 702: .07 .07 .03 .03 .30 .40 .50 .37 .53 .90,
+#   not converged by 20k (2026-12-18/19, one core, the other busy).
 algo: sac-her
 profile: default
 steps: 20000
