@@ -327,18 +327,25 @@ def test_a_checkpoint_pickled_before_the_package_layout_resumes(tmp_path):
 
 
 # ---------------------------------------------------------------------- the SBX backend
+def _native_sbx(cfg: TrainConfig, path: Path):
+    """A run's native SBX file, loaded as the trainer loads it (``trainer.load_model``)."""
+    from stable_baselines3.common.vec_env import DummyVecEnv
+
+    from iiwa_rl_policy.training.trainer import load_model
+
+    task = cfg.task_config()
+    return load_model(cfg, path, DummyVecEnv([lambda: IiwaReachEnv(task_config=task)]))
+
+
 def test_sbx_backend_trains_resumes_and_exports_an_actor_the_node_loads(tmp_path):
     """``backend: sbx``: SBX's JAX SAC behind the same trainer — same files, the
     evaluations; ``best_model.zip``/``final_model.zip`` are the actor in SB3's zip format
     (loaded weights-only by the policy node's loader, giving SBX's own deterministic
     actions to float32 rounding); the native ``.sbx.zip`` and the checkpoint resume."""
     pytest.importorskip("sbx", reason="the sbx extra is not installed (pip install '.[sbx]')")
-    from stable_baselines3.common.vec_env import DummyVecEnv
-
     from iiwa_rl_policy.actor import load_actor
-    from iiwa_rl_policy.training.her import GoalTerminalHerReplayBuffer
     from iiwa_rl_policy.training.models import load_for_evaluation  # noqa: F401  (the CLI's loader)
-    from iiwa_rl_policy.training.sbx_backend import sac_class
+    from iiwa_rl_policy.training.trainer import predictor
 
     cfg = TrainConfig.from_dict({**SMALL, "algo": "curriculum-sac-her", "seed": 3, "backend": "sbx"})
     out = train(cfg, tmp_path / "sbx", progress=False)
@@ -348,11 +355,7 @@ def test_sbx_backend_trains_resumes_and_exports_an_actor_the_node_loads(tmp_path
         assert (run / name).is_file()
     safe = load_actor(run / "final_model.zip")  # the policy node's loader: weights only
     task = cfg.task_config()
-    native = sac_class().load(run / "final_model.sbx.zip", device="cpu",
-                              env=DummyVecEnv([lambda: IiwaReachEnv(task_config=task)]),
-                              custom_objects={"replay_buffer_class": GoalTerminalHerReplayBuffer})
-    from iiwa_rl_policy.training.trainer import predictor
-
+    native = _native_sbx(cfg, run / "final_model.sbx.zip")
     in_training = predictor(native, "sbx")  # what the trainer's evaluations run
     env = IiwaReachEnv(task_config=task)
     try:
@@ -399,16 +402,7 @@ def test_droq_critics_on_sbx_only(tmp_path):
                                  "sac": {**SMALL["sac"], "critic_layer_norm": True, "critic_dropout": 0.01,
                                          "gradient_steps": 2}})
     train(cfg, tmp_path / "droq", progress=False)
-    from iiwa_rl_policy.training.sbx_backend import sac_class
-
-    from stable_baselines3.common.vec_env import DummyVecEnv
-
-    from iiwa_rl_policy.training.her import GoalTerminalHerReplayBuffer
-
-    task = cfg.task_config()
-    native = sac_class().load(tmp_path / "droq" / "final_model.sbx.zip", device="cpu",
-                              env=DummyVecEnv([lambda: IiwaReachEnv(task_config=task)]),
-                              custom_objects={"replay_buffer_class": GoalTerminalHerReplayBuffer})
+    native = _native_sbx(cfg, tmp_path / "droq" / "final_model.sbx.zip")
     assert native.policy.layer_norm is True and native.policy.dropout_rate == 0.01
     critic = str(native.policy.qf_state.params)
     assert "LayerNorm" in critic, critic[:300]

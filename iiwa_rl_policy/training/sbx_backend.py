@@ -79,9 +79,10 @@ def safe_actor(model):
     from iiwa_rl_policy.actor import SafeActor, actor_tensors
     from iiwa_rl_sim.observation import GOAL_DIM
 
+    source = "the SBX model in training"
     obs_dim = int(model.observation_space["observation"].shape[0])
-    hidden, mu = actor_tensors(actor_state_dict(model), "the SBX model in training", 2 * GOAL_DIM + obs_dim)
-    return SafeActor(hidden, mu, "the SBX model in training", obs_dim)
+    hidden, mu = actor_tensors(actor_state_dict(model), source, 2 * GOAL_DIM + obs_dim)
+    return SafeActor(hidden, mu, source, obs_dim)
 
 
 def save(model, path: Path) -> None:
