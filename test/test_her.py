@@ -175,3 +175,39 @@ def test_dwell_dones_need_n_consecutive_steps_in_the_same_episode():
     np.testing.assert_array_equal(real.dones.numpy().ravel(), env_done)
     assert env_done.any(), "expected episodes that ended on a completed dwell"
     env.close()
+
+
+def _assert_same_samples(a, b):
+    for key in a.observations:
+        np.testing.assert_array_equal(a.observations[key].numpy(), b.observations[key].numpy())
+        np.testing.assert_array_equal(a.next_observations[key].numpy(), b.next_observations[key].numpy())
+    for field in ("actions", "dones", "rewards"):
+        x, y = getattr(a, field), getattr(b, field)
+        assert x.dtype == y.dtype and x.shape == y.shape, field
+        np.testing.assert_array_equal(x.numpy(), y.numpy())
+
+
+@pytest.mark.parametrize("n_sampled_goal, dwell", [(4, 1), (1, 1), (4, 3)])
+def test_one_pass_sample_equals_sb3s_two_pass_sample(n_sampled_goal, dwell):
+    """sample() draws what SB3's HerReplayBuffer.sample draws (same global-generator calls)
+    and returns the same tensors — also after more episodes, and once the buffer wraps
+    around over old episodes (the kept valid indices must follow)."""
+    from stable_baselines3 import HerReplayBuffer
+
+    task = TaskConfig(max_episode_steps=25, success_dwell_steps=dwell)
+    env = IiwaReachEnv(task_config=task, terminate_on_success=True)
+    vec = DummyVecEnv([lambda: Monitor(env)])
+    buf = GoalTerminalHerReplayBuffer(290, env.observation_space, env.action_space, vec,
+                                      n_sampled_goal=n_sampled_goal, goal_selection_strategy="future",
+                                      terminate_on_success=True, success_dwell_steps=dwell)
+    for round_, episodes in enumerate((3, 4, 12)):  # the last fills the 290 and wraps around
+        _fill(env, buf, vec, episodes, 0.3, 10 + round_)
+        for batch in (1, 7, 512):
+            np.random.seed(batch + round_)
+            mine = buf.sample(batch)
+            np.random.seed(batch + round_)
+            reference = HerReplayBuffer.sample(buf, batch)
+            _assert_same_samples(mine, reference)
+    assert buf.full and (buf.ep_length[:, 0] == 0).any(), "the buffer should have wrapped over an old episode"
+    np.testing.assert_array_equal(buf.valid_indices(), np.flatnonzero(buf.ep_length > 0))
+    env.close()

@@ -22,6 +22,12 @@ the env would have given it. The step reward stays 0 / −1 by distance; the cou
 not in the observation, which is benign: inside the ball every step earns 0, so a state
 that terminates there and one that stays there have the same value, 0.
 
+:meth:`GoalTerminalHerReplayBuffer.sample` draws the same transitions and goals as SB3's
+(the same calls on NumPy's global generator, in the same order) and returns the same
+tensors, in one pass over the buffer instead of two (real and virtual) and with the valid
+transitions kept between calls instead of found again in the whole buffer every call
+(``benchmarks/her_sample.py`` prints both side by side; ``test_her`` checks equality).
+
 It also stores each step's goal-independent penalty (``info["penalty"]``, e.g. the
 torque-rate penalty) in an array of its own and adds it to the relabelled sparse reward,
 so the penalty survives relabelling without ``copy_info_dict`` (SB3 passes empty infos to
@@ -33,9 +39,23 @@ from __future__ import annotations
 from typing import Any
 
 import numpy as np
+import torch as th
 from stable_baselines3 import HerReplayBuffer
 from stable_baselines3.common.type_aliases import DictReplayBufferSamples
+from stable_baselines3.her.goal_selection_strategy import GoalSelectionStrategy
 from stable_baselines3.common.vec_env import VecNormalize
+
+
+def _take(array: np.ndarray, flat: np.ndarray) -> np.ndarray:
+    """``array[b, e]`` for ``flat = b * n_envs + e``: one ``np.take`` over the (buffer x
+    envs) rows, ~3x faster than indexing with two index arrays."""
+    return np.take(array.reshape(-1, *array.shape[2:]), flat, axis=0)
+
+
+def _tensor(array: np.ndarray, device) -> th.Tensor:
+    """SB3's ``to_torch`` without its copy (the arrays here are fresh: a CPU tensor can
+    share their memory)."""
+    return th.as_tensor(array, device=device)
 
 
 class GoalTerminalHerReplayBuffer(HerReplayBuffer):
@@ -73,14 +93,87 @@ class GoalTerminalHerReplayBuffer(HerReplayBuffer):
         self.penalties[self.pos] = np.array([info.get("penalty", 0.0) for info in infos], dtype=np.float32)
         self.ends_on_success[self.pos] = [bool(info.get("terminate_on_success", self.terminate_on_success))
                                           for info in infos]
+        if np.any(done) or np.any(self.ep_length[self.pos] > 0):  # an episode ends, or an old one is overwritten
+            self._valid = None
         super().add(obs, next_obs, action, reward, done, infos)
+
+    def truncate_last_trajectory(self) -> None:
+        self._valid = None
+        super().truncate_last_trajectory()
+
+    def __getstate__(self) -> dict[str, Any]:
+        state = super().__getstate__()
+        state.pop("_valid", None)  # a cache: found again after loading
+        return state
 
     def __setstate__(self, state: dict[str, Any]) -> None:
         super().__setstate__(state)
+        self._valid = None
         if "ends_on_success" not in state:  # a buffer pickled before the per-step flag
             self.ends_on_success = np.full((self.buffer_size, self.n_envs), self.terminate_on_success)
         if "success_dwell_steps" not in state:  # pickled before dwell existed: first touch
             self.success_dwell_steps = 1
+
+    _valid: np.ndarray | None = None  # flat indices of the transitions of finished episodes
+
+    def valid_indices(self) -> np.ndarray:
+        """``np.flatnonzero(ep_length > 0)``, as SB3's sample finds it, kept until an
+        episode ends or an old one is overwritten (``add``) or the last one is truncated."""
+        if self._valid is None:
+            self._valid = np.flatnonzero(self.ep_length > 0)
+        return self._valid
+
+    def sample(self, batch_size: int, env: VecNormalize | None = None) -> DictReplayBufferSamples:  # type: ignore[override]
+        """SB3's ``HerReplayBuffer.sample``, in one pass: the first ``her_ratio`` of the
+        drawn transitions get virtual goals, and the batch is the real ones then the virtual
+        ones, as SB3 concatenates them."""
+        valid = self.valid_indices()
+        if valid.size == 0:
+            raise RuntimeError(
+                "Unable to sample before the end of the first episode. We recommend choosing a value "
+                "for learning_starts that is greater than the maximum number of timesteps in the environment."
+            )
+        drawn = np.random.choice(valid, size=batch_size, replace=True)
+        n_virtual = int(self.her_ratio * batch_size)
+        n_real = batch_size - n_virtual
+        # real rows first, then the virtual ones (SB3's order); flat = batch * n_envs + env
+        flat = np.concatenate([drawn[n_virtual:], drawn[:n_virtual]])
+        obs = {key: _take(o, flat) for key, o in self.observations.items()}
+        next_obs = {key: _take(o, flat) for key, o in self.next_observations.items()}
+        new_goals = self._drawn_goals(flat[n_real:])
+        obs["desired_goal"][n_real:] = new_goals
+        next_obs["desired_goal"][n_real:] = new_goals
+        rewards = _take(self.rewards, flat).astype(np.float32)
+        if n_virtual:
+            assert self.env is not None, "GoalTerminalHerReplayBuffer needs a VecEnv to compute rewards"
+            sparse = self.env.env_method("compute_reward", next_obs["achieved_goal"][n_real:], new_goals, None, indices=[0])[0]
+            rewards[n_real:] = sparse.astype(np.float32) + _take(self.penalties, flat[n_real:])
+        b, e = np.unravel_index(flat, self.ep_length.shape)
+        dones = self._dones(next_obs["achieved_goal"], obs["desired_goal"], b, e)
+        obs = self._normalize_obs(obs, env)  # type: ignore[assignment]
+        next_obs = self._normalize_obs(next_obs, env)  # type: ignore[assignment]
+        return DictReplayBufferSamples(
+            observations={k: _tensor(v, self.device) for k, v in obs.items()},
+            actions=_tensor(_take(self.actions, flat), self.device),
+            next_observations={k: _tensor(v, self.device) for k, v in next_obs.items()},
+            dones=_tensor(dones.reshape(-1, 1), self.device),
+            rewards=_tensor(self._normalize_reward(rewards.reshape(-1, 1), env), self.device),  # type: ignore[attr-defined]
+        )
+
+    def _drawn_goals(self, flat: np.ndarray) -> np.ndarray:
+        """SB3's ``_sample_goals`` for flat indices: the same draws from the global
+        generator (one ``randint`` for future and episode, none for final)."""
+        start, length = _take(self.ep_start, flat), _take(self.ep_length, flat)
+        if self.goal_selection_strategy == GoalSelectionStrategy.FINAL:
+            in_episode = length - 1
+        elif self.goal_selection_strategy == GoalSelectionStrategy.FUTURE:
+            in_episode = np.random.randint((flat // self.n_envs - start) % self.buffer_size, length)
+        elif self.goal_selection_strategy == GoalSelectionStrategy.EPISODE:
+            in_episode = np.random.randint(0, length)
+        else:
+            raise ValueError(f"Strategy {self.goal_selection_strategy} for sampling goals not supported!")
+        rows = (in_episode + start) % self.buffer_size
+        return _take(self.next_observations["achieved_goal"], rows * self.n_envs + flat % self.n_envs)
 
     def _success(self, next_achieved: np.ndarray, goal: np.ndarray) -> np.ndarray:
         from iiwa_rl_sim.task import goal_distance
