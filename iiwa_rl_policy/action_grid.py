@@ -42,6 +42,12 @@ class ActionGrid:
         self._t0: float | None = None  # stamp of the episode's first sample
         self._acted = -1  # last grid point (physics steps from _t0) acted on
         self._last_t = -math.inf
+        #: samples missing between consecutive stamps since the start (lost in transit or
+        #: by a reader that fell more than its queue depth behind); the grid answers the
+        #: next sample of a cell late, so a policy with state may then differ from a replay
+        self.lost = 0
+        #: how the last episode's grid was placed (for logs)
+        self.start = ""
 
     def sample(self, t: float, item: Any) -> bool:
         """A new sample stamped ``t`` (s); True: act on it now. A repeated stamp is ignored
@@ -52,6 +58,8 @@ class ActionGrid:
         if t < self._last_t:
             self._recent.clear()
             self._after, self._t0, self._acted = -math.inf, None, -1
+        elif self._last_t > -math.inf:
+            self.lost += max(0, round((t - self._last_t) * self.physics_hz) - 1)
         self._last_t = t
         self._recent.append((t, item))
         return t > self._after and self._on_grid(t)
@@ -62,9 +70,16 @@ class ActionGrid:
         self._t0, self._acted = None, -1
         if not self._recent:  # no sample to compare clocks with: start at the next one
             self._after = -math.inf
+            self.start = "at the next sample (none kept yet)"
             return []
         oldest, newest = self._recent[0][0], self._recent[-1][0]
-        self._after = goal_time if oldest <= goal_time <= newest + self.foreign_clock_s else newest
+        if oldest <= goal_time <= newest + self.foreign_clock_s:
+            self._after = goal_time
+            self.start = f"after the goal's stamp ({len(self._recent)} samples kept, {oldest:.4f}-{newest:.4f} s)"
+        else:
+            self._after = newest
+            self.start = (f"at the next sample: the goal's stamp is outside the {len(self._recent)} samples kept "
+                          f"({oldest:.4f}-{newest:.4f} s)")
         return [item for t, item in self._recent if t > self._after and self._on_grid(t)]
 
     def _on_grid(self, t: float) -> bool:

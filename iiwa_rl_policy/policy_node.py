@@ -208,7 +208,10 @@ class PolicyNode(Node):
         self._prev_action = np.zeros(7)
         self.builder.reset()
         if self.trigger == "samples":
-            for js, ee in self.grid.new_episode(goal_time):
+            now = self.grid.new_episode(goal_time)
+            log = self.get_logger().info if self.grid.start.startswith("after") else self.get_logger().warning
+            log(f"new goal stamped {goal_time:.4f} s: acting {self.grid.start}; {len(now)} answered now")
+            for js, ee in now:
                 self.act(time.perf_counter(), js, ee)
 
     # ------------------------------------------------------------------ control
@@ -220,7 +223,15 @@ class PolicyNode(Node):
         stamp = js.header.stamp
         if (stamp.sec, stamp.nanosec) != (ee.header.stamp.sec, ee.header.stamp.nanosec):
             return
-        if self.grid.sample(stamp_seconds(stamp), (js, ee)):
+        lost = self.grid.lost
+        act = self.grid.sample(stamp_seconds(stamp), (js, ee))
+        if self.grid.lost > lost:
+            self.get_logger().warning(
+                f"{self.grid.lost - lost} sample(s) missing before the one stamped {stamp_seconds(stamp):.4f} s "
+                f"({self.grid.lost} in all): lost in transit or this node fell behind; the grid answers late",
+                throttle_duration_sec=2.0,
+            )
+        if act:
             self.act(arrival, js, ee)
 
     def timer_callback(self) -> None:
@@ -280,6 +291,7 @@ class PolicyNode(Node):
                     ("command_rate_hz", f"{rate:.2f}"),
                     ("commands", str(self.commands)),
                     ("stale_skips", str(self.stale_skips)),
+                    ("lost_samples", str(self.grid.lost)),
                     ("inference_p50_ms", f"{inf50:.4f}"),
                     ("inference_p99_ms", f"{inf99:.4f}"),
                     ("loop_p50_ms", f"{loop50:.4f}"),

@@ -76,3 +76,11 @@ def test_decimation_one_acts_on_every_sample():
 def test_bad_settings_are_refused(decimation, hz):
     with pytest.raises(ValueError, match="decimation"):
         ActionGrid(decimation, hz)
+
+
+def test_lost_samples_are_counted_and_a_restart_is_not_a_loss():
+    grid = ActionGrid(4, 240.0)
+    _acted(grid, [0, 1, 2, 5, 6, 9])  # 3, 4, 7 and 8 lost
+    assert grid.lost == 4
+    _acted(grid, [0, 1], t_offset=50.0)  # the sim restarted: its clock went back
+    assert grid.lost == 4
