@@ -209,8 +209,11 @@ class PolicyNode(Node):
         self.builder.reset()
         if self.trigger == "samples":
             now = self.grid.new_episode(goal_time)
-            log = self.get_logger().info if self.grid.start.startswith("after") else self.get_logger().warning
-            log(f"new goal stamped {goal_time:.4f} s: acting {self.grid.start}; {len(now)} answered now")
+            line = f"new goal stamped {goal_time:.4f} s: acting {self.grid.start}; {len(now)} answered now"
+            if self.grid.start.startswith("after"):  # (rclpy: one severity per call site)
+                self.get_logger().info(line)
+            else:
+                self.get_logger().warning(line)
             for js, ee in now:
                 self.act(time.perf_counter(), js, ee)
 
