@@ -363,6 +363,21 @@ def test_subscription_qos_matches_every_publisher():
     assert bag.subscription_qos([bag.qos_profile(depth=500)])["depth"] == 500
 
 
+def test_publisher_qos_gives_a_stream_history_and_keeps_a_latched_topic_latched():
+    # what discovery reports and so what a bag holds: no history kind, depth 0
+    unknown = dict(bag.qos_profile(), history="unknown", depth=0)
+    assert bag.publisher_qos(unknown)["history"] == "keep_last"
+    assert bag.publisher_qos(unknown)["depth"] == 1000
+    assert bag.publisher_qos(unknown, depth=50)["depth"] == 50
+    assert bag.publisher_qos(dict(unknown, depth=2000))["depth"] == 2000
+    latched = dict(unknown, durability="transient_local")
+    assert bag.publisher_qos(latched)["depth"] == 1
+    assert bag.publisher_qos(dict(latched, depth=5))["depth"] == 5
+    assert bag.publisher_qos(bag.qos_profile(history="keep_all", depth=0))["history"] == "keep_all"
+    assert bag.publisher_qos(None)["depth"] == 1000 and bag.publisher_qos(None)["reliability"] == "reliable"
+    assert unknown["depth"] == 0  # the recorded profile is not changed
+
+
 # ---------------------------------------------------------------------- no rclpy, DDS env
 def test_bag_modules_import_without_rclpy(subprocess_env):
     script = (

@@ -70,4 +70,23 @@ def test_replayed_inputs_reproduce_the_recorded_commands(tmp_path, subprocess_en
     replayed_set = set(replayed)
     hits = sum(c in replayed_set for c in recorded)
     print(f"{hits}/{len(recorded)} recorded commands reproduced bit for bit")
-    assert hits >= 0.95 * len(recorded), f"{hits}/{len(recorded)} recorded commands reproduced"
+    missed = "".join("+" if c in replayed_set else "." for c in recorded)
+    assert hits >= 0.95 * len(recorded), (
+        f"{hits}/{len(recorded)} recorded commands reproduced ({missed}); the bag's /joint_states: "
+        f"{_stamp_gaps(bag_dir)}; the recorded node: "
+        + " | ".join(line for line in (tmp_path / "up" / "policy.log").read_text().splitlines()
+                     if "missing before" in line or "new goal" in line)
+    )
+
+
+def _stamp_gaps(bag_dir: Path) -> str:
+    """Where the bag's /joint_states stamps skip samples (lost by the recorder)."""
+    from rclpy.serialization import deserialize_message
+    from sensor_msgs.msg import JointState
+
+    from iiwa_rl_policy import bag
+
+    stamps = [(m := deserialize_message(r.data, JointState)).header.stamp.sec + m.header.stamp.nanosec * 1e-9
+              for r in bag.read_messages(bag_dir, ["/joint_states"])]
+    gaps = [(a, round((b - a) * 240) - 1) for a, b in zip(stamps, stamps[1:]) if b - a > 1.5 / 240]
+    return ", ".join(f"{n} missing after {a:.4f} s" for a, n in gaps) or "no sample missing"

@@ -37,6 +37,7 @@ from .schema import (  # noqa: F401
 )
 from .qos import (  # noqa: F401
     qos_profile,
+    publisher_qos,
     subscription_qos,
 )
 from .metadata import (  # noqa: F401
@@ -76,6 +77,7 @@ __all__ = [
     "message_definition",
     "type_description_hash",
     "qos_profile",
+    "publisher_qos",
     "subscription_qos",
     "ROSBAG2_VERSION",
     "STORAGE_ID",

@@ -51,6 +51,26 @@ def subscription_qos(offered: Sequence[dict], depth: int = 100) -> dict[str, Any
     )
 
 
+def publisher_qos(offered: dict | None, depth: int = 1000) -> dict[str, Any]:
+    """The QoS a player publishes a recorded topic with: its first offered profile, with a
+    keep-last depth that the discovery data does not carry (rosbag2 records ``history:
+    unknown, depth: 0``) chosen for the player's role. A volatile stream gets at least
+    ``depth``: a reliable writer's keep-last history is all it can resend, so a reader
+    starved of CPU for longer than depth messages loses the rest (with 10, a policy node fed a
+    240 Hz bag lost 457 samples while the machine was overloaded). A transient-local topic
+    keeps its recorded depth, or 1 where none was recorded: a latched value, not a backlog of
+    old goals for a late subscriber."""
+    d = dict(offered or qos_profile())
+    recorded = int(d.get("depth") or 0)
+    if d.get("history") != "keep_all":
+        d["history"] = "keep_last"
+        if d.get("durability") == "transient_local":
+            d["depth"] = recorded or 1
+        else:
+            d["depth"] = max(recorded, int(depth))
+    return d
+
+
 def _dump_qos(profiles: Sequence[dict]) -> str:
     return yaml.safe_dump(list(profiles), default_flow_style=False, sort_keys=False).strip()
 

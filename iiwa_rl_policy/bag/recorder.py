@@ -30,6 +30,10 @@ from iiwa_rl_sim.ros import dds
 
 #: Not recorded unless asked for with ``--topics``.
 DEFAULT_EXCLUDE = ("/rosout", "/parameter_events")
+#: The least keep-last depth of the recorder's readers (more where a publisher offers more):
+#: a Python recorder starved of CPU loses what its queue cannot hold — 1000 is over 4 s of
+#: a 240 Hz stream, at ~0.4 MB a topic.
+RECORD_DEPTH = 1000
 
 
 def _hidden(topic: str) -> bool:
@@ -85,7 +89,7 @@ def make_node(writer: bagmod.BagWriter, topics: Iterable[str] | None = None,
                     self.skipped.add(name)
                     continue
                 offered = [qos_to_dict(p.qos_profile) for p in publishers]
-                qos: QoSProfile = qos_from_dict(bagmod.subscription_qos(offered))
+                qos: QoSProfile = qos_from_dict(bagmod.subscription_qos(offered, depth=RECORD_DEPTH))
                 self.writer.add_topic(name, types[0], offered)
                 self.subscriptions_by_topic[name] = self.create_subscription(
                     cls, name, functools.partial(self.message_callback, name), qos, raw=True

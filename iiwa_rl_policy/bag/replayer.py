@@ -6,7 +6,10 @@
 Messages go out as the recorded CDR bytes (``Publisher.publish(bytes)``, rclpy >= Jazzy),
 in receive-time order, message *i* at ``start + (t_i - t_0) / rate``. Each topic is
 published with its recorded QoS (the first offered profile): ``/curriculum/goal`` stays
-transient-local, so a node started after the replay still gets the goal.
+transient-local, so a node started after the replay still gets the goal. The depth, which
+the recording cannot know, is ``bag.publisher_qos``'s: 1000 messages of history for a
+volatile stream (a starved reader can catch up on 4 s of a 240 Hz topic), the recorded
+depth or 1 for a latched one.
 
 To feed a node from a bag (e.g. the policy node from ``/joint_states``, ``/ee_position``,
 ``/curriculum/goal``), start the node first and replay with ``--topics`` and
@@ -102,7 +105,7 @@ def replay(
                 cls = message_class(t.type)
             except UnknownMessageType as exc:
                 raise UserError(f"cannot replay {t.name}: {exc}") from exc
-            profile = t.offered_qos_profiles[0] if t.offered_qos_profiles else None
+            profile = bagmod.publisher_qos(t.offered_qos_profiles[0] if t.offered_qos_profiles else None)
             publishers[t.name] = node.create_publisher(cls, t.name, qos_from_dict(profile))
         if progress:
             progress(f"{info.path}: {sum(t.message_count for t in selected)} messages on "

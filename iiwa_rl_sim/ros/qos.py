@@ -34,12 +34,17 @@ SERVICE_QOS = QoSProfile(depth=1000, history=HistoryPolicy.KEEP_LAST, reliabilit
 LATEST_SAMPLE_QOS = QoSProfile(depth=1, history=HistoryPolicy.KEEP_LAST, reliability=ReliabilityPolicy.RELIABLE)
 
 #: The 240 Hz sample streams (``/joint_states``, ``/ee_position``): reliable, volatile,
-#: keep-last **100** (0.42 s of samples) on the sim's writers and on the readers that act on
+#: keep-last **1000** (4.2 s of samples) on the sim's writers and on the readers that act on
 #: every sample — the policy node places its actions on a grid of sample stamps, the
-#: curriculum node counts dwell samples. With keep-last 10 a node starved of CPU for more
-#: than 42 ms lost samples (measured: a bag replayed into a fresh policy node while both
-#: cores trained reproduced 115 of 140 recorded commands; a lost grid sample changes every
-#: later action of a policy that feeds back its previous action). Backlogged samples are
-#: cheap to take (only every 4th runs the actor) and the sim applies the newest command.
-SAMPLE_STREAM_QOS = QoSProfile(depth=100, history=HistoryPolicy.KEEP_LAST, reliability=ReliabilityPolicy.RELIABLE,
+#: curriculum node counts dwell samples — and so on a recorder's readers (``iiwa-rl record``
+#: asks for at least the offered depth). A reader whose process is starved of CPU for
+#: longer than depth / 240 Hz loses the oldest samples it has not taken (Fast DDS's
+#: receive threads keep acknowledging; the reader's keep-last queue drops). With keep-last
+#: 10 (42 ms), then 100 (0.42 s), a bag replayed into a fresh policy node while both cores
+#: were busy failed to reproduce the recorded commands: the recorder or the recorded node
+#: had lost 4 to 20 samples at the start of the first episode, while the policy node was
+#: starting (a lost grid sample changes every later action of a policy that feeds back its
+#: previous action). Backlogged samples are cheap to take (only every 4th runs the
+#: actor), the sim applies the newest command, and 1000 samples are ~0.4 MB a reader.
+SAMPLE_STREAM_QOS = QoSProfile(depth=1000, history=HistoryPolicy.KEEP_LAST, reliability=ReliabilityPolicy.RELIABLE,
                                durability=DurabilityPolicy.VOLATILE)
