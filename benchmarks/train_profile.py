@@ -1,7 +1,7 @@
 """Where a training run's wall time goes: cProfile of one ``iiwa-rl train`` run (not CI).
 
     .venv/bin/python benchmarks/train_profile.py [--config config/train/screening/fast_g.yaml]
-        [--seed 799] [--steps 4000] [--top 25]
+        [--seed 799] [--steps 4000] [--top 25] [--sort tottime|cumtime]
 
 Prints the wall time and the functions by their own time. The figures quoted for #12 in
 the README ("Speed", the `fast` screening: HER sampling 2.5 ms per update round, SBX
@@ -31,6 +31,8 @@ def main() -> int:
     p.add_argument("--seed", type=int, default=799)
     p.add_argument("--steps", type=int, default=4000)
     p.add_argument("--top", type=int, default=25)
+    p.add_argument("--sort", default="tottime", choices=["tottime", "cumtime"],
+                   help="own time (default) or time including callees")
     args = p.parse_args()
     with tempfile.TemporaryDirectory(prefix="iiwa-rl-profile-") as out:
         argv = ["train", "--config", args.config, "--seed", str(args.seed), "--steps", str(args.steps),
@@ -41,7 +43,7 @@ def main() -> int:
         rc = cli(argv)
         prof.disable()
         print(f"wall {time.perf_counter() - t0:.1f} s for iiwa-rl {' '.join(argv)} (exit {rc})")
-    pstats.Stats(prof).sort_stats("tottime").print_stats(args.top)
+    pstats.Stats(prof).sort_stats(args.sort).print_stats(args.top)
     return 0 if rc == 0 else 1
 
 

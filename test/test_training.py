@@ -408,3 +408,48 @@ def test_droq_critics_on_sbx_only(tmp_path):
     assert "LayerNorm" in critic, critic[:300]
     assert "LayerNorm" not in str(native.policy.actor_state.params)
     load_actor(tmp_path / "droq" / "final_model.zip")  # the policy node's loader still takes it
+
+
+def test_sbx_numpy_rollout_actor_samples_sbxs_distribution_and_trains(tmp_path):
+    """``sac.rollout_actor: numpy``: the exploration actions come from a NumPy copy of the
+    actor — for a fixed observation, atanh of many draws has the mean and the std of the
+    Gaussian SBX's own actor gives (its ``loc`` and ``scale``), the copy follows the weights
+    as training changes them, a run trains, checkpoints and resumes with it, and it is
+    refused on SB3 and with an unknown value."""
+    with pytest.raises(ConfigError, match="rollout_actor: numpy needs backend sbx"):
+        TrainConfig.from_dict({"sac": {"rollout_actor": "numpy"}})
+    with pytest.raises(ConfigError, match="sac.rollout_actor must be 'backend' or 'numpy'"):
+        TrainConfig.from_dict({"backend": "sbx", "sac": {"rollout_actor": "torch"}})
+    pytest.importorskip("sbx", reason="the sbx extra is not installed (pip install '.[sbx]')")
+    from iiwa_rl_policy.training import sbx_backend
+
+    cfg = TrainConfig.from_dict({**SMALL, "algo": "sac-her", "seed": 4, "backend": "sbx",
+                                 "sac": {**SMALL["sac"], "rollout_actor": "numpy"}})
+    run = tmp_path / "np"
+    out = train(cfg, run, progress=False)
+    assert [e["step"] for e in out["evaluations"]] == [150, 300]
+    model = _native_sbx(cfg, run / "final_model.sbx.zip")
+    assert model.rollout_actor == "numpy" and not hasattr(model, "_numpy_actor")  # the cache is not saved
+    env = IiwaReachEnv(task_config=cfg.task_config())
+    try:
+        obs, _ = env.reset(seed=1)
+    finally:
+        env.close()
+    batch = {k: np.repeat(v[None], 20000, axis=0) for k, v in obs.items()}
+    np.random.seed(0)
+    pre = np.arctanh(np.clip(sbx_backend.numpy_explore(model, batch), -0.999999, 0.999999))
+    flat = model.policy.prepare_obs(batch)[0][:1]
+    dist = model.policy.actor_state.apply_fn(model.policy.actor_state.params, flat).distribution
+    loc, scale = np.asarray(dist.loc)[0], np.asarray(dist.stddev())[0]
+    np.testing.assert_allclose(pre.mean(axis=0), loc, atol=4 * scale.max() / np.sqrt(20000) + 1e-4)
+    np.testing.assert_allclose(pre.std(axis=0), scale, rtol=0.03)
+    one = model.predict(obs, deterministic=False)[0]  # one unbatched observation, as a rollout asks
+    assert one.shape == (7,) and np.all(np.abs(one) <= 1)
+    cached = model._numpy_actor[1][0][0].copy()
+    model.policy.actor_state = model.policy.actor_state.replace(
+        params=__import__("jax").tree_util.tree_map(lambda p: p + 1.0, model.policy.actor_state.params))
+    model.predict(obs, deterministic=False)
+    np.testing.assert_allclose(model._numpy_actor[1][0][0], cached + 1.0, rtol=1e-6)  # the copy followed
+    cfg.steps = 450
+    more = train(cfg, run, resume=True, progress=False)
+    assert [e["step"] for e in more["evaluations"]] == [150, 300, 450]

@@ -56,6 +56,10 @@ class SacConfig:
     # updates per env step); the SBX backend only (SB3's SAC has neither)
     critic_layer_norm: bool = False
     critic_dropout: float = 0.0  # dropout rate in the critics, [0, 1)
+    # where the exploration actions come from: "backend" (SB3's or SBX's own predict) or,
+    # on SBX only, "numpy" (the same squashed Gaussian from a NumPy copy of the actor,
+    # without two JAX dispatches per env step; sbx_backend.numpy_explore)
+    rollout_actor: str = "backend"
 
 
 @dataclass
@@ -178,6 +182,9 @@ class TrainConfig:
              and 0 <= s.critic_dropout < 1, f"sac.critic_dropout must be in [0, 1), got {s.critic_dropout!r}")
         need(self.backend == "sbx" or not (s.critic_layer_norm or s.critic_dropout),
              "sac.critic_layer_norm and sac.critic_dropout (DroQ) need backend sbx (SB3's SAC has neither)")
+        need(s.rollout_actor in ("backend", "numpy"), f"sac.rollout_actor must be 'backend' or 'numpy', got {s.rollout_actor!r}")
+        need(self.backend == "sbx" or s.rollout_actor == "backend",
+             "sac.rollout_actor: numpy needs backend sbx (SB3's SAC samples in torch)")
         need(_whole(self.penalty_ramp_steps) and self.penalty_ramp_steps >= 0,
              f"penalty_ramp_steps must be an integer >= 0, got {self.penalty_ramp_steps!r}")
         self.sim_config()  # the overrides must be valid too

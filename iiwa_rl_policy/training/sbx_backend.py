@@ -37,13 +37,74 @@ def limit_threads(n: int = 1) -> None:
 
 
 def sac_class():
-    """``sbx.SAC``, or ImportError with :data:`INSTALL_HINT`."""
+    """:class:`sbx.SAC` with :func:`numpy_explore` behind ``rollout_actor = "numpy"``
+    (loads and saves as ``sbx.SAC``), or ImportError with :data:`INSTALL_HINT`."""
     limit_threads()
     try:
         from sbx import SAC
     except ImportError as exc:
         raise ImportError(f"{INSTALL_HINT} ({exc})") from exc
-    return SAC
+    return _with_rollout_actor(SAC)
+
+
+_CLASSES: dict = {}
+
+
+def _with_rollout_actor(base):
+    if base not in _CLASSES:
+
+        class SAC(base):
+            """SBX's SAC; with ``rollout_actor = "numpy"`` (``sac.rollout_actor``) the
+            exploration actions of the rollouts come from :func:`numpy_explore`."""
+
+            rollout_actor = "backend"
+
+            def predict(self, observation, state=None, episode_start=None, deterministic=False):
+                if deterministic or self.rollout_actor != "numpy":
+                    return super().predict(observation, state, episode_start, deterministic)
+                return numpy_explore(self, observation), state
+
+            def _excluded_save_params(self) -> list[str]:
+                return [*super()._excluded_save_params(), "_numpy_actor"]
+
+        _CLASSES[base] = SAC
+    return _CLASSES[base]
+
+
+def numpy_explore(model, observation) -> "np.ndarray":
+    """SAC's exploration action ``tanh(mean + std · ε)``, ε ~ N(0, 1), for a batch of dict
+    observations (n_envs, …), computed in NumPy float32 from the actor's current weights
+    (copied from the JAX state whenever training has replaced it) — the distribution SBX's
+    ``predict(deterministic=False)`` samples, without its two JAX dispatches per step
+    (0.9 ms here, 4 ms at load 4: a fifth of a `fast` run's rollout time). ε comes from
+    NumPy's global generator (seeded by the run, saved in checkpoints), not from the
+    policy's JAX key, so a run differs from a ``rollout_actor: backend`` run of the same seed."""
+    import numpy as np
+
+    policy = model.policy
+    cache = getattr(model, "_numpy_actor", None)
+    if cache is None or cache[0] is not policy.actor_state:
+        params = policy.actor_state.params
+        params = params.get("params", params)
+        dense = sorted((k for k in params if k.startswith("Dense_")), key=lambda k: int(k.split("_")[1]))
+        layers = [(np.asarray(params[k]["kernel"], dtype=np.float32), np.asarray(params[k]["bias"], dtype=np.float32))
+                  for k in dense]
+        cache = (policy.actor_state, layers)
+        model._numpy_actor = cache
+    layers = cache[1]
+    keys = list(model.observation_space.keys())
+    first = model.observation_space[keys[0]]
+    vectorized = np.asarray(observation[keys[0]]).ndim > len(first.shape)
+    x = np.concatenate([np.asarray(observation[k], dtype=np.float32).reshape(-1, *model.observation_space[k].shape)
+                        for k in keys], axis=1)
+    for w, b in layers[:-2]:
+        x = np.maximum(x @ w + b, np.float32(0.0))
+    mean = x @ layers[-2][0] + layers[-2][1]
+    log_std = np.clip(x @ layers[-1][0] + layers[-1][1], -20.0, 2.0)
+    eps = np.random.standard_normal(mean.shape).astype(np.float32)
+    actions = np.clip(np.tanh(mean + np.exp(log_std) * eps), -1.0, 1.0)
+    actions = policy.unscale_action(actions)
+    return actions if vectorized else actions[0]
 
 
 def actor_state_dict(model) -> dict[str, Any]:

@@ -171,7 +171,9 @@ def build_model(cfg: TrainConfig, vec_env, tb_dir: Path | None):
     if cfg.backend == "sbx":
         from iiwa_rl_policy.training import sbx_backend
 
-        return sbx_backend.sac_class()("MultiInputPolicy", vec_env, ent_coef=s.ent_coef, **common)
+        model = sbx_backend.sac_class()("MultiInputPolicy", vec_env, ent_coef=s.ent_coef, **common)
+        model.rollout_actor = s.rollout_actor
+        return model
     return SAC("MultiInputPolicy", vec_env, ent_coef=s.ent_coef, **common)
 
 
@@ -214,7 +216,10 @@ def load_model(cfg: TrainConfig, path: Path, vec_env):
 
         cls = sbx_backend.sac_class()
     custom = {"replay_buffer_class": GoalTerminalHerReplayBuffer} if cfg.uses_her else None
-    return cls.load(str(path), env=vec_env, device="cpu", custom_objects=custom)
+    model = cls.load(str(path), env=vec_env, device="cpu", custom_objects=custom)
+    if cfg.backend == "sbx":
+        model.rollout_actor = cfg.sac.rollout_actor
+    return model
 
 
 def save_model(cfg: TrainConfig, model, path: Path) -> None:
