@@ -11,6 +11,12 @@ import pytest
 REPO = Path(__file__).resolve().parents[1]
 if str(REPO) not in sys.path:
     sys.path.insert(0, str(REPO))
+# ... and so do the processes the tests start (nodes, the CLI): the venv's console scripts
+# import the package from here, not the copy `pip install .` put in site-packages, which
+# is stale the moment the tree changes (a test would pass or fail on yesterday's code).
+# A test of an installed layout sets PYTHONPATH itself (test_package).
+if str(REPO) not in os.environ.get("PYTHONPATH", "").split(os.pathsep):
+    os.environ["PYTHONPATH"] = os.pathsep.join(p for p in (str(REPO), os.environ.get("PYTHONPATH", "")) if p)
 
 import iiwa_rl_sim  # noqa: E402,F401  (registers IiwaReach-v0)
 from iiwa_rl_sim.env import IiwaReachEnv  # noqa: E402

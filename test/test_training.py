@@ -453,3 +453,26 @@ def test_sbx_numpy_rollout_actor_samples_sbxs_distribution_and_trains(tmp_path):
     cfg.steps = 450
     more = train(cfg, run, resume=True, progress=False)
     assert [e["step"] for e in more["evaluations"]] == [150, 300, 450]
+
+
+def test_sbx_keeps_its_compilations_on_disk_unless_told_not_to(tmp_path):
+    """``IIWA_RL_JAX_CACHE``: XLA's compilations of an SBX model land there (a later run
+    loads them); ``off`` writes nothing."""
+    pytest.importorskip("sbx", reason="the sbx extra is not installed (pip install '.[sbx]')")
+    code = ("from stable_baselines3.common.vec_env import DummyVecEnv\n"
+            "from iiwa_rl_policy.training import sbx_backend\n"
+            "from iiwa_rl_sim.env import IiwaReachEnv\n"
+            "SAC = sbx_backend.sac_class()\n"
+            "m = SAC('MultiInputPolicy', DummyVecEnv([lambda: IiwaReachEnv()]), policy_kwargs=dict(net_arch=[8]), seed=0)\n"
+            "m.predict(m.env.reset(), deterministic=True)\n")
+    for case, setting, expect_files in (("on", "cache", True), ("off", "off", False)):
+        where = tmp_path / case  # HOME and the working directory: the default cache would land here
+        where.mkdir()
+        env = {**os.environ, "PYTHONPATH": str(REPO), "HOME": str(where),
+               "IIWA_RL_JAX_CACHE": str(where / setting) if setting != "off" else "off"}
+        res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300, env=env,
+                             cwd=where)
+        assert res.returncode == 0, res.stderr[-2000:]
+        written = [p for p in where.rglob("*") if p.is_file()]
+        assert bool(written) == expect_files, written
+        assert all(p.is_relative_to(where / "cache") for p in written), written

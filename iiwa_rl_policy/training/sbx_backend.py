@@ -13,7 +13,8 @@ What differs from the SB3 path, and why:
   suite load them weights-only, exactly as an SB3 model; the native SBX file (needed to
   continue training, it holds pickles) is ``<name>.sbx.zip`` beside it;
 * XLA is limited to one intra-op thread (the project's one-thread-per-run rule), set
-  before JAX is first imported.
+  before JAX is first imported, and keeps its compilations on disk between runs
+  (``~/.cache/iiwa_rl/jax``; ``IIWA_RL_JAX_CACHE`` moves it, ``=off`` turns it off).
 """
 
 from __future__ import annotations
@@ -36,6 +37,31 @@ def limit_threads(n: int = 1) -> None:
         os.environ["XLA_FLAGS"] = (flags + f" --xla_cpu_multi_thread_eigen=false intra_op_parallelism_threads={n}").strip()
 
 
+#: Where XLA's compiled programs are kept between runs (JAX's persistent compilation
+#: cache); ``IIWA_RL_JAX_CACHE`` overrides it, ``IIWA_RL_JAX_CACHE=off`` turns it off.
+DEFAULT_JAX_CACHE = Path.home() / ".cache" / "iiwa_rl" / "jax"
+
+
+def compilation_cache_dir() -> Path | None:
+    value = os.environ.get("IIWA_RL_JAX_CACHE", str(DEFAULT_JAX_CACHE))
+    return None if value.strip().lower() in ("", "off", "0", "none") else Path(value)
+
+
+def enable_compilation_cache() -> Path | None:
+    """Keep XLA's compilations on disk (:func:`compilation_cache_dir`), every one however
+    short: a run's ~70 compilations cost 10–20 s of its start (a third of a 20k-step
+    `fast` run's overhead); a later run of the same shapes loads them instead. The cache
+    is keyed by the program, the JAX version and the CPU, so a stale entry is never used."""
+    import jax
+
+    where = compilation_cache_dir()
+    if where is not None:
+        jax.config.update("jax_compilation_cache_dir", str(where))
+        jax.config.update("jax_persistent_cache_min_compile_time_secs", 0.0)
+        jax.config.update("jax_persistent_cache_min_entry_size_bytes", 0)
+    return where
+
+
 def sac_class():
     """:class:`sbx.SAC` with :func:`numpy_explore` behind ``rollout_actor = "numpy"``
     (loads and saves as ``sbx.SAC``), or ImportError with :data:`INSTALL_HINT`."""
@@ -44,6 +70,7 @@ def sac_class():
         from sbx import SAC
     except ImportError as exc:
         raise ImportError(f"{INSTALL_HINT} ({exc})") from exc
+    enable_compilation_cache()
     return _with_rollout_actor(SAC)
 
 
