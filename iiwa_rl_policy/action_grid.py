@@ -11,7 +11,9 @@ commands bit for bit.
 
 * An episode's samples are those stamped after the goal's stamp (the curriculum node
   stamps goals in sim time). Samples that arrived before the goal and are stamped after
-  it are answered when the goal arrives (up to ``keep`` recent samples are kept).
+  it are answered when the goal arrives (the last ``foreign_clock_s`` of samples are kept:
+  the goal and the samples come from two writers, in no set order, and a starved node
+  can take its goal well behind them — with 8 kept, a goal 9 samples late lost its grid).
 * A sample lost in transit does not shift the grid: the next sample in the same grid
   cell is answered instead (late), and the grid stays where it was.
 * A goal stamped on another clock — ahead of the newest sample by more than
@@ -37,7 +39,10 @@ class ActionGrid:
         self.decimation = int(decimation)
         self.physics_hz = float(physics_hz)
         self.foreign_clock_s = float(foreign_clock_s)
-        self._recent: deque[tuple[float, Any]] = deque(maxlen=keep or 2 * self.decimation)
+        # the samples of the last second (foreign_clock_s): a goal that reaches the node up
+        # to that long after samples stamped after it still starts its episode on its stamp
+        keep = keep or max(2 * self.decimation, math.ceil(self.physics_hz * self.foreign_clock_s))
+        self._recent: deque[tuple[float, Any]] = deque(maxlen=keep)
         self._after = -math.inf  # this episode's samples are stamped after this (s)
         self._t0: float | None = None  # stamp of the episode's first sample
         self._acted = -1  # last grid point (physics steps from _t0) acted on

@@ -30,12 +30,22 @@ def test_samples_that_came_before_the_goal_are_answered_when_it_arrives():
 def test_the_grid_does_not_depend_on_arrival_order():
     goal = 100.0 + 9.5 * DT
     runs = []
-    for late in range(0, 7):  # the goal reaches the node `late` samples after its stamp
+    for late in (0, 1, 2, 3, 6, 30, 200):  # the goal reaches the node `late` samples after its stamp
         grid = ActionGrid(4, 240.0)
         _acted(grid, range(0, 10 + late))  # the old episode's grid until the goal arrives
-        runs.append(grid.new_episode(goal) + _acted(grid, range(10 + late, 40)))
+        runs.append(grid.new_episode(goal) + _acted(grid, range(10 + late, 240)))
     assert all(r == runs[0] for r in runs), runs
-    assert runs[0] == list(range(10, 40, 4))
+    assert runs[0] == list(range(10, 240, 4))
+
+
+def test_a_goal_later_than_the_samples_kept_starts_at_the_next_sample():
+    # 1 s of samples is kept (foreign_clock_s at 240 Hz): a goal older than all of them is
+    # on another clock, or too late to place
+    grid = ActionGrid(4, 240.0)
+    _acted(grid, range(0, 400))
+    assert grid.new_episode(100.0 + 9.5 * DT) == []
+    assert grid.start.startswith("at the next sample")
+    assert _acted(grid, range(400, 409)) == [400, 404, 408]
 
 
 def test_a_lost_sample_is_answered_late_and_the_grid_stays():
