@@ -11,7 +11,7 @@ policy:
     physics_hz: -1.0              # Hz; the sim's physics rate
     trigger: samples              # samples (every `decimation` matched /joint_states + /ee_position) | timer
     rate: 60.0                    # Hz, only with trigger: timer
-    input_timeout: 0.1            # s; older joint state / EE position -> stop commanding
+    input_timeout: 0.1            # s; trigger timer: older joint state / EE position -> stop commanding
     diagnostics_period: 1.0       # s between /diagnostics messages
     torch_threads: 1              # torch intra-op threads (1 = lowest latency here)
     executor: events              # events | single

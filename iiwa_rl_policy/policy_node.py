@@ -12,9 +12,10 @@ zero, as in the env; see :meth:`PolicyNode._new_episode`), the node builds the o
 **same** :class:`~iiwa_rl_sim.observation.ObservationBuilder` as the training env (on the
 latest ``/curriculum/goal``), runs the actor and publishes ``/effort_controller/commands``
 (std_msgs/Float64MultiArray, 7 values, N·m = max_torque · a). With ``trigger: timer`` a
-``rate`` Hz timer runs it on the latest inputs instead. It stops commanding (and says so)
-when the joint state or EE position is older than ``input_timeout`` or no goal arrived;
-the sim's ``command_timeout`` then zeroes the torque. Latency statistics go to
+``rate`` Hz timer runs it on the latest inputs instead. It stops commanding when the
+samples stop, or with the timer (and says so) when the joint state or EE position is older
+than ``input_timeout``, or when no goal arrived; the sim's ``command_timeout`` then zeroes
+the torque. Latency statistics go to
 ``/diagnostics`` (diagnostic_msgs/DiagnosticArray) every ``diagnostics_period`` s.
 """
 
@@ -241,12 +242,16 @@ class PolicyNode(Node):
         self.act(time.perf_counter())
 
     def act(self, t0: float, js: JointState | None = None, ee: PointStamped | None = None) -> None:
-        """Command from the given sample (default: the latest inputs)."""
+        """Command from the given sample (``trigger: samples``: a complete sample on the
+        grid, fresh by construction) or from the latest inputs (``trigger: timer``: they
+        must be younger than ``input_timeout``). A sample is never skipped for the time the
+        node took to get to it: with the arrival times checked, a node descheduled for
+        0.1 s between a sample's joint state and its EE position dropped that sample's
+        command, and every later action of a policy that feeds back its previous action
+        changed (a replay then differed from the recording)."""
         now = time.perf_counter()
-        if (
-            self._goal is None
-            or now - self._js_time > self.input_timeout
-            or now - self._ee_time > self.input_timeout
+        if self._goal is None or (
+            js is None and (now - self._js_time > self.input_timeout or now - self._ee_time > self.input_timeout)
         ):
             self.stale_skips += 1
             self.get_logger().warning(

@@ -29,7 +29,7 @@ POLICY_NODE_PARAMS: tuple[ParamSpec, ...] = (
               doc="act on every decimation-th sample, or on a rate timer"),
     ParamSpec("rate", "float", 60.0, "(0, 1000]", "Hz", doc="timer rate with trigger: timer"),
     ParamSpec("input_timeout", "float", 0.1, "(0, 10]", "s", read_only=False,
-              doc="older joint state / EE position: stop commanding"),
+              doc="trigger timer: older joint state / EE position: stop commanding"),
     ParamSpec("diagnostics_period", "float", 1.0, "(0, 3600]", "s", doc="time between /diagnostics messages"),
     ParamSpec("torch_threads", "int", 1, "[1, 256]", doc="torch intra-op threads"),
     ParamSpec("executor", **EXECUTOR),
