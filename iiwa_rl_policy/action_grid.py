@@ -11,9 +11,12 @@ commands bit for bit.
 
 * An episode's samples are those stamped after the goal's stamp (the curriculum node
   stamps goals in sim time). Samples that arrived before the goal and are stamped after
-  it are answered when the goal arrives (the last ``foreign_clock_s`` of samples are kept:
+  it are answered when the goal arrives (the last ``keep_s`` = 1 s of samples are kept:
   the goal and the samples come from two writers, in no set order, and a starved node
   can take its goal well behind them — with 8 kept, a goal 9 samples late lost its grid).
+  A goal stamped *ahead* of the newest sample is a node behind its sample stream: its
+  episode starts once the stream reaches the stamp (up to ``foreign_clock_s`` = 10 s
+  ahead; with 1 s, a replay node 1.2 s behind its stream lost four goals' grids).
 * A sample lost in transit does not shift the grid: the next sample in the same grid
   cell is answered instead (late), and the grid stays where it was.
 * A goal stamped on another clock — ahead of the newest sample by more than
@@ -33,15 +36,16 @@ from typing import Any
 class ActionGrid:
     """Decides, sample by sample, when to act. ``item`` is whatever the caller acts on."""
 
-    def __init__(self, decimation: int, physics_hz: float, keep: int | None = None, foreign_clock_s: float = 1.0) -> None:
+    def __init__(self, decimation: int, physics_hz: float, keep: int | None = None, foreign_clock_s: float = 10.0,
+                 keep_s: float = 1.0) -> None:
         if decimation < 1 or not physics_hz > 0:
             raise ValueError(f"need decimation >= 1 and physics_hz > 0, got {decimation} and {physics_hz}")
         self.decimation = int(decimation)
         self.physics_hz = float(physics_hz)
         self.foreign_clock_s = float(foreign_clock_s)
-        # the samples of the last second (foreign_clock_s): a goal that reaches the node up
-        # to that long after samples stamped after it still starts its episode on its stamp
-        keep = keep or max(2 * self.decimation, math.ceil(self.physics_hz * self.foreign_clock_s))
+        # the samples of the last keep_s: a goal that reaches the node up to that long after
+        # samples stamped after it still starts its episode on its stamp
+        keep = keep or max(2 * self.decimation, math.ceil(self.physics_hz * keep_s))
         self._recent: deque[tuple[float, Any]] = deque(maxlen=keep)
         self._after = -math.inf  # this episode's samples are stamped after this (s)
         self._t0: float | None = None  # stamp of the episode's first sample

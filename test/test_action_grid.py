@@ -39,8 +39,8 @@ def test_the_grid_does_not_depend_on_arrival_order():
 
 
 def test_a_goal_later_than_the_samples_kept_starts_at_the_next_sample():
-    # 1 s of samples is kept (foreign_clock_s at 240 Hz): a goal older than all of them is
-    # on another clock, or too late to place
+    # 1 s of samples is kept (keep_s at 240 Hz): a goal older than all of them is on
+    # another clock, or too late to place
     grid = ActionGrid(4, 240.0)
     _acted(grid, range(0, 400))
     assert grid.new_episode(100.0 + 9.5 * DT) == []
@@ -94,3 +94,13 @@ def test_lost_samples_are_counted_and_a_restart_is_not_a_loss():
     assert grid.lost == 4
     _acted(grid, [0, 1], t_offset=50.0)  # the sim restarted: its clock went back
     assert grid.lost == 4
+
+
+def test_a_goal_ahead_of_a_lagging_node_waits_for_the_stream():
+    # the node is 3 s behind its sample stream when the goal arrives: the episode starts at
+    # the first sample stamped after the goal, once the node gets there
+    grid = ActionGrid(4, 240.0)
+    _acted(grid, range(0, 100))
+    goal = 100.0 + 819.5 * DT  # 3 s ahead of sample 99
+    assert grid.new_episode(goal) == [] and grid.start.startswith("after the goal's stamp")
+    assert _acted(grid, range(100, 830)) == [820, 824, 828]
