@@ -178,6 +178,11 @@ def test_recorder_records_every_topic_and_closes_on_sigterm(recorded, capsys):
                      "/effort_controller/commands": "std_msgs/msg/Float64MultiArray",
                      "/curriculum/goal": "geometry_msgs/msg/PointStamped"}
     assert got == counts  # reliable, matched before the first message, drained on close
+    # publish time = the writer's source timestamp: before the receive time, by DDS latency
+    sent = [(m.publish_time_ns, m.log_time_ns) for m in bag.read_messages(path, ["/joint_states"])]
+    lag_ms = sorted((log - pub) / 1e6 for pub, log in sent)
+    assert lag_ms[0] >= 0 and lag_ms[len(lag_ms) // 2] > 0, lag_ms[:5]
+    assert lag_ms[len(lag_ms) // 2] < 1000, lag_ms[len(lag_ms) // 2]
     assert qos["/curriculum/goal"].durability.name == "TRANSIENT_LOCAL"
     assert cli.main(["bag-info", str(path)]) == 0
     out = capsys.readouterr().out

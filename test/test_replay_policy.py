@@ -1,5 +1,6 @@
 """A recorded bag replayed into a fresh policy node reproduces the recorded commands."""
 
+import bisect
 import math
 import re
 import subprocess
@@ -20,27 +21,33 @@ BUNDLED = REPO / "models" / "curriculum_sac_her" / "best_model.zip"
 CLI = [sys.executable, "-m", "iiwa_rl_policy"]
 
 
-def _recorded_episodes(bag_dir: Path) -> list[list[tuple[float, ...]]]:
-    """The commands the recorder received, split at each goal it received, from the first
-    goal stamped in sim time on. The curriculum node's first goal is stamped 0 (published
-    before any /clock): on no clock the samples share, so each node starts that warm-up
-    episode at whatever sample reaches it first (``ActionGrid``: "a replay then need not
-    reproduce it")."""
-    from geometry_msgs.msg import PointStamped
+def _recorded_episodes(bag_dir: Path, starts_ns: list[int]) -> list[list[tuple[float, ...]]]:
+    """The recorded commands by the episode of the recorded node they were sent in: episode
+    k from ``starts_ns[k]`` (when the node took goal k, from its log) to the next, by each
+    command's publish time (the recorder keeps the writer's source timestamp). Commands sent
+    before the first start — the warm-up episode on the curriculum node's first goal,
+    stamped 0 before any /clock, which each node starts at whatever sample reaches it first
+    (``ActionGrid``: "a replay then need not reproduce it") — are left out."""
     from rclpy.serialization import deserialize_message
     from std_msgs.msg import Float64MultiArray
 
     from iiwa_rl_policy import bag
 
-    episodes: list[list[tuple[float, ...]]] = []
-    for m in bag.read_messages(bag_dir, ["/effort_controller/commands", "/curriculum/goal"]):
-        if m.topic == "/curriculum/goal":
-            stamp = deserialize_message(m.data, PointStamped).header.stamp
-            if episodes or (stamp.sec, stamp.nanosec) != (0, 0):
-                episodes.append([])
-        elif episodes:
-            episodes[-1].append(tuple(deserialize_message(m.data, Float64MultiArray).data))
+    episodes: list[list[tuple[float, ...]]] = [[] for _ in starts_ns]
+    for m in bag.read_messages(bag_dir, ["/effort_controller/commands"]):
+        k = bisect.bisect_right(starts_ns, m.publish_time_ns) - 1
+        if k >= 0:
+            episodes[k].append(tuple(deserialize_message(m.data, Float64MultiArray).data))
     return episodes
+
+
+def _goals_taken(log: str) -> list[tuple[int, float, float]]:
+    """(when, goal stamp, newest sample then) for each sim-clock goal the policy node placed
+    on its stamp, from its "[INFO] [<wall time>] [policy]: new goal stamped X s: acting
+    after the goal's stamp (N samples kept, A-B s)" lines."""
+    return [(round(float(m[1]) * 1e9), float(m[2]), float(m[3])) for m in re.finditer(
+        r"\[(\d+\.\d+)\] \[policy\]: new goal stamped ([0-9.]+) s: acting after the goal's stamp "
+        r"\(\d+ samples kept, [0-9.]+-([0-9.]+) s\)", log)]
 
 
 @pytest.mark.skipif(not BUNDLED.is_file(), reason="no bundled model")
@@ -53,9 +60,11 @@ def test_replayed_inputs_reproduce_the_recorded_commands(tmp_path, subprocess_en
                         capture_output=True, text=True, timeout=240, env=subprocess_env)
     assert up.returncode == 0, up.stdout + up.stderr
     assert "held" in up.stdout and "hold fraction" in up.stdout, up.stdout
-    episodes = _recorded_episodes(bag_dir)
+    up_log = (tmp_path / "up" / "policy.log").read_text()
+    taken = _goals_taken(up_log)
+    episodes = _recorded_episodes(bag_dir, [t for t, _, _ in taken])
     recorded = [c for e in episodes for c in e]
-    assert len(episodes) >= 3 and len(recorded) > 20, [len(e) for e in episodes]
+    assert len(episodes) >= 3 and len(recorded) > 20, ([len(e) for e in episodes], up_log)
 
     # 2. a fresh policy node on a fresh domain, at the default decimation (every 4th sample
     #    from each new goal on, as the recorded node did)
@@ -81,50 +90,41 @@ def test_replayed_inputs_reproduce_the_recorded_commands(tmp_path, subprocess_en
         stack.stop_all()
         probe.close()
     # 3. every recorded command was computed again from the replayed inputs, bit for bit,
-    #    but around a goal change: a node that had processed samples stamped after the new
-    #    goal's stamp before the goal itself (the two topics come from two writers, in no
-    #    set order) sent a few commands on the old goal that the other node never computes;
-    #    one that got the goal ahead of its backlog of older samples skipped the old
-    #    episode's last commands. Each node logs where it stood at each goal (the newest
-    #    sample it had), which bounds those commands; everything else must be reproduced,
-    #    in one unbroken run per episode — a lost or misplaced sample would change every
-    #    later action of a policy that feeds back its previous action.
+    #    but at an episode's end: a node that had processed samples stamped after the next
+    #    goal's stamp before that goal (the two topics come from two writers, in no set
+    #    order) sent commands on the old goal that the other node never computes; a node
+    #    that took the goal ahead of its backlog of older samples skipped the old episode's
+    #    last commands. Each node logs where it stood at each goal (the newest sample it
+    #    had), which bounds those; everything else must be reproduced, in one unbroken run
+    #    from each episode's start — a lost or misplaced sample would change every later
+    #    action of a policy that feeds back its previous action.
     assert replayed, stack.log("policy")
     replayed_set = set(replayed)
     hits = [[c in replayed_set for c in e] for e in episodes]
     n_hits = sum(map(sum, hits))
     print(f"{n_hits}/{len(recorded)} recorded commands reproduced bit for bit")
-    up_log, replay_log = (tmp_path / "up" / "policy.log").read_text(), stack.log("policy")
-    recorded_at, replayed_at = _goal_positions(up_log), _goal_positions(replay_log)
+    replay_log = stack.log("policy")
+    replayed_at = {goal: newest for _, goal, newest in _goals_taken(replay_log)}
     why = (f"{n_hits}/{len(recorded)} recorded commands reproduced, by episode: "
            + " ".join("".join("+" if h else "." for h in e) for e in hits)
-           + f"; the bag's /joint_states: {_stamp_gaps(bag_dir)}; where the recorded node stood at each goal "
-           f"(stamp: newest sample) {recorded_at}, the replay node {replayed_at}; lost samples: "
-           + " | ".join(line for line in (up_log + replay_log).splitlines() if "missing before" in line))
+           + f"; the bag's /joint_states: {_stamp_gaps(bag_dir)}; where each node stood at each goal "
+           f"(goal stamp, newest sample): recorded {[(g, b) for _, g, b in taken]}, replay {replayed_at}; "
+           "lost samples: " + " | ".join(line for line in (up_log + replay_log).splitlines() if "missing before" in line))
     assert "missing before" not in up_log + replay_log, why
-    goals = sorted(recorded_at)
-    assert len(goals) == len(episodes), why
     rate = 240.0 / 4  # the bundled model's physics rate / decimation: commands per second
-    for k, (e, goal) in enumerate(zip(hits, goals)):
-        assert any(e) or len(e) < 5, why  # (the last episode may be cut short when `up` stops)
-        if not any(e):
-            continue
-        head, tail = e.index(True), e[::-1].index(True)  # misses before the first and after the last hit
-        assert all(e[head:len(e) - tail]), why  # one unbroken run
-        previous_tail = hits[k - 1][::-1].index(True) if k and any(hits[k - 1]) else 0
-        bound = (math.ceil(max(0.0, recorded_at[goal] - goal) * rate)  # the recorded node's old-goal commands
-                 + math.ceil(max(0.0, goal - replayed_at.get(goal, goal)) * rate) + 2)  # the old episode's tail skipped
-        assert previous_tail + head <= bound, (
-            f"goal {goal:.4f} s: {previous_tail + head} commands missing around it, at most {bound}: {why}")
-    assert not any(hits[-1]) or hits[-1][::-1].index(True) <= 2, why
-
-
-def _goal_positions(log: str) -> dict[float, float]:
-    """{goal stamp: the newest sample the node had when it took that goal} from the policy
-    node's "new goal stamped X s: acting after the goal's stamp (N samples kept, A-B s)"
-    lines (sim-clock goals only)."""
-    return {float(m[1]): float(m[2]) for m in re.finditer(
-        r"new goal stamped ([0-9.]+) s: acting after the goal's stamp \(\d+ samples kept, [0-9.]+-([0-9.]+) s\)", log)}
+    for k, e in enumerate(hits):
+        if len(e) < 5 and k == len(hits) - 1:
+            continue  # the last episode, cut short when `up` stopped
+        assert e and e[0], why  # reproduced from the episode's first command
+        tail = e[::-1].index(True)  # misses after the last reproduced command
+        assert all(e[:len(e) - tail]), why  # one unbroken run
+        if k + 1 < len(taken):  # the old-goal commands and the skipped ones before the next goal
+            _, goal, recorded_newest = taken[k + 1]
+            bound = (math.ceil(max(0.0, recorded_newest - goal) * rate)
+                     + math.ceil(max(0.0, goal - replayed_at.get(goal, goal)) * rate) + 1)
+        else:
+            bound = 2  # the last commands before `up` stopped
+        assert tail <= bound, f"episode {k}: {tail} commands missing at its end, at most {bound}: {why}"
 
 
 def _stamp_gaps(bag_dir: Path) -> str:

@@ -7,8 +7,9 @@ The node scans the graph every ``--discovery-period`` seconds
 (``get_topic_names_and_types``) and subscribes to each new topic with ``raw=True``, so the
 CDR bytes go to the bag untouched. Its QoS matches every publisher seen
 (``bag.subscription_qos``: transient-local publishers such as ``/curriculum/goal`` hand it
-their latched message). Messages are stamped with their receive time (ns since the Unix
-epoch). SIGINT/SIGTERM or ``--duration`` end the recording with a clean close: the MCAP
+their latched message). Each message's log time is when it reached the recorder, its
+publish time the writer's source timestamp (ns since the Unix epoch, as rosbag2's receive
+and send timestamps). SIGINT/SIGTERM or ``--duration`` end the recording with a clean close: the MCAP
 summary and ``metadata.yaml`` are written. A SIGKILL leaves a bag that
 ``iiwa-rl bag-info --recover`` repairs, losing at most the open chunk (<= ~0.5 s).
 
@@ -97,8 +98,10 @@ def make_node(writer: bagmod.BagWriter, topics: Iterable[str] | None = None,
                 _log(f"recording {name} ({types[0]}, {qos.reliability.name.lower()}, "
                      f"{qos.durability.name.lower()})")
 
-        def message_callback(self, topic: str, data: bytes) -> None:
-            self.writer.write(topic, data, time.time_ns())
+        def message_callback(self, topic: str, data: bytes, info: dict) -> None:
+            # log time: when it reached us; publish time: the writer's source timestamp
+            # (rosbag2's send_timestamp), so a bag tells when each message was sent too
+            self.writer.write(topic, data, time.time_ns(), info.get("source_timestamp") or None)
             if topic not in self.heard:
                 self.heard.add(topic)
                 _log(f"first message on {topic}")
