@@ -29,8 +29,8 @@ commands bit for bit.
 from __future__ import annotations
 
 import math
-from collections import deque
-from typing import Any
+from collections import OrderedDict, deque
+from typing import Any, Hashable
 
 
 class ActionGrid:
@@ -100,3 +100,43 @@ class ActionGrid:
             self._acted = k
             return True
         return False
+
+
+class SamplePairer:
+    """Pairs the two messages of one physics sample (a ``/joint_states`` and an
+    ``/ee_position`` with the same stamp) whichever arrives second — pure logic, no rclpy.
+
+    The two topics come from two writers; each arrives in order, but not in step with the
+    other: under load the node may take two joint states before the first EE position.
+    Keeping only the latest of each then never matched the first sample, and its grid
+    point was answered late (a replay differed). Here each side's unmatched messages wait
+    (at most ``limit``); when a pair completes, older unmatched ones are dropped (each
+    topic is in order, so their partners were lost), and a stamp older than the newest
+    seen on its side (a restarted sim) starts afresh.
+    """
+
+    def __init__(self, limit: int = 1000) -> None:
+        self.limit = int(limit)
+        self._waiting: tuple[OrderedDict, OrderedDict] = (OrderedDict(), OrderedDict())
+        self._newest: list[Hashable | None] = [None, None]
+
+    def add(self, side: int, stamp: Hashable, item: Any) -> tuple[Any, Any] | None:
+        """``side`` 0 (joint state) or 1 (EE position) with its ``stamp`` (comparable, e.g.
+        ``(sec, nanosec)``): the ``(side-0 item, side-1 item)`` pair it completes, or None."""
+        newest = self._newest[side]
+        if newest is not None and stamp < newest:  # the clock went back
+            for waiting in self._waiting:
+                waiting.clear()
+            self._newest = [None, None]
+        self._newest[side] = stamp
+        mine, other = self._waiting[side], self._waiting[1 - side]
+        partner = other.pop(stamp, None)
+        if partner is None:
+            mine[stamp] = item
+            if len(mine) > self.limit:
+                mine.popitem(last=False)
+            return None
+        for waiting in self._waiting:  # older unmatched messages can no longer be matched
+            while waiting and next(iter(waiting)) < stamp:
+                waiting.popitem(last=False)
+        return (item, partner) if side == 0 else (partner, item)

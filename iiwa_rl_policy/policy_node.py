@@ -29,7 +29,7 @@ from pathlib import Path
 
 import numpy as np
 
-from iiwa_rl_policy.action_grid import ActionGrid
+from iiwa_rl_policy.action_grid import ActionGrid, SamplePairer
 from iiwa_rl_policy.actor import ModelFormatError, load_actor, model_sim_config, model_task_config
 from iiwa_rl_sim.observation import action_torque
 from iiwa_rl_policy.policy_params import POLICY_NODE_PARAMS
@@ -122,6 +122,7 @@ class PolicyNode(Node):
         self._goal: np.ndarray | None = None
         self._goal_stamp: tuple[int, int] | None = None
         self.grid = ActionGrid(self.decimation, self.physics_hz)
+        self.pairer = SamplePairer()
         self.commands = 0
         self.stale_skips = 0
         self.inference = LatencyStats()
@@ -181,13 +182,13 @@ class PolicyNode(Node):
             return
         self._js, self._js_time = msg, now
         if self.trigger == "samples":
-            self._on_sample(now)
+            self._on_sample(now, 0, msg)
 
     def ee_callback(self, msg: PointStamped) -> None:
         now = time.perf_counter()
         self._ee, self._ee_time = msg, now
         if self.trigger == "samples":
-            self._on_sample(now)
+            self._on_sample(now, 1, msg)
 
     def goal_callback(self, msg: PointStamped) -> None:
         goal = np.array([msg.point.x, msg.point.y, msg.point.z])
@@ -219,14 +220,14 @@ class PolicyNode(Node):
                 self.act(time.perf_counter(), js, ee)
 
     # ------------------------------------------------------------------ control
-    def _on_sample(self, arrival: float) -> None:
-        """A ``/joint_states`` and an ``/ee_position`` with the same stamp: one physics sample."""
-        js, ee = self._js, self._ee
-        if js is None or ee is None:
+    def _on_sample(self, arrival: float, side: int, msg) -> None:
+        """A ``/joint_states`` (side 0) or an ``/ee_position`` (side 1); with its partner of
+        the same stamp (:class:`~iiwa_rl_policy.action_grid.SamplePairer`): one physics sample."""
+        stamp = msg.header.stamp
+        pair = self.pairer.add(side, (stamp.sec, stamp.nanosec), msg)
+        if pair is None:
             return
-        stamp = js.header.stamp
-        if (stamp.sec, stamp.nanosec) != (ee.header.stamp.sec, ee.header.stamp.nanosec):
-            return
+        js, ee = pair
         lost = self.grid.lost
         act = self.grid.sample(stamp_seconds(stamp), (js, ee))
         if self.grid.lost > lost:

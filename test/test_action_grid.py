@@ -104,3 +104,27 @@ def test_a_goal_ahead_of_a_lagging_node_waits_for_the_stream():
     goal = 100.0 + 819.5 * DT  # 3 s ahead of sample 99
     assert grid.new_episode(goal) == [] and grid.start.startswith("after the goal's stamp")
     assert _acted(grid, range(100, 830)) == [820, 824, 828]
+
+
+def test_samples_pair_whichever_message_comes_second_and_in_any_interleaving():
+    from iiwa_rl_policy.action_grid import SamplePairer
+
+    pairer = SamplePairer()
+    # two joint states before the first EE position (a node that fell behind), then a lost
+    # EE position (stamp 3), then the EE side ahead
+    arrivals = [(0, 1), (0, 2), (1, 1), (1, 2), (0, 3), (0, 4), (1, 4), (1, 5), (1, 6), (0, 5), (0, 6)]
+    pairs = [p for side, t in arrivals if (p := pairer.add(side, t, f"{'je'[side]}{t}")) is not None]
+    assert pairs == [("j1", "e1"), ("j2", "e2"), ("j4", "e4"), ("j5", "e5"), ("j6", "e6")]
+    assert not any(pairer._waiting)  # j3, whose partner was lost, was dropped
+    # a restarted sim: its stamps start again
+    assert pairer.add(0, 1, "j1'") is None and pairer.add(1, 1, "e1'") == ("j1'", "e1'")
+
+
+def test_the_pairer_waits_for_at_most_limit_messages_a_side():
+    from iiwa_rl_policy.action_grid import SamplePairer
+
+    pairer = SamplePairer(limit=3)
+    for t in range(10):
+        assert pairer.add(0, t, t) is None
+    assert list(pairer._waiting[0]) == [7, 8, 9]
+    assert pairer.add(1, 8, "e8") == (8, "e8")
