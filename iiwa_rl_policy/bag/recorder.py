@@ -9,7 +9,8 @@ CDR bytes go to the bag untouched. Its QoS matches every publisher seen
 (``bag.subscription_qos``: transient-local publishers such as ``/curriculum/goal`` hand it
 their latched message). Each message's log time is when it reached the recorder, its
 publish time the writer's source timestamp (ns since the Unix epoch, as rosbag2's receive
-and send timestamps). SIGINT/SIGTERM or ``--duration`` end the recording with a clean close: the MCAP
+and send timestamps; the in-process recorder of ``train --record`` keeps the log time as
+both, see ``make_node``). SIGINT/SIGTERM or ``--duration`` end the recording with a clean close: the MCAP
 summary and ``metadata.yaml`` are written. A SIGKILL leaves a bag that
 ``iiwa-rl bag-info --recover`` repairs, losing at most the open chunk (<= ~0.5 s).
 
@@ -46,8 +47,13 @@ def _log(text: str) -> None:
 
 
 def make_node(writer: bagmod.BagWriter, topics: Iterable[str] | None = None,
-              discovery_period: float = 0.25, context=None):
-    """Build the recorder node (rclpy must be initialised; ``context``: rclpy's default)."""
+              discovery_period: float = 0.25, context=None, source_time: bool = True):
+    """Build the recorder node (rclpy must be initialised; ``context``: rclpy's default).
+
+    ``source_time``: ask rclpy for each message's info and keep its source timestamp as the
+    publish time. rclpy 7.1's ``EventsExecutor`` cannot call a callback that takes the
+    message info (``SystemError: null argument to internal routine``, measured); a node it
+    spins needs ``source_time=False``, and its publish times are the log times."""
     from rclpy.node import Node
     from rclpy.qos import QoSProfile
 
@@ -92,8 +98,9 @@ def make_node(writer: bagmod.BagWriter, topics: Iterable[str] | None = None,
                 offered = [qos_to_dict(p.qos_profile) for p in publishers]
                 qos: QoSProfile = qos_from_dict(bagmod.subscription_qos(offered, depth=RECORD_DEPTH))
                 self.writer.add_topic(name, types[0], offered)
+                callback = self.message_callback if source_time else self.message_callback_no_info
                 self.subscriptions_by_topic[name] = self.create_subscription(
-                    cls, name, functools.partial(self.message_callback, name), qos, raw=True
+                    cls, name, functools.partial(callback, name), qos, raw=True
                 )
                 _log(f"recording {name} ({types[0]}, {qos.reliability.name.lower()}, "
                      f"{qos.durability.name.lower()})")
@@ -102,6 +109,13 @@ def make_node(writer: bagmod.BagWriter, topics: Iterable[str] | None = None,
             # log time: when it reached us; publish time: the writer's source timestamp
             # (rosbag2's send_timestamp), so a bag tells when each message was sent too
             self.writer.write(topic, data, time.time_ns(), info.get("source_timestamp") or None)
+            self._first(topic)
+
+        def message_callback_no_info(self, topic: str, data: bytes) -> None:
+            self.writer.write(topic, data, time.time_ns())
+            self._first(topic)
+
+        def _first(self, topic: str) -> None:
             if topic not in self.heard:
                 self.heard.add(topic)
                 _log(f"first message on {topic}")
@@ -125,7 +139,8 @@ class InProcessRecorder:
 
     def __init__(self, bag_dir: str, context, max_bag_size: int = 0, discovery_period: float = 0.05) -> None:
         self.writer = bagmod.BagWriter(bag_dir, max_bag_size=max_bag_size)
-        self.node = make_node(self.writer, None, discovery_period, context=context)
+        # RosReachEnv spins it with an EventsExecutor: no message info (see make_node)
+        self.node = make_node(self.writer, None, discovery_period, context=context, source_time=False)
         self.info: bagmod.BagInfo | None = None
 
     def subscribed(self, topics: Sequence[str]) -> bool:
