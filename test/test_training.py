@@ -77,6 +77,27 @@ def test_curriculum_run_records_stage_changes(tmp_path):
     assert steps[0]["step"] < steps[1]["step"] < steps[2]["step"] <= cfg.steps
 
 
+def test_train_episode_steps_shortens_training_episodes_only(tmp_path):
+    cfg = TrainConfig.from_dict({**SMALL, "algo": "sac-her", "seed": 5, "train_episode_steps": 15,
+                                 "terminate_on_success": False})
+    trainer = Trainer(cfg, tmp_path / "r", progress=False)
+    try:
+        trainer.start()
+        out = trainer.learn()
+        lengths = trainer.model.env.envs[0].get_episode_lengths()  # the training env's Monitor
+        assert trainer.base_env.max_episode_steps == 15 and trainer.eval_env.max_episode_steps == 40
+    finally:
+        trainer.close()
+    assert len(lengths) == 300 // 15 and set(lengths) == {15}
+    assert all(e["mean_length"] == 40 for e in out["evaluations"])  # evaluation keeps the task's limit
+    saved = TrainConfig.load(tmp_path / "r" / "config.yaml")
+    assert saved.train_episode_steps == 15 and saved.task_config().max_episode_steps == 40
+    with pytest.raises(ConfigError, match="train_episode_steps"):
+        TrainConfig.from_dict({"train_episode_steps": 0})
+    with pytest.raises(ConfigError, match="success_dwell_steps"):  # the dwell must fit in a training episode
+        TrainConfig.from_dict({"train_episode_steps": 10, "task": {"success_dwell_steps": 30}})
+
+
 def test_bad_config_values_are_clear_errors(tmp_path):
     with pytest.raises(ConfigError, match="gamma"):
         TrainConfig.from_dict({"sac": {"gamma": 1.5}})
@@ -224,7 +245,7 @@ def test_screening_candidates_load_by_their_folder_and_by_their_recorded_name():
     shipped = {p.stem for p in (REPO / "config" / "train").glob("*.yaml")}
     assert shipped == {"default", "paper", "smooth"}
     screening = sorted(p.stem for p in (REPO / "config" / "train" / "screening").glob("*.yaml"))
-    assert screening == sorted([f"smooth_{x}" for x in "abcdefghij"] + ["deploy_a"] + [f"fast_{x}" for x in "abcdefgh"])
+    assert screening == sorted([f"smooth_{x}" for x in "abcdefghij"] + ["deploy_a"] + [f"fast_{x}" for x in "abcdefghi"])
     for name in screening:
         path = profile_path(f"screening/{name}")
         assert path == profile_path(name) and path.parent.name == "screening"

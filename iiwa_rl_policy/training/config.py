@@ -114,6 +114,10 @@ class TrainConfig:
         penalty_ramp_steps: ... and then grow linearly to their full weight over this many
             env steps (0: at once). Each transition keeps the penalty it was collected
             with, so HER relabelling stays consistent.
+        train_episode_steps: the time limit of training episodes, policy steps (None: the
+            task's ``max_episode_steps``, as the paper). Evaluation, the exported model's
+            config and the study keep the task's limit; a shorter one only resets the
+            training env more often (more goals and starts per env step).
         checkpoint_freq: env steps between resumable checkpoints.
         torch_threads: PyTorch intra-op threads (1 lets two runs share 2 cores).
     """
@@ -128,6 +132,7 @@ class TrainConfig:
     run_on_from_stage: int | None = None
     penalty_from_stage: int = 1
     penalty_ramp_steps: int = 0
+    train_episode_steps: int | None = None
     sac: SacConfig = field(default_factory=SacConfig)
     her: HerConfig = field(default_factory=HerConfig)
     curriculum: CurriculumConfig = field(default_factory=CurriculumConfig)
@@ -187,7 +192,10 @@ class TrainConfig:
              "sac.rollout_actor: numpy needs backend sbx (SB3's SAC samples in torch)")
         need(_whole(self.penalty_ramp_steps) and self.penalty_ramp_steps >= 0,
              f"penalty_ramp_steps must be an integer >= 0, got {self.penalty_ramp_steps!r}")
+        need(self.train_episode_steps is None or (_whole(self.train_episode_steps) and self.train_episode_steps >= 1),
+             f"train_episode_steps must be null or an integer >= 1, got {self.train_episode_steps!r}")
         self.sim_config()  # the overrides must be valid too
+        self.training()  # ... and the training episodes' limit with them (success_dwell_steps fits in it)
         n = self.num_stages  # the task's stages (TaskConfig.stage_half_extents)
 
         def stage(x: Any) -> bool:
@@ -205,6 +213,14 @@ class TrainConfig:
 
     def task_config(self) -> TaskConfig:
         return profile_task_config(self.profile, self.task)
+
+    def training(self) -> "TrainConfig":
+        """The config the training env is built from: ``task.max_episode_steps`` set to
+        ``train_episode_steps`` when that is given (else this config itself)."""
+        if self.train_episode_steps is None:
+            return self
+        return dataclasses.replace(self, task={**self.task, "max_episode_steps": int(self.train_episode_steps)},
+                                   train_episode_steps=None)
 
     @property
     def num_stages(self) -> int:

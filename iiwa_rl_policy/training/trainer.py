@@ -334,7 +334,7 @@ class Trainer:
         else:
             stage = cfg.num_stages
         run_on_now = cfg.run_on_from_stage is not None and stage >= cfg.run_on_from_stage
-        env = self.env_factory(cfg, stage, cfg.terminate_on_success and (self.scheduler is not None or not run_on_now),
+        env = self.env_factory(cfg.training(), stage, cfg.terminate_on_success and (self.scheduler is not None or not run_on_now),
                                scheduler=self.scheduler)
         self.base_env = env
         if self.scheduler is not None:
