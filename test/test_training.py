@@ -243,7 +243,7 @@ def test_screening_candidates_load_by_their_folder_and_by_their_recorded_name():
     from iiwa_rl_policy.training.config import profile_path
 
     shipped = {p.stem for p in (REPO / "config" / "train").glob("*.yaml")}
-    assert shipped == {"default", "paper", "smooth"}
+    assert shipped == {"default", "paper", "smooth", "fast"}
     screening = sorted(p.stem for p in (REPO / "config" / "train" / "screening").glob("*.yaml"))
     assert screening == sorted([f"smooth_{x}" for x in "abcdefghij"] + ["deploy_a"] + [f"fast_{x}" for x in "abcdefghi"])
     for name in screening:
@@ -252,6 +252,8 @@ def test_screening_candidates_load_by_their_folder_and_by_their_recorded_name():
         assert "Result that decided it" in path.read_text()
     assert TrainConfig.load(profile_path("screening/smooth_f")).to_dict() == \
         TrainConfig.load(profile_path("smooth")).to_dict()  # smooth is smooth_f, chosen
+    assert TrainConfig.load(profile_path("screening/fast_i")).to_dict() == \
+        TrainConfig.load(profile_path("fast")).to_dict()  # fast is fast_i, chosen
 
 
 def test_cli_unknown_profile_is_a_clear_error(tmp_path):

@@ -5,7 +5,9 @@
 # protocol's 500): a trained policy first reaches in 3–12 steps (fast_e's final
 # evaluations), so a failing 500-step episode spends 490 steps on one goal; 20k steps hold
 # ≤ 40 such episodes and ≥ 400 of 50 steps (the FetchReach/PandaReach episode length).
-# Result that decided it: (pending)
+# Result that decided it: seeds 701/702/703 (2026-12-19, e0753a9, one core; the other ran a study run and
+#   a 50-run ROS test loop): success .00 .97 1.0 ... 1.0 / .00 1.0 ... / .00 1.0 ... at 2k..20k: converged at 4,000
+#   on all three, final success 1.0; 207 / 194 / 195 s (trainer, 20k steps). Chosen: config/train/fast.yaml
 algo: sac-her
 profile: default
 steps: 20000
