@@ -23,7 +23,9 @@ def _children(text: str) -> dict[str, int]:
 @pytest.mark.timing  # the sim-rate bound (200-260 Hz) is wall clock
 def test_up_runs_episodes_and_leaves_no_child(tmp_path):
     out = subprocess.run(
-        UP + ["--scripted", "--episodes", "3", "--stage", "3", "--seed", "1", "--log-dir", str(tmp_path),
+        # --hold 1: each episode lasts over 1 s, so the sim rate is measured after up's 1 s
+        # warm-up (three bare reaches took 0.8 s: the rate then spans the start-up, 148 Hz once)
+        UP + ["--scripted", "--episodes", "3", "--stage", "3", "--seed", "1", "--hold", "1", "--log-dir", str(tmp_path),
               "--record", str(tmp_path / "bag")],
         capture_output=True, text=True, timeout=180,
     )
@@ -44,8 +46,8 @@ def test_up_runs_episodes_and_leaves_no_child(tmp_path):
     rate = float(re.search(r"success rate +([\d.]+)", text).group(1))
     assert rate >= 2 / 3, text  # the scripted controller reaches stage-3 goals
     assert re.search(r"mean time to goal +[\d.]+ s", text)
-    sim_rate = float(re.search(r"sim rate +([\d.]+) Hz", text).group(1))
-    assert 200 <= sim_rate <= 260, text
+    sim_rate = float(re.search(r"sim rate +([\d.]+) Hz \(/joint_states as received here; target 240\)", text).group(1))
+    assert 200 <= sim_rate <= 260, text  # after the warm-up, not over the start-up
     assert re.search(r"control loop +p50 [\d.]+ ms, p99 [\d.]+ ms", text), text
     for node in ("sim", "curriculum", "policy"):
         assert (tmp_path / f"{node}.log").stat().st_size > 0

@@ -34,6 +34,21 @@ def test_arrival_stats_without_data():
     assert math.isnan(stats.rate)
 
 
+def test_a_run_shorter_than_the_warmup_gets_the_figures_of_every_arrival():
+    # `iiwa-rl up --episodes 3` with a fast controller can end 0.8 s after the first sample
+    t = 50.0 + np.arange(192) / 240.0  # 0.8 s at 240 Hz, all inside the 1 s warm-up
+    stats = ArrivalStats(warmup=1.0)
+    for x in t:
+        stats.add(float(x))
+    assert stats.count == 0 and stats.whole_run
+    assert stats.rate == pytest.approx(240.0, rel=1e-9)
+    assert stats.percentiles((50,))[0] == pytest.approx(1e3 / 240.0, abs=0.011)
+    for x in t[-1] + np.arange(1, 481) / 240.0:  # 2 s more: the warm-up's figures are left out again
+        stats.add(float(x))
+    assert not stats.whole_run and abs(stats.count - 432) <= 1  # from 1 s after the first arrival on
+    assert stats.rate == pytest.approx(240.0, rel=1e-6)
+
+
 def test_episode_tally():
     r = lambda ok, d, h=math.nan: SimpleNamespace(success=ok, duration=d, hold_fraction=h)  # noqa: E731
     tally = EpisodeTally()

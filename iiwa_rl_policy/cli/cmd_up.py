@@ -228,6 +228,7 @@ def _monitor(domain: int, args, procs: dict, stop) -> dict:
         "interrupted": bool(stop),
         "wall_s": time.monotonic() - start,
         "sim_rate_hz": arrivals.rate,
+        "rate_whole_run": arrivals.whole_run,
         "interarrival_ms": arrivals.percentiles((50, 99)),
         "diag": diag,
         "failed": failed,
@@ -248,7 +249,8 @@ def _print_report(r: dict) -> None:
         print(f"mean time to goal {t.mean_time_to_goal:.3f} s of sim time (successful episodes)")
         if not math.isnan(t.mean_hold_fraction):
             print(f"hold fraction     {t.mean_hold_fraction:.3f} (share of the hold within 0.05 m, successful episodes)")
-    print(f"sim rate          {r['sim_rate_hz']:.1f} Hz (/joint_states as received here; target 240)")
+    span = "; the run was shorter than the 1 s warm-up, so over every arrival" if r.get("rate_whole_run") else ""
+    print(f"sim rate          {r['sim_rate_hz']:.1f} Hz (/joint_states as received here; target 240{span})")
     print(f"  inter-arrival   p50 {r['interarrival_ms'][0]:.2f} ms, p99 {r['interarrival_ms'][1]:.2f} ms")
     d = r["diag"]
     if d:

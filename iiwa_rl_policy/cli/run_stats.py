@@ -33,21 +33,32 @@ class ArrivalStats:
         self.warmup = float(warmup)
         self.bin_s = float(bin_s)
         self._hist = [0] * (int(bins) + 1)  # the last bin: overflow
+        self._warm_hist = [0] * (int(bins) + 1)  # the gaps inside the warm-up
         self._start: float | None = None  # first arrival of all
+        self._prev: float | None = None  # the latest arrival of all
         self.first: float | None = None  # first arrival counted
         self.last: float | None = None
         self.count = 0  # arrivals counted (after the warm-up)
+        self.count_all = 0  # every arrival, the warm-up's too
         self.max_gap = 0.0
+        self._max_gap_all = 0.0
 
     def add(self, t: float) -> None:
         """One arrival at ``t`` s."""
         if self._start is None:
             self._start = t
+        if self._prev is not None:
+            self._max_gap_all = max(self._max_gap_all, t - self._prev)
+        self.count_all += 1
         if t < self._start + self.warmup:
+            if self._prev is not None:
+                self._warm_hist[self._bin(t - self._prev)] += 1
+            self._prev = t
             return
+        self._prev = t
         if self.last is not None:
             gap = t - self.last
-            self._hist[min(int(gap / self.bin_s), len(self._hist) - 1)] += 1
+            self._hist[self._bin(gap)] += 1
             if gap > self.max_gap:
                 self.max_gap = gap
         else:
@@ -55,27 +66,44 @@ class ArrivalStats:
         self.last = t
         self.count += 1
 
+    def _bin(self, gap: float) -> int:
+        return min(int(gap / self.bin_s), len(self._hist) - 1)
+
+    @property
+    def whole_run(self) -> bool:
+        """The figures cover every arrival, the warm-up's too: a run too short to leave more
+        than 10 arrivals after its warm-up (e.g. ``iiwa-rl up --episodes 3`` with a fast
+        controller) still gets a rate instead of NaN."""
+        return self.count <= 10
+
     @property
     def rate(self) -> float:
-        """Arrivals per second over the counted span (NaN with fewer than 11 arrivals)."""
-        if self.count <= 10 or self.last == self.first:
+        """Arrivals per second over the counted span (over every arrival when
+        :attr:`whole_run`; NaN with fewer than 11 arrivals in all)."""
+        if not self.whole_run:
+            return math.nan if self.last == self.first else (self.count - 1) / (self.last - self.first)
+        if self.count_all <= 10 or self._prev == self._start:
             return math.nan
-        return (self.count - 1) / (self.last - self.first)
+        return (self.count_all - 1) / (self._prev - self._start)
 
     def percentiles(self, qs=(50, 99)) -> list[float]:
         """Inter-arrival percentiles, ms (the upper edge of the bin; NaN without data)."""
-        total = sum(self._hist)
+        if self.whole_run:
+            hist, max_gap = [a + b for a, b in zip(self._hist, self._warm_hist)], self._max_gap_all
+        else:
+            hist, max_gap = self._hist, self.max_gap
+        total = sum(hist)
         if total == 0:
             return [math.nan] * len(qs)
         out = []
         for q in qs:
             rank = max(1, math.ceil(total * q / 100.0))
             seen = 0
-            for i, n in enumerate(self._hist):
+            for i, n in enumerate(hist):
                 seen += n
                 if seen >= rank:
-                    edge = self.max_gap if i == len(self._hist) - 1 else (i + 1) * self.bin_s
-                    out.append(min(edge, self.max_gap) * 1e3)
+                    edge = max_gap if i == len(hist) - 1 else (i + 1) * self.bin_s
+                    out.append(min(edge, max_gap) * 1e3)
                     break
         return out
 
