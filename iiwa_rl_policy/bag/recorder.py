@@ -98,6 +98,7 @@ def make_node(writer: bagmod.BagWriter, topics: Iterable[str] | None = None,
                 offered = [qos_to_dict(p.qos_profile) for p in publishers]
                 qos: QoSProfile = qos_from_dict(bagmod.subscription_qos(offered, depth=RECORD_DEPTH))
                 self.writer.add_topic(name, types[0], offered)
+                # rclpy passes the message info to a callback that takes two arguments
                 callback = self.message_callback if source_time else self.message_callback_no_info
                 self.subscriptions_by_topic[name] = self.create_subscription(
                     cls, name, functools.partial(callback, name), qos, raw=True
@@ -109,16 +110,12 @@ def make_node(writer: bagmod.BagWriter, topics: Iterable[str] | None = None,
             # log time: when it reached us; publish time: the writer's source timestamp
             # (rosbag2's send_timestamp), so a bag tells when each message was sent too
             self.writer.write(topic, data, time.time_ns(), info.get("source_timestamp") or None)
-            self._first(topic)
-
-        def message_callback_no_info(self, topic: str, data: bytes) -> None:
-            self.writer.write(topic, data, time.time_ns())
-            self._first(topic)
-
-        def _first(self, topic: str) -> None:
             if topic not in self.heard:
                 self.heard.add(topic)
                 _log(f"first message on {topic}")
+
+        def message_callback_no_info(self, topic: str, data: bytes) -> None:
+            self.message_callback(topic, data, {})  # publish time: the log time
 
         def flush_callback(self) -> None:
             self.writer.maybe_flush()

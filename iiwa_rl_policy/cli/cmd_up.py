@@ -229,6 +229,7 @@ def _monitor(domain: int, args, procs: dict, stop) -> dict:
         "wall_s": time.monotonic() - start,
         "sim_rate_hz": arrivals.rate,
         "rate_whole_run": arrivals.whole_run,
+        "rate_warmup_s": arrivals.warmup,
         "interarrival_ms": arrivals.percentiles((50, 99)),
         "diag": diag,
         "failed": failed,
@@ -249,7 +250,8 @@ def _print_report(r: dict) -> None:
         print(f"mean time to goal {t.mean_time_to_goal:.3f} s of sim time (successful episodes)")
         if not math.isnan(t.mean_hold_fraction):
             print(f"hold fraction     {t.mean_hold_fraction:.3f} (share of the hold within 0.05 m, successful episodes)")
-    span = "; the run was shorter than the 1 s warm-up, so over every arrival" if r.get("rate_whole_run") else ""
+    span = (f"; the run was shorter than the {r['rate_warmup_s']:g} s warm-up, so over every arrival"
+            if r["rate_whole_run"] else "")
     print(f"sim rate          {r['sim_rate_hz']:.1f} Hz (/joint_states as received here; target 240{span})")
     print(f"  inter-arrival   p50 {r['interarrival_ms'][0]:.2f} ms, p99 {r['interarrival_ms'][1]:.2f} ms")
     d = r["diag"]

@@ -13,16 +13,63 @@ from __future__ import annotations
 import math
 
 
+class _Span:
+    """Arrivals from one point on: their count, first and last, and a fixed histogram of
+    the gaps between them (``bins`` bins of ``bin_s`` s, then an overflow bin)."""
+
+    def __init__(self, bin_s: float, bins: int) -> None:
+        self.bin_s = bin_s
+        self.hist = [0] * (bins + 1)  # the last bin: overflow
+        self.first: float | None = None
+        self.last: float | None = None
+        self.count = 0
+        self.max_gap = 0.0
+
+    def add(self, t: float) -> None:
+        if self.last is not None:
+            gap = t - self.last
+            self.hist[min(int(gap / self.bin_s), len(self.hist) - 1)] += 1
+            if gap > self.max_gap:
+                self.max_gap = gap
+        else:
+            self.first = t
+        self.last = t
+        self.count += 1
+
+    @property
+    def rate(self) -> float:
+        if self.count <= 10 or self.last == self.first:
+            return math.nan
+        return (self.count - 1) / (self.last - self.first)
+
+    def percentiles(self, qs) -> list[float]:
+        total = sum(self.hist)
+        if total == 0:
+            return [math.nan] * len(qs)
+        out = []
+        for q in qs:
+            rank = max(1, math.ceil(total * q / 100.0))
+            seen = 0
+            for i, n in enumerate(self.hist):
+                seen += n
+                if seen >= rank:
+                    edge = self.max_gap if i == len(self.hist) - 1 else (i + 1) * self.bin_s
+                    out.append(min(edge, self.max_gap) * 1e3)
+                    break
+        return out
+
+
 class ArrivalStats:
     """Rate and inter-arrival percentiles of a stream of arrival times (monotonic s).
 
-    Arrivals in the first ``warmup`` s after the first one are ignored (discovery,
-    start-up). Memory is fixed: inter-arrival times go into ``bins`` bins of ``bin_s``
-    (10 µs by default, up to 100 ms); longer gaps are counted in an overflow bin whose
-    percentile reads as the largest gap seen.
+    Arrivals in the first ``warmup`` s after the first one are left out (discovery,
+    start-up), unless the run is too short to leave more than 10 after it: then the
+    figures cover every arrival (:attr:`whole_run`). Memory is fixed: inter-arrival times
+    go into ``bins`` bins of ``bin_s`` (10 µs by default, up to 100 ms); longer gaps are
+    counted in an overflow bin whose percentile reads as the largest gap seen.
 
     Args:
-        warmup: seconds after the first arrival to skip.
+        warmup: seconds after the first arrival to leave out.
         bin_s: histogram bin width, s.
         bins: number of bins (the histogram covers ``bins * bin_s`` s).
     """
@@ -31,81 +78,40 @@ class ArrivalStats:
         if not (warmup >= 0 and bin_s > 0 and bins >= 1):
             raise ValueError(f"need warmup >= 0, bin_s > 0, bins >= 1; got {warmup}, {bin_s}, {bins}")
         self.warmup = float(warmup)
-        self.bin_s = float(bin_s)
-        self._hist = [0] * (int(bins) + 1)  # the last bin: overflow
-        self._warm_hist = [0] * (int(bins) + 1)  # the gaps inside the warm-up
-        self._start: float | None = None  # first arrival of all
-        self._prev: float | None = None  # the latest arrival of all
-        self.first: float | None = None  # first arrival counted
-        self.last: float | None = None
-        self.count = 0  # arrivals counted (after the warm-up)
-        self.count_all = 0  # every arrival, the warm-up's too
-        self.max_gap = 0.0
-        self._max_gap_all = 0.0
+        self._all = _Span(float(bin_s), int(bins))  # every arrival
+        self._counted = _Span(float(bin_s), int(bins))  # the arrivals after the warm-up
 
     def add(self, t: float) -> None:
         """One arrival at ``t`` s."""
-        if self._start is None:
-            self._start = t
-        if self._prev is not None:
-            self._max_gap_all = max(self._max_gap_all, t - self._prev)
-        self.count_all += 1
-        if t < self._start + self.warmup:
-            if self._prev is not None:
-                self._warm_hist[self._bin(t - self._prev)] += 1
-            self._prev = t
-            return
-        self._prev = t
-        if self.last is not None:
-            gap = t - self.last
-            self._hist[self._bin(gap)] += 1
-            if gap > self.max_gap:
-                self.max_gap = gap
-        else:
-            self.first = t
-        self.last = t
-        self.count += 1
+        self._all.add(t)
+        if t >= self._all.first + self.warmup:
+            self._counted.add(t)
 
-    def _bin(self, gap: float) -> int:
-        return min(int(gap / self.bin_s), len(self._hist) - 1)
+    @property
+    def count(self) -> int:
+        """Arrivals counted (after the warm-up)."""
+        return self._counted.count
+
+    @property
+    def _hist(self) -> list[int]:
+        return self._counted.hist
 
     @property
     def whole_run(self) -> bool:
         """The figures cover every arrival, the warm-up's too: a run too short to leave more
         than 10 arrivals after its warm-up (e.g. ``iiwa-rl up --episodes 3`` with a fast
         controller) still gets a rate instead of NaN."""
-        return self.count <= 10
+        return self._counted.count <= 10
 
     @property
     def rate(self) -> float:
         """Arrivals per second over the counted span (over every arrival when
         :attr:`whole_run`; NaN with fewer than 11 arrivals in all)."""
-        if not self.whole_run:
-            return math.nan if self.last == self.first else (self.count - 1) / (self.last - self.first)
-        if self.count_all <= 10 or self._prev == self._start:
-            return math.nan
-        return (self.count_all - 1) / (self._prev - self._start)
+        return (self._all if self.whole_run else self._counted).rate
 
     def percentiles(self, qs=(50, 99)) -> list[float]:
         """Inter-arrival percentiles, ms (the upper edge of the bin; NaN without data)."""
-        if self.whole_run:
-            hist, max_gap = [a + b for a, b in zip(self._hist, self._warm_hist)], self._max_gap_all
-        else:
-            hist, max_gap = self._hist, self.max_gap
-        total = sum(hist)
-        if total == 0:
-            return [math.nan] * len(qs)
-        out = []
-        for q in qs:
-            rank = max(1, math.ceil(total * q / 100.0))
-            seen = 0
-            for i, n in enumerate(hist):
-                seen += n
-                if seen >= rank:
-                    edge = max_gap if i == len(hist) - 1 else (i + 1) * self.bin_s
-                    out.append(min(edge, max_gap) * 1e3)
-                    break
-        return out
+        return (self._all if self.whole_run else self._counted).percentiles(qs)
 
 
 class EpisodeTally:
