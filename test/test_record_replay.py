@@ -206,6 +206,14 @@ def _replay_into_subscriber(path, topic, typ, ros_env, procs, tmp_path, *extra):
     return expected, [(t, bytes.fromhex(h)) for t, h in received]
 
 
+# Timing bounds (ms) on each message's receive time against the bag's schedule, both replays.
+# Idle: p90 < 10 ms, max < 60 ms. At load 3.6 on 2 cores (a study run, an SBX run and the test)
+# the 2x replay's p90 was 21.7 ms (a 20 ms bound failed 1 run in 5), so the bounds sit well above
+# that; they still fail a replay that ignores time or rate: the bag spans 1.5 s (0.75 s at 2x),
+# so a burst or an unscaled replay is off by hundreds of ms.
+P90_MS, MAX_MS = 50.0, 250.0
+
+
 def _timing_errors_ms(expected, received, rate=1.0):
     r = np.array([t for t, _ in received], dtype=np.float64)
     l = np.array([m.log_time_ns for m in expected], dtype=np.float64)
@@ -220,8 +228,7 @@ def test_replay_republishes_same_bytes_with_recorded_timing(recorded, ros_env, p
         path, "/joint_states", "sensor_msgs/msg/JointState", ros_env, procs, tmp_path)
     assert [d for _, d in received] == [m.data for m in expected]
     err = np.abs(_timing_errors_ms(expected, received))
-    # idle: p90 < 10 ms, max < 60 ms; the bounds leave room for load 4 on 2 cores
-    assert np.percentile(err, 90) < 20.0 and err.max() < 200.0, (np.percentile(err, 90), err.max())
+    assert np.percentile(err, 90) < P90_MS and err.max() < MAX_MS, (np.percentile(err, 90), err.max())
 
 
 @pytest.mark.timing
@@ -235,7 +242,7 @@ def test_replay_rate_scales_time(recorded, ros_env, procs, tmp_path):
     span_rx = (received[-1][0] - received[0][0]) / 1e9
     assert span_rx == pytest.approx(span_bag / 2, rel=0.05, abs=0.02)
     err = np.abs(_timing_errors_ms(expected, received, rate=2.0))
-    assert np.percentile(err, 90) < 20.0
+    assert np.percentile(err, 90) < P90_MS and err.max() < MAX_MS, (np.percentile(err, 90), err.max())
 
 
 def test_replay_rejects_unknown_topic_and_incomplete_bag(recorded, tmp_path, capsys):
