@@ -245,15 +245,15 @@ def test_screening_candidates_load_by_their_folder_and_by_their_recorded_name():
     shipped = {p.stem for p in (REPO / "config" / "train").glob("*.yaml")}
     assert shipped == {"default", "paper", "smooth", "fast"}
     screening = sorted(p.stem for p in (REPO / "config" / "train" / "screening").glob("*.yaml"))
-    assert screening == sorted([f"smooth_{x}" for x in "abcdefghij"] + ["deploy_a"] + [f"fast_{x}" for x in "abcdefghi"])
+    assert screening == sorted([f"smooth_{x}" for x in "abcdefghij"] + ["deploy_a"] + [f"fast_{x}" for x in "abcdefghij"])
     for name in screening:
         path = profile_path(f"screening/{name}")
         assert path == profile_path(name) and path.parent.name == "screening"
         assert "Result that decided it" in path.read_text()
     assert TrainConfig.load(profile_path("screening/smooth_f")).to_dict() == \
         TrainConfig.load(profile_path("smooth")).to_dict()  # smooth is smooth_f, chosen
-    assert TrainConfig.load(profile_path("screening/fast_i")).to_dict() == \
-        TrainConfig.load(profile_path("fast")).to_dict()  # fast is fast_i, chosen
+    assert TrainConfig.load(profile_path("screening/fast_j")).to_dict() == \
+        TrainConfig.load(profile_path("fast")).to_dict()  # fast is fast_j, chosen
 
 
 def test_cli_unknown_profile_is_a_clear_error(tmp_path):

@@ -7,7 +7,8 @@
 # ≤ 40 such episodes and ≥ 400 of 50 steps (the FetchReach/PandaReach episode length).
 # Result that decided it: seeds 701/702/703 (2026-12-19, e0753a9, one core; the other ran a study run and
 #   a 50-run ROS test loop): success .00 .97 1.0 ... 1.0 / .00 1.0 ... / .00 1.0 ... at 2k..20k: converged at 4,000
-#   on all three, final success 1.0; 207 / 194 / 195 s (trainer, 20k steps). Chosen: config/train/fast.yaml
+#   on all three, final success 1.0; 207 / 194 / 195 s (trainer, 20k steps). Chosen as `fast` until
+#   fast_j (half the updates: converged at 6,000 on 4 of 4 seeds in 123-150 s) replaced it
 algo: sac-her
 profile: default
 steps: 20000
