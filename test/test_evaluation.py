@@ -58,3 +58,59 @@ def test_dwell_success_needs_a_long_enough_stay():
     assert summarize(recs, 0.05, 60.0, 10.0, dwell_steps=2).dwell_success_rate == 1.0
     one = summarize(recs, 0.05, 60.0, 10.0)
     assert one.dwell_steps == 1 and one.dwell_success_rate == one.success_rate == 1.0
+
+
+def test_summarize_peaks_against_the_real_arms_limits():
+    from iiwa_rl_sim.config import IIWA14_R820_TORQUE_LIMITS as T, IIWA14_R820_VELOCITY_LIMITS as V
+
+    a, b = _record([0.3] * 10), _record([0.3] * 10)
+    a.qd[4] = np.array(V) * 0.5
+    a.qd[5, 3] = -1.31 * 1.2  # joint 4 at 1.2x its R820 limit, backwards
+    b.qd[2, 6] = 2.0
+    a.tau, b.tau = np.zeros((10, 7)), np.zeros((10, 7))
+    b.tau[3] = -np.array(T) * 0.25
+    b.tau[7, 5] = 30.0
+    a.speed_clamps, b.speed_clamps = 3, 0
+    res = summarize([a, b], 0.05, 60.0, np.array(V))
+    want = np.array(V) * 0.5
+    want[3], want[6] = 1.31 * 1.2, 2.0
+    np.testing.assert_allclose(res.peak_joint_speed, want, atol=1e-4)
+    assert res.speed_limit_ratio == pytest.approx(1.2)
+    want_tau = np.array(T) * 0.25
+    want_tau[5] = 30.0
+    np.testing.assert_allclose(res.peak_joint_torque, want_tau, atol=1e-3)
+    assert res.torque_limit_ratio == pytest.approx(0.75)  # joint 6: 30 of 40 N·m
+    assert res.speed_clamps_per_episode == 1.5
+    # per-joint caps: joint 4 past its own cap counts (1 of a's 70 joint-steps), joint 7 at
+    # 2.0 of its 2.36 rad/s does not (one 2.0 rad/s cap for all: the reverse)
+    assert res.frac_at_velocity_cap == pytest.approx(np.mean([1 / 70, 0.0]))
+    assert summarize([a, b], 0.05, 60.0, 2.0).frac_at_velocity_cap == pytest.approx(np.mean([0.0, 1 / 70]))
+
+
+def test_evaluate_reports_the_arm_within_the_r820_limits_under_the_deploy_settings():
+    """Real PyBullet: a bang-bang policy on the deploy candidate's physics (R820 caps and
+    torque limits, compensation) stays within the real limits, and the clamps it needed are
+    counted; the same policy on the default physics goes far past them."""
+    from iiwa_rl_policy.training.config import TrainConfig, profile_path
+    from iiwa_rl_policy.training.evaluation import evaluate
+    from iiwa_rl_sim.env import IiwaReachEnv
+
+    cfg = TrainConfig.load(profile_path("screening/deploy_a"))
+    k = {"n": 0}
+
+    def bang(obs):
+        k["n"] += 1
+        return np.full(7, 1.0 if (k["n"] // 20) % 2 == 0 else -1.0)
+
+    def run(sim_cfg, task_cfg):
+        env = IiwaReachEnv(sim_config=sim_cfg, task_config=task_cfg, stage=3)
+        try:
+            return evaluate(env, bang, episodes=1, seed=3)
+        finally:
+            env.close()
+
+    deploy = run(cfg.sim_config(), cfg.task_config())
+    assert deploy.speed_limit_ratio <= 1.0 + 1e-9 and deploy.torque_limit_ratio <= 1.0 + 1e-9
+    assert deploy.speed_clamps_per_episode > 0 and deploy.frac_at_velocity_cap > 0
+    free = run(TrainConfig.load(profile_path("default")).sim_config(), cfg.task_config())
+    assert free.speed_limit_ratio > 2 and free.speed_clamps_per_episode == 0

@@ -131,7 +131,11 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
     print(f"  hold fraction            {opt(res.hold_fraction, '.3f')} (run on to 500 steps)")
     print(f"  action rate              {res.action_rate:.3f} (mean |a_t - a_t-1|)")
     print(f"  chatter per joint        {res.chatter_per_joint} (max {res.chatter_max:.3f})")
-    print(f"  at velocity cap          {res.frac_at_velocity_cap:.3f} of joint-steps")
+    print(f"  at velocity cap          {res.frac_at_velocity_cap:.3f} of joint-steps (each joint's own cap)")
+    print(f"  peak joint speed         {res.peak_joint_speed} rad/s ({res.speed_limit_ratio:.2f} x the R820's limit at most)")
+    if res.peak_joint_torque is not None:
+        print(f"  peak joint torque        {res.peak_joint_torque} N·m ({res.torque_limit_ratio:.2f} x the R820's limit at most)")
+    print(f"  speed clamps             {res.speed_clamps_per_episode:.1f} per episode (per-joint caps only)")
     return 0
 
 

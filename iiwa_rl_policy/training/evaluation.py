@@ -12,7 +12,12 @@ paper's episode (which would stop there), so both sets of figures come from one 
   (share of steps on which the joint's velocity changes sign while above 1 rad/s on
   both sides); share of joint-steps at the speed cap; dwell success (the share of
   episodes that at some step had been within 0.05 m for N consecutive steps, N the
-  task's ``success_dwell_steps`` — with N = 1 the paper's success).
+  task's ``success_dwell_steps`` — with N = 1 the paper's success);
+* the real arm's limits — each joint's peak |q̇| and peak applied |τ| over every policy
+  step (with gravity compensation the motors' total), their largest ratio to the LBR iiwa
+  14 R820's axis limits (docs/FIDELITY.md "Joint limits"; ≤ 1: within them), and how often
+  the simulator had to clamp a joint to its own speed cap (per-joint caps only; a real
+  controller would have limited or stopped the arm there).
 
 Pure core: no rclpy. The policy is any ``obs -> action`` callable.
 """
@@ -25,7 +30,7 @@ from typing import Callable
 import numpy as np
 
 from iiwa_rl_policy.training.metrics import convergence_step, final_success  # re-exported
-from iiwa_rl_sim.config import NUM_JOINTS
+from iiwa_rl_sim.config import IIWA14_R820_TORQUE_LIMITS, IIWA14_R820_VELOCITY_LIMITS, NUM_JOINTS
 from iiwa_rl_sim.env import IiwaReachEnv
 
 Policy = Callable[[dict[str, np.ndarray]], np.ndarray]
@@ -42,6 +47,8 @@ class EpisodeRecord:
     ee: np.ndarray  # (T + 1, 3) m, from the reset on
     qd: np.ndarray  # (T + 1, 7) rad/s
     actions: np.ndarray  # (T, 7)
+    tau: np.ndarray | None = None  # (T, 7) N·m, applied on the last physics step of each step
+    speed_clamps: int = 0  # joint speed clamps on the episode's physics steps
 
 
 @dataclass
@@ -64,6 +71,11 @@ class EvalResult:
     dwell_steps: int = 1
     dwell_success_rate: float | None = None
     inside_at_limit: float | None = None  # share of episodes within δ at the time limit
+    peak_joint_speed: list[float] = field(default_factory=list)  # (7,) rad/s, max |q̇|
+    peak_joint_torque: list[float] | None = None  # (7,) N·m, max |τ| applied
+    speed_limit_ratio: float | None = None  # max_i peak |q̇_i| / R820 limit_i
+    torque_limit_ratio: float | None = None  # max_i peak |τ_i| / R820 limit_i
+    speed_clamps_per_episode: float = 0.0
     successes: list[bool] = field(default_factory=list)
 
     def to_dict(self) -> dict:
@@ -75,7 +87,8 @@ def run_episode(env: IiwaReachEnv, policy: Policy, seed: int | None = None) -> E
     keep, env.terminate_on_success = env.terminate_on_success, False
     try:
         obs, _ = env.reset(seed=seed)
-        ee, qd, dist, acts = [env.sim.ee_position()], [env.sim.joint_state()[1]], [], []
+        clamps0 = env.sim.speed_clamps
+        ee, qd, dist, acts, tau = [env.sim.ee_position()], [env.sim.joint_state()[1]], [], [], []
         while True:
             a = np.asarray(policy(obs), dtype=np.float64)
             obs, _, _, truncated, info = env.step(a)
@@ -83,11 +96,13 @@ def run_episode(env: IiwaReachEnv, policy: Policy, seed: int | None = None) -> E
             dist.append(info["distance"])
             ee.append(env.sim.ee_position())
             qd.append(env.sim.joint_state()[1])
+            tau.append(env.sim.applied_torque)
             if truncated:
                 break
     finally:
         env.terminate_on_success = keep
-    return EpisodeRecord(np.array(dist), np.array(ee), np.array(qd), np.array(acts))
+    return EpisodeRecord(np.array(dist), np.array(ee), np.array(qd), np.array(acts), np.array(tau),
+                         env.sim.speed_clamps - clamps0)
 
 
 def chatter(qd: np.ndarray, speed: float = CHATTER_SPEED) -> np.ndarray:
@@ -112,9 +127,10 @@ def longest_run(inside: np.ndarray) -> int:
     return best
 
 
-def summarize(records: list[EpisodeRecord], threshold: float, policy_hz: float, speed_cap: float,
+def summarize(records: list[EpisodeRecord], threshold: float, policy_hz: float, speed_cap: float | np.ndarray,
               dwell_steps: int = 1) -> EvalResult:
-    """Paper and control-quality figures from run-on episodes."""
+    """Paper and control-quality figures from run-on episodes. ``speed_cap``: the
+    simulator's speed cap, rad/s, one for every joint or (7,) per joint."""
     succ, returns, lengths, final_d, final_d_runon, dwelled = [], [], [], [], [], []
     reach_steps, reach_speed, holds, rates, flips, at_cap = [], [], [], [], [], []
     for r in records:
@@ -142,6 +158,9 @@ def summarize(records: list[EpisodeRecord], threshold: float, policy_hz: float, 
         flips.append(chatter(r.qd))
         at_cap.append(np.mean(np.abs(r.qd[1:]) >= 0.99 * speed_cap))
     per_joint = np.mean(flips, axis=0)
+    peak_qd = np.max([np.abs(r.qd).max(axis=0) for r in records], axis=0)
+    taus = [r.tau for r in records if r.tau is not None and len(r.tau)]
+    peak_tau = np.max([np.abs(t).max(axis=0) for t in taus], axis=0) if taus else None
     mean = lambda xs: float(np.mean(xs)) if xs else None  # noqa: E731
     return EvalResult(
         episodes=len(records),
@@ -160,6 +179,11 @@ def summarize(records: list[EpisodeRecord], threshold: float, policy_hz: float, 
         dwell_steps=int(dwell_steps),
         dwell_success_rate=float(np.mean(dwelled)),
         inside_at_limit=float(np.mean(np.array(final_d_runon) <= threshold)),
+        peak_joint_speed=[round(float(x), 4) for x in peak_qd],
+        peak_joint_torque=None if peak_tau is None else [round(float(x), 3) for x in peak_tau],
+        speed_limit_ratio=float(np.max(peak_qd / np.array(IIWA14_R820_VELOCITY_LIMITS))),
+        torque_limit_ratio=None if peak_tau is None else float(np.max(peak_tau / np.array(IIWA14_R820_TORQUE_LIMITS))),
+        speed_clamps_per_episode=float(np.mean([r.speed_clamps for r in records])),
         successes=[bool(s) for s in succ],
     )
 
@@ -172,7 +196,7 @@ def evaluate(env: IiwaReachEnv, policy: Policy, episodes: int, seed: int, dwell_
         raise ValueError(f"episodes must be >= 1, got {episodes}")
     records = [run_episode(env, policy, seed if i == 0 else None) for i in range(episodes)]
     return summarize(
-        records, env.task_config.distance_threshold, env.sim_config.policy_hz, env.sim_config.max_joint_velocity,
+        records, env.task_config.distance_threshold, env.sim_config.policy_hz, np.array(env.sim_config.velocity_limits),
         env.task_config.success_dwell_steps if dwell_steps is None else int(dwell_steps),
     )
 
