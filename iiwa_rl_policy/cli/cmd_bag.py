@@ -1,7 +1,8 @@
-"""``iiwa-rl record``, ``iiwa-rl bag-info`` and ``iiwa-rl replay``.
+"""``iiwa-rl record``, ``iiwa-rl bag-info``, ``iiwa-rl replay`` and ``iiwa-rl bag-figures``.
 
 ``bag-info`` is pure (``iiwa_rl_policy.bag``); ``record`` and ``replay`` import rclpy only
-when they run (``iiwa_rl_policy.bag.recorder`` / ``.replayer``).
+when they run (``iiwa_rl_policy.bag.recorder`` / ``.replayer``); ``bag-figures`` decodes
+the recorded messages with rclpy and computes in the pure ``iiwa_rl_policy.training.recorded``.
 """
 
 from __future__ import annotations
@@ -97,6 +98,89 @@ def cmd_replay(args: argparse.Namespace) -> int:
     return replayer.run(args)
 
 
+FIGURE_TOPICS = ("/ee_position", "/joint_states", "/curriculum/goal", "/curriculum/episode")
+
+
+def _decoded(path: str):
+    """The recorded samples, goals and episode results of a stack bag (rclpy decodes)."""
+    import numpy as np
+    from rclpy.serialization import deserialize_message
+
+    from iiwa_rl_policy import bag
+    from iiwa_rl_policy.bag.ros import message_class
+    from iiwa_rl_policy.training import recorded
+    from iiwa_rl_curriculum.episodes import EpisodeResult
+
+    stamp = lambda h: h.stamp.sec + h.stamp.nanosec * 1e-9  # noqa: E731
+    ee, js, goals, results, classes = [], [], [], [], {}
+    for m in bag.read_messages(path, FIGURE_TOPICS):
+        cls = classes.get(m.type) or classes.setdefault(m.type, message_class(m.type))
+        msg = deserialize_message(m.data, cls)
+        if m.topic == "/ee_position":
+            ee.append((m.log_time_ns, stamp(msg.header), (msg.point.x, msg.point.y, msg.point.z)))
+        elif m.topic == "/joint_states":
+            if len(msg.velocity) == 7 and len(msg.effort) == 7:
+                js.append((m.log_time_ns, stamp(msg.header), np.array(msg.velocity), np.array(msg.effort)))
+        elif m.topic == "/curriculum/goal":
+            goals.append(recorded.Goal(m.log_time_ns, np.array([msg.point.x, msg.point.y, msg.point.z])))
+        else:
+            r = EpisodeResult.from_vector(msg.data)
+            results.append(recorded.Result(m.log_time_ns, r.success, r.hold_fraction))
+    return recorded.pair_samples(ee, js), goals, results
+
+
+def cmd_bag_figures(args: argparse.Namespace) -> int:
+    import numpy as np
+
+    from iiwa_rl_policy import bag
+    from iiwa_rl_policy.cli.cmd_up import default_model
+    from iiwa_rl_policy.model_config import model_configs
+    from iiwa_rl_policy.training import recorded
+    from iiwa_rl_sim.config import SimConfig, TaskConfig
+
+    from iiwa_rl_sim.config import ConfigError
+
+    model = args.model or default_model()
+    try:
+        configs = model_configs(model) if model is not None else None
+    except ConfigError as exc:
+        raise UserError(f"{model}: {exc}") from exc
+    sim, task = configs if configs is not None else (SimConfig(), TaskConfig())
+    dwell = task.success_dwell_steps if args.dwell_steps is None else args.dwell_steps
+    if dwell < 1:
+        raise UserError(f"--dwell-steps must be >= 1, got {dwell}")
+    try:
+        samples, goals, results = _decoded(args.bag)
+        out = recorded.figures(samples, goals, results, task.distance_threshold, sim.physics_hz, sim.policy_hz,
+                               np.array(sim.velocity_limits), dwell)
+    except bag.BagError as exc:
+        raise UserError(str(exc)) from exc
+    except ValueError as exc:
+        raise UserError(f"{args.bag}: {exc}") from exc
+    if args.json:
+        _print_json({"bag": str(args.bag), "model": None if model is None else str(model), **out.to_dict()})
+        return 0
+    f = out.figures
+    opt = lambda v, fmt: "n/a" if v is None else format(v, fmt)  # noqa: E731
+    print(f"{args.bag}: {f.episodes} episodes ({out.incomplete_episodes} without a result left out); "
+          f"physics and δ of {model if model is not None else 'the defaults'}")
+    print(f"  success rate             {f.success_rate:.3f} (the curriculum node said {out.node_success_rate:.3f})")
+    if f.dwell_steps > 1:
+        print(f"  dwell success            {f.dwell_success_rate:.3f} ({f.dwell_steps} consecutive steps within {task.distance_threshold:g} m)")
+    print(f"  mean steps to goal       {opt(f.mean_steps_to_reach, '.1f')} (policy steps, successful episodes)")
+    print(f"  EE speed at first reach  {opt(f.mean_ee_speed_at_reach, '.2f')} m/s")
+    print(f"  hold fraction            {opt(f.hold_fraction, '.3f')} (after the first reach to the episode's end; "
+          f"the node's hold: {opt(out.node_hold_fraction, '.3f')})")
+    print(f"  chatter per joint        {f.chatter_per_joint} (max {f.chatter_max:.3f})")
+    print(f"  at velocity cap          {f.frac_at_velocity_cap:.3f} of joint-steps (each joint's own cap)")
+    print(f"  peak joint speed         {out.peak_joint_speed_all_samples} rad/s over every sample "
+          f"({out.speed_limit_ratio_all_samples:.2f} x the R820's limit at most)")
+    print(f"  peak joint torque        {out.peak_joint_torque_all_samples} N·m over every sample "
+          f"({out.torque_limit_ratio_all_samples:.2f} x the R820's limit at most)")
+    print(f"  policy step              every {out.samples_per_step} samples ({sim.physics_hz:g} / {sim.policy_hz:g} Hz)")
+    return 0
+
+
 def register(subparsers) -> None:
     from iiwa_rl_policy.bag import recorder, replayer  # no rclpy at import time
 
@@ -115,3 +199,11 @@ def register(subparsers) -> None:
     p = subparsers.add_parser("replay", help="republish a bag with its recorded timing")
     replayer.add_args(p)
     p.set_defaults(func=cmd_replay)
+
+    p = subparsers.add_parser("bag-figures", help="evaluation figures of a recorded stack run (iiwa-rl up --record)")
+    p.add_argument("bag", metavar="BAG", help="bag directory recorded with iiwa-rl up --record")
+    p.add_argument("--model", help="the model the run used, for its physics, δ and dwell (default: the bundled model)")
+    p.add_argument("--dwell-steps", type=int, default=None, metavar="N",
+                   help="dwell success: N consecutive policy steps within δ (default: the model's success_dwell_steps)")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.set_defaults(func=cmd_bag_figures)

@@ -1,0 +1,152 @@
+"""The evaluation figures of a recorded stack run (``iiwa-rl up --record``), from its samples.
+
+The same figures as :func:`~iiwa_rl_policy.training.evaluation.evaluate` — success, steps to
+first reach, EE speed at first reach, hold fraction, chatter per joint, dwell success, each
+joint's peak speed and applied torque against the LBR iiwa 14 R820's limits — but from what
+the sim node published, so they describe the deployed stack (DDS, the policy node's timing,
+the curriculum node's episodes), not the in-process env.
+
+Episodes: one per ``/curriculum/goal`` that a ``/curriculum/episode`` result closes; its
+samples are the ``/ee_position`` + ``/joint_states`` pairs (same sim-time stamp) received
+between the two (receive times; the curriculum node resets the sim before it publishes a
+goal). The samples run at the sim rate (240 Hz); the figures that :func:`summarize`
+defines per policy step use every ``sim_hz / policy_hz``-th sample from the episode's first
+(the policy's grid up to a phase), and the peaks are also given over every sample. A goal
+with no result (the bag ended first) is left out and counted.
+
+Pure core: no rclpy; the CLI decodes the messages (``iiwa-rl bag-figures``).
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass
+from typing import Iterable
+
+import numpy as np
+
+from iiwa_rl_policy.training.evaluation import EpisodeRecord, EvalResult, summarize
+from iiwa_rl_sim.config import IIWA14_R820_TORQUE_LIMITS, IIWA14_R820_VELOCITY_LIMITS
+
+
+@dataclass(frozen=True)
+class Sample:
+    """One sim tick as recorded: receive time (ns), sim stamp (s), EE (3,), q̇ (7,), τ (7,)."""
+
+    log_ns: int
+    stamp: float
+    ee: np.ndarray
+    qd: np.ndarray
+    tau: np.ndarray
+
+
+@dataclass(frozen=True)
+class Goal:
+    log_ns: int
+    position: np.ndarray  # (3,) m
+
+
+@dataclass(frozen=True)
+class Result:
+    log_ns: int
+    success: bool  # the curriculum node's verdict
+    hold_fraction: float  # the node's, nan without a hold
+
+
+@dataclass
+class RecordedFigures:
+    """:class:`EvalResult` of the recorded episodes, plus what only a recording has."""
+
+    figures: EvalResult
+    node_success_rate: float  # the curriculum node's own verdicts, for comparison
+    node_hold_fraction: float | None  # mean over its successful episodes with a hold
+    peak_joint_speed_all_samples: list[float]  # (7,) rad/s over every sample, not every 4th
+    peak_joint_torque_all_samples: list[float]  # (7,) N·m
+    speed_limit_ratio_all_samples: float
+    torque_limit_ratio_all_samples: float
+    samples_per_step: int
+    incomplete_episodes: int  # goals the bag holds no result for
+
+    def to_dict(self) -> dict:
+        d = asdict(self)
+        d["figures"].pop("successes")
+        return d
+
+
+def pair_samples(ee: Iterable[tuple[int, float, np.ndarray]],
+                 joints: Iterable[tuple[int, float, np.ndarray, np.ndarray]]) -> list[Sample]:
+    """Join ``/ee_position`` (log ns, stamp, xyz) and ``/joint_states`` (log ns, stamp, q̇,
+    τ) by sim stamp; a stamp one topic lacks is dropped. Ordered by receive time (the later
+    of the two)."""
+    by_stamp = {round(s, 9): (t, q, tau) for t, s, q, tau in joints}
+    out = []
+    for t, s, xyz in ee:
+        j = by_stamp.get(round(s, 9))
+        if j is not None:
+            out.append(Sample(max(t, j[0]), s, np.asarray(xyz, float), np.asarray(j[1], float), np.asarray(j[2], float)))
+    out.sort(key=lambda x: x.log_ns)
+    return out
+
+
+def segment(samples: list[Sample], goals: list[Goal], results: list[Result]) -> tuple[list[tuple[Goal, Result, list[Sample]]], int]:
+    """Episodes: each goal with the first result after it (and before the next goal), and
+    the samples received between the two. Returns (episodes, goals without a result)."""
+    goals = sorted(goals, key=lambda g: g.log_ns)
+    results = sorted(results, key=lambda r: r.log_ns)
+    episodes, missing, ri, si = [], 0, 0, 0
+    for k, g in enumerate(goals):
+        nxt = goals[k + 1].log_ns if k + 1 < len(goals) else None
+        while ri < len(results) and results[ri].log_ns <= g.log_ns:
+            ri += 1
+        if ri == len(results) or (nxt is not None and results[ri].log_ns > nxt):
+            missing += 1
+            continue
+        r = results[ri]
+        while si < len(samples) and samples[si].log_ns <= g.log_ns:
+            si += 1
+        j = si
+        while j < len(samples) and samples[j].log_ns < r.log_ns:
+            j += 1
+        episodes.append((g, r, samples[si:j]))
+        si = j
+    return episodes, missing
+
+
+def record_of(goal: Goal, samples: list[Sample], step: int) -> EpisodeRecord:
+    """The episode at the policy rate: every ``step``-th sample from the first."""
+    s = samples[::step]
+    ee = np.array([x.ee for x in s])
+    return EpisodeRecord(
+        distances=np.linalg.norm(ee[1:] - goal.position, axis=1),
+        ee=ee,
+        qd=np.array([x.qd for x in s]),
+        actions=np.zeros((len(s) - 1, len(s[0].qd))),  # the bag has torques, not actions
+        tau=np.array([x.tau for x in s[1:]]),
+    )
+
+
+def figures(samples: list[Sample], goals: list[Goal], results: list[Result], threshold: float,
+            sim_hz: float, policy_hz: float, speed_cap: float | np.ndarray, dwell_steps: int = 1) -> RecordedFigures:
+    """The figures of every complete episode with at least two policy steps of samples."""
+    step = max(1, int(round(sim_hz / policy_hz)))
+    episodes, missing = segment(samples, goals, results)
+    episodes = [e for e in episodes if len(e[2]) > step]
+    if not episodes:
+        raise ValueError("the bag holds no complete episode (a /curriculum/goal, its samples and its /curriculum/episode)")
+    recs = [record_of(g, s, step) for g, _, s in episodes]
+    res = summarize(recs, threshold, policy_hz, speed_cap, dwell_steps)
+    res.action_rate = None  # the bag holds torques, not the policy's actions
+    every = [x for _, _, s in episodes for x in s]
+    peak_qd = np.max([np.abs(x.qd) for x in every], axis=0)
+    peak_tau = np.max([np.abs(x.tau) for x in every], axis=0)
+    holds = [r.hold_fraction for _, r, _ in episodes if r.success and r.hold_fraction == r.hold_fraction]
+    return RecordedFigures(
+        figures=res,
+        node_success_rate=float(np.mean([r.success for _, r, _ in episodes])),
+        node_hold_fraction=float(np.mean(holds)) if holds else None,
+        peak_joint_speed_all_samples=[round(float(x), 4) for x in peak_qd],
+        peak_joint_torque_all_samples=[round(float(x), 3) for x in peak_tau],
+        speed_limit_ratio_all_samples=float(np.max(peak_qd / np.array(IIWA14_R820_VELOCITY_LIMITS))),
+        torque_limit_ratio_all_samples=float(np.max(peak_tau / np.array(IIWA14_R820_TORQUE_LIMITS))),
+        samples_per_step=step,
+        incomplete_episodes=missing,
+    )
