@@ -37,7 +37,8 @@ class Proc:
                                   stderr=subprocess.STDOUT, text=True, env=env)
         self.lines: "queue.Queue[str]" = queue.Queue()
         self.seen: list[str] = []
-        threading.Thread(target=self._pump, daemon=True).start()
+        self._pump_thread = threading.Thread(target=self._pump, daemon=True)
+        self._pump_thread.start()
 
     def _pump(self):
         for line in self.p.stdout:
@@ -58,9 +59,16 @@ class Proc:
                 return line
 
     def wait_exit(self, timeout: float) -> int:
-        rc = self.p.wait(timeout=timeout)
+        try:
+            rc = self.p.wait(timeout=timeout)
+        except subprocess.TimeoutExpired:
+            rc = None
+        if rc is not None:
+            self._pump_thread.join(timeout=5)  # its stdout closed: the pump has every line
         while not self.lines.empty():
             self.seen.append(self.lines.get())
+        if rc is None:
+            raise AssertionError(f"{self.args} still running after {timeout} s; its output: {self.seen}")
         return rc
 
     def stop(self):
@@ -192,13 +200,16 @@ def test_recorder_records_every_topic_and_closes_on_sigterm(recorded, capsys):
 def _replay_into_subscriber(path, topic, typ, ros_env, procs, tmp_path, *extra):
     expected = list(bag.read_messages(path, [topic]))
     out = tmp_path / f"received_{len(procs)}.json"
+    # matched on both sides before the first message: the replayer waits for its writer to
+    # see the reader, then (paused) for the reader to see the writer and resume it
     sub = Proc([str(HELPERS / "subscriber.py"), topic, typ, "--count", str(len(expected)),
-                "--timeout", "30", "--out", str(out)], ros_env)
+                "--timeout", "30", "--out", str(out), "--resume", "/iiwa_rl_replayer/resume"], ros_env)
     procs.append(sub)
     sub.wait_for(lambda l: l == "ready", 30)
     rep = Proc(["-m", "iiwa_rl_policy.bag.replayer", str(path), "--topics", topic,
-                "--wait-for-subscribers", "20", *extra], ros_env)
+                "--wait-for-subscribers", "20", "--start-paused", *extra], ros_env)
     procs.append(rep)
+    sub.wait_for(lambda l: l == "resumed", 30)
     assert rep.wait_exit(60) == 0, rep.seen
     assert any("done:" in l for l in rep.seen)
     assert sub.wait_exit(40) == 0, sub.seen

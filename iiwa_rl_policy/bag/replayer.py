@@ -1,7 +1,7 @@
 """The replayer: republish a bag's messages with their recorded timing.
 
-``iiwa-rl replay BAG [--rate R] [--topics ...] [--loop] [--wait-for-subscribers S]``, or
-``python -m iiwa_rl_policy.bag.replayer BAG ...``.
+``iiwa-rl replay BAG [--rate R] [--topics ...] [--loop] [--wait-for-subscribers S]
+[--start-paused]``, or ``python -m iiwa_rl_policy.bag.replayer BAG ...``.
 
 Messages go out as the recorded CDR bytes (``Publisher.publish(bytes)``, rclpy >= Jazzy),
 in receive-time order, message *i* at ``start + (t_i - t_0) / rate``. Each topic is
@@ -14,6 +14,15 @@ depth or 1 for a latched one.
 To feed a node from a bag (e.g. the policy node from ``/joint_states``, ``/ee_position``,
 ``/curriculum/goal``), start the node first and replay with ``--topics`` and
 ``--wait-for-subscribers``, so nothing is published before the node has matched.
+
+Matching has two sides, and a writer sees only its own: a reader that has not yet matched
+our writer drops what it sends (measured: a 2x replay into a fresh subscriber lost its
+first messages, or got them ~80 ms late, 2 loop runs in 50 at load 3.5-4.5, with only the
+0.25 s settle below). Where every message must arrive on time, ``--start-paused``: the
+replayer publishes nothing until ``~/resume`` (std_srvs/Trigger, ``/iiwa_rl_replayer/resume``)
+is called — by the subscriber, once *it* has matched the replayer's writers, the way the
+tests do (``test/ros_helpers/subscriber.py --resume``), or by hand as with rosbag2's
+``--start-paused``.
 """
 
 from __future__ import annotations
@@ -70,10 +79,12 @@ def replay(
     topics: Sequence[str] | None = None,
     loop: bool = False,
     wait_for_subscribers: float = 0.0,
+    start_paused: bool = False,
     domain_id: int | None = None,
     progress: Callable[[str], None] | None = _log,
 ) -> ReplayStats:
-    """Republish ``bag_path``; returns when it ends (or on SIGINT/SIGTERM)."""
+    """Republish ``bag_path``; returns when it ends (or on SIGINT/SIGTERM). With
+    ``start_paused``, nothing goes out before a call of ``~/resume``."""
     import rclpy
     from rclpy.duration import Duration
     from rclpy.signals import SignalHandlerOptions
@@ -124,6 +135,8 @@ def replay(
             # discovery exchange, a little later, and drop data from writers they do not know
             # yet. Give them that moment so the first messages are not lost.
             time.sleep(SETTLE_S)
+        if start_paused:
+            _wait_for_resume(node, stop, progress)
         while not stop:
             t0_log = start_ns = None
             next_report = time.monotonic() + 1.0
@@ -171,6 +184,29 @@ def replay(
     return stats
 
 
+def _wait_for_resume(node, stop, progress) -> None:
+    """Serve ``~/resume`` until it is called (or SIGINT/SIGTERM)."""
+    import rclpy
+    from std_srvs.srv import Trigger
+
+    from iiwa_rl_sim.ros.qos import SERVICE_QOS
+
+    resumed = []
+
+    def resume(request, response):
+        resumed.append(True)
+        response.success, response.message = True, "replaying"
+        return response
+
+    srv = node.create_service(Trigger, "~/resume", resume, qos_profile=SERVICE_QOS)
+    if progress:
+        progress(f"paused: call {srv.service_name} (std_srvs/srv/Trigger) to start")
+    while not stop and not resumed:
+        rclpy.spin_once(node, timeout_sec=0.05)
+    for _ in range(20):  # let the reply go out before the node stops spinning
+        rclpy.spin_once(node, timeout_sec=0.0)
+
+
 def add_args(p: argparse.ArgumentParser) -> None:
     """The options of ``iiwa-rl replay`` (and of this module's ``main``)."""
     p.add_argument("bag", metavar="BAG", help="bag directory (or its .mcap file)")
@@ -179,6 +215,8 @@ def add_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--loop", action="store_true", help="start again at the end (until Ctrl-C)")
     p.add_argument("--wait-for-subscribers", type=float, default=0.0, metavar="S",
                    help="before starting, wait up to S seconds until every replayed topic has a subscriber")
+    p.add_argument("--start-paused", action="store_true",
+                   help="publish nothing until ~/resume (std_srvs/Trigger) is called, e.g. by a subscriber that has matched")
     p.add_argument("--quiet", action="store_true", help="no progress lines")
     p.add_argument("--domain-id", type=int, default=None,
                    help="ROS_DOMAIN_ID (default: $ROS_DOMAIN_ID, else a fresh one, printed)")
@@ -192,6 +230,7 @@ def run(args: argparse.Namespace) -> int:
         topics=args.topics,
         loop=args.loop,
         wait_for_subscribers=args.wait_for_subscribers,
+        start_paused=args.start_paused,
         domain_id=args.domain_id,
         progress=None if args.quiet else _log,
     )

@@ -2,6 +2,9 @@
 
 Prints ``ready`` once subscribed, then writes ``{"received": [[monotonic_ns, hex], ...]}``
 to ``--out`` when ``--count`` messages arrived or ``--timeout`` passed, and exits 0.
+``--resume SERVICE``: once this subscription has matched a publisher (its own side of the
+match: the publisher's side is what ``--wait-for-subscribers`` waits for), call SERVICE
+(std_srvs/Trigger) — a replayer started with ``--start-paused`` — and print ``resumed``.
 """
 
 import argparse
@@ -24,18 +27,37 @@ p.add_argument("type")
 p.add_argument("--count", type=int, required=True)
 p.add_argument("--timeout", type=float, default=20.0)
 p.add_argument("--out", required=True)
+p.add_argument("--resume", metavar="SERVICE", help="call this Trigger service once matched to a publisher")
 args = p.parse_args()
 
 rclpy.init()
 node = rclpy.create_node("test_subscriber")
 received = []
-node.create_subscription(message_class(args.type), args.topic,
-                         lambda data: received.append((time.monotonic_ns(), data)),
-                         QoSProfile(depth=1000), raw=True)
+sub = node.create_subscription(message_class(args.type), args.topic,
+                               lambda data: received.append((time.monotonic_ns(), data)),
+                               QoSProfile(depth=1000), raw=True)
 executor = SingleThreadedExecutor()
 executor.add_node(node)
 print("ready", flush=True)
 end = time.monotonic() + args.timeout
+if args.resume:
+    from std_srvs.srv import Trigger
+
+    from iiwa_rl_sim.ros.qos import SERVICE_QOS
+
+    client = node.create_client(Trigger, args.resume, qos_profile=SERVICE_QOS)
+    while (sub.get_publisher_count() == 0 or not client.service_is_ready()) and time.monotonic() < end:
+        executor.spin_once(timeout_sec=0.05)
+    # a request sent before the server's reader matched ours is lost: resend (resuming twice
+    # is harmless) every second until one is answered
+    futures, answered = [], None
+    while answered is None and time.monotonic() < end:
+        futures.append(client.call_async(Trigger.Request()))
+        resend = time.monotonic() + 1.0
+        while answered is None and time.monotonic() < min(resend, end):
+            executor.spin_once(timeout_sec=0.05)
+            answered = next((f.result() for f in futures if f.done()), None)
+    print("resumed" if answered is not None and answered.success else "resume failed", flush=True)
 while len(received) < args.count and time.monotonic() < end:
     executor.spin_once(timeout_sec=0.05)
 with open(args.out, "w") as f:
