@@ -10,7 +10,10 @@
 # Action scale: with gravity compensated, the action only accelerates: per joint
 # max(M_ii(home) x v_i x 60 Hz, the residual gravity load at mass x1.5) N·m, so a full-scale
 # step changes a joint's speed by about its cap (docs/FIDELITY.md "Action scale").
-# Result that decided it: not run yet (see README "Deployable control").
+# Result that decided it: seed 601 on SBX (2026-12-19, d15e1c2), stopped at 60k of 150k steps: the
+#   curriculum never left Stage 1 (rolling success by the 30-step dwell 0.00 throughout),
+#   evaluation first-touch success 0.00 .10 .10 .03 .10 .20 at 10k..60k, dwell success 0.00,
+#   hold <= 0.014 (results/deploy/deploy_a). Next: deploy_b (first-touch success).
 algo: curriculum-sac-her
 profile: default
 steps: 300000
