@@ -133,7 +133,7 @@ def cmd_bag_figures(args: argparse.Namespace) -> int:
     import numpy as np
 
     from iiwa_rl_policy import bag
-    from iiwa_rl_policy.cli.cmd_up import default_model
+    from iiwa_rl_policy.cli.common import default_model
     from iiwa_rl_policy.model_config import model_configs
     from iiwa_rl_policy.training import recorded
     from iiwa_rl_sim.config import SimConfig, TaskConfig

@@ -16,24 +16,13 @@ import time
 from pathlib import Path
 
 from iiwa_rl_curriculum.episodes import CURRICULUM_NODE_PARAMS
-from iiwa_rl_policy.cli.common import EPISODES, SEED, UserError
+from iiwa_rl_policy.cli.common import DEFAULT_MODEL, EPISODES, SEED, UserError, default_model
 from iiwa_rl_sim.params import ParamSpec, cli_type, table
-
-DEFAULT_MODEL = Path("models/curriculum_sac_her/best_model.zip")
 
 #: ``--hold`` becomes the curriculum node's ``hold_time`` (same range as its table).
 HOLD = table(CURRICULUM_NODE_PARAMS)["hold_time"]
 DOMAIN_ID = ParamSpec("domain_id", "int", 0, "[0, 232]")
 TIMEOUT = ParamSpec("timeout", "float", 60.0, "(0, 86400]", "s")
-
-
-def default_model() -> Path | None:
-    """The bundled model: ``models/curriculum_sac_her/best_model.zip`` under the working
-    directory or the source checkout this module runs from, if it exists."""
-    for base in (Path.cwd(), Path(__file__).resolve().parents[1]):
-        if (base / DEFAULT_MODEL).is_file():
-            return base / DEFAULT_MODEL
-    return None
 
 
 def register(subparsers) -> None:

@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import argparse
 import json
+from pathlib import Path
 from typing import Sequence
 
 import numpy as np
@@ -89,3 +90,16 @@ def _add_config_args(p: argparse.ArgumentParser) -> None:
                    help="override a SimConfig field, e.g. --sim joint_damping=0.5 (repeatable)")
     p.add_argument("--task", action="append", metavar="KEY=VALUE",
                    help="override a TaskConfig field, e.g. --task velocity_scale=1.0 (repeatable)")
+
+
+DEFAULT_MODEL = Path("models/curriculum_sac_her/best_model.zip")
+
+
+def default_model() -> Path | None:
+    """The bundled model: ``models/curriculum_sac_her/best_model.zip`` under the working
+    directory or the source checkout this module runs from, if it exists (``iiwa-rl up``'s
+    policy, ``iiwa-rl bag-figures``' physics)."""
+    for base in (Path.cwd(), Path(__file__).resolve().parents[1]):
+        if (base / DEFAULT_MODEL).is_file():
+            return base / DEFAULT_MODEL
+    return None
