@@ -8,7 +8,10 @@ current ones, and one ``/curriculum/episode`` (std_msgs/Float64MultiArray, layou
 results (``iiwa_rl_sim.ros.qos.EPISODE_QOS``) so a late subscriber misses none.
 
 With ``judge: true`` it judges episodes from ``/ee_position`` (sim-time stamps) and, with
-``reset_sim: true``, calls ``/sim/reset`` before each new goal; with ``wait_for_commands``
+``reset_sim: true``, calls ``/sim/reset`` before each new goal (and publishes the goal once
+the sim has answered; until the node has discovered the service, a new episode waits for
+it — logged once — and starts with the reset as soon as the service appears: no goal
+without a reset); with ``wait_for_commands``
 the first episode starts (from a sim reset) when the first valid
 ``/effort_controller/commands`` arrives (7 finite values: the sim's own
 :func:`~iiwa_rl_sim.sim_core.validate_command`; a NaN or wrong-length command starts
@@ -84,7 +87,11 @@ class CurriculumNode(Node):
         self.create_service(Trigger, "~/advance", self.advance_callback, qos_profile=SERVICE_QOS)
         self.create_service(Trigger, "~/reset", self.reset_callback, qos_profile=SERVICE_QOS)
         self.sim_reset = self.create_client(Trigger, g("sim_reset_service"), qos_profile=SERVICE_QOS)
-        self._resetting = False
+        self._resetting = False  # a new episode waits for the sim's reset (sent or not yet)
+        self._reset_waiting = False  # ... and the service was not there yet to send it to
+        self._sim_reset_seen = False
+        # the service's appearance is a graph event the node only sees by looking: 10 Hz
+        self.create_timer(0.1, self._watch_sim_reset)
         # judge nothing until a controller commands: the first episode then starts from a
         # sim reset, not from an arm that fell while the policy was still loading
         self._armed = not (self.judge and g("wait_for_commands"))
@@ -191,12 +198,29 @@ class CurriculumNode(Node):
         if not (self.reset_sim and self.judge):
             self.publish_goal()
             return
-        if not self.sim_reset.service_is_ready():
-            self.get_logger().warning("sim reset service not available: new goal without a sim reset", throttle_duration_sec=5.0)
-            self.publish_goal()
-            return
         self._resetting = True
+        if not self.sim_reset.service_is_ready():  # sent by _watch_sim_reset once it is
+            if not self._reset_waiting:
+                self.get_logger().warning(f"waiting for {self.sim_reset.srv_name}: the episode starts once the sim has reset")
+            self._reset_waiting = True
+            return
         self.sim_reset.call_async(Trigger.Request()).add_done_callback(self.sim_reset_done_callback)
+
+    def _watch_sim_reset(self) -> None:
+        """Note the sim's reset service once it appears, and send the reset an episode is
+        waiting for (one for however many episodes began meanwhile: the newest goal is
+        the one that starts)."""
+        if self._reset_waiting and not self.reset_sim:  # reset_sim turned off meanwhile
+            self._reset_waiting = self._resetting = False
+            self.publish_goal()
+        if not (self.reset_sim and self.judge) or not self.sim_reset.service_is_ready():
+            return
+        if not self._sim_reset_seen:
+            self._sim_reset_seen = True
+            self.get_logger().info(f"sim reset service ready: {self.sim_reset.srv_name}")
+        if self._reset_waiting:
+            self._reset_waiting = False
+            self.sim_reset.call_async(Trigger.Request()).add_done_callback(self.sim_reset_done_callback)
 
     def sim_reset_done_callback(self, future) -> None:
         self._resetting = False

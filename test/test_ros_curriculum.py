@@ -133,3 +133,24 @@ def test_rejected_commands_do_not_start_episodes(stack, probe):
     send_for([0.0] * 7, 0.2)  # zero torque is a valid command: a controller holding still
     probe.wait_for(lambda: "a controller is commanding: episode 1 starts" in stack.log("curriculum"), 10,
                    "the curriculum node arming on the valid command")
+
+
+def test_an_episode_begun_before_the_sim_is_up_starts_with_its_reset(stack, probe):
+    """judge + reset_sim with no sim yet: a new episode waits for /sim/reset (no goal without
+    a reset) and starts with the reset once the sim appears; episodes begun meanwhile share it."""
+    from std_srvs.srv import Trigger
+
+    seen = _listen(probe)
+    stack.start("curriculum", {"seed": 0, "wait_for_commands": False})
+    probe.wait_for(lambda: seen["goal"], 60, "the initial goal")
+    for _ in range(3):  # three new episodes, no sim to reset
+        assert probe.call(Trigger, "/curriculum/reset", Trigger.Request()).success
+    probe.wait_for(lambda: "waiting for /sim/reset" in stack.log("curriculum"), 10, "the curriculum node waiting")
+    goals_before_sim = len(seen["goal"])
+    assert goals_before_sim == 1 and "sim reset service ready" not in stack.log("curriculum")
+    stack.start("sim", {"seed": 0})
+    probe.wait_for(lambda: len(seen["goal"]) >= 2, 60, "the episode's goal once the sim has reset")
+    sim_log = stack.log("sim")
+    assert sim_log.count("reset to the home pose") == 1, sim_log  # one reset for the three episodes
+    log = stack.log("curriculum")
+    assert "sim reset service ready" in log and "sim reset failed" not in log, log

@@ -69,7 +69,10 @@ def test_policy_commands_and_killing_it_zeroes_torque(stack, probe, tiny_model):
     from std_msgs.msg import Float64MultiArray
 
     js, cmds, kill_time = [], [], []
-    probe.node.create_subscription(JointState, "joint_states", lambda m: js.append((time.monotonic(), m)), 5000)
+    # each sample with the sim's own send time (the DDS source timestamp, realtime ns): the
+    # probe takes its backlog only when the test spins it, so its callback time is no clock
+    probe.node.create_subscription(JointState, "joint_states",
+                                   lambda m, info: js.append((info["source_timestamp"] / 1e9, m)), 5000)
     probe.node.create_subscription(Float64MultiArray, "effort_controller/commands", lambda m: cmds.append((time.monotonic(), m)), 1000)
     _latched_goal_pub(probe, (0.6, 0.1, 0.3))
     stack.start("sim", {"command_timeout": 0.05})
@@ -81,19 +84,17 @@ def test_policy_commands_and_killing_it_zeroes_torque(stack, probe, tiny_model):
     rate = (len(cmds) - 31) / (cmds[-1][0] - cmds[30][0])
     assert 40 <= rate <= 80, f"policy rate {rate:.1f} Hz"  # 60 Hz; arrivals at a loaded probe jitter
     probe.wait_for(lambda: js and any(js[-1][1].effort), 10, "non-zero applied torque")  # the probe may discover the sim late
+    t_kill = time.time()  # realtime, as the source timestamps
     policy.kill()
-    t_kill = time.monotonic()
     policy.wait(10)
-    probe.wait_for(lambda: not any(js[-1][1].effort), 5, "zero torque after the policy died")
-    # the first zero-torque sample
+    probe.wait_for(lambda: js and not any(js[-1][1].effort), 5, "zero torque after the policy died")
+    # the first sample the sim sent with zero torque after the kill
     first_zero = next(t for t, m in js if t >= t_kill and not any(m.effort))
-    last_cmd = cmds[-1][0]
-    delay_after_last_command = first_zero - last_cmd
-    print(f"zero torque {1e3 * (first_zero - t_kill):.1f} ms after the kill, {1e3 * delay_after_last_command:.1f} ms after the last command")
+    print(f"zero torque sent {1e3 * (first_zero - t_kill):.1f} ms after the kill")
     # the sim never holds a command longer than command_timeout (50 ms) after it arrived, and
-    # the last command arrived before the kill; the margin is the delivery of /joint_states
-    # to this probe (10 ms idle; up to ~0.1 s at load 4-6 on 2 cores)
-    assert first_zero - t_kill <= 0.05 + 0.1
+    # the last command arrived before the kill; the margin is the sim's own tick under load
+    # (one tick is 4.2 ms; ticks come up to ~0.1 s late at load 4-6 on 2 cores)
+    assert first_zero - t_kill <= 0.05 + 0.1, first_zero - t_kill
     assert "applying zero torque" in stack.log("sim")
 
 

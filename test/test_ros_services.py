@@ -29,6 +29,10 @@ def test_every_service_answers_100_concurrent_calls(stack, probe):
     assert all(r.success and "home pose" in r.message for r in resets)
     pauses = _burst(probe, SetBool, "/sim/pause", SetBool.Request(data=False))
     assert all(r.success and r.message.startswith("running") for r in pauses)
+    # the curriculum node's own client must have found /sim/reset before its episodes can each
+    # start with a reset (until then new episodes wait, and share one reset, by design)
+    probe.wait_for(lambda: "sim reset service ready" in stack.log("curriculum"), 60,
+                   "the curriculum node to find /sim/reset")
     advances = _burst(probe, Trigger, "/curriculum/advance", Trigger.Request())
     assert sum(r.success for r in advances) == 2  # stage 1 -> 2 -> 3 ...
     assert all("refused" in r.message for r in advances if not r.success)  # ... then refused, but answered
