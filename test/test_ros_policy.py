@@ -73,7 +73,8 @@ def test_policy_commands_and_killing_it_zeroes_torque(stack, probe, tiny_model):
     # probe takes its backlog only when the test spins it, so its callback time is no clock
     probe.node.create_subscription(JointState, "joint_states",
                                    lambda m, info: js.append((info["source_timestamp"] / 1e9, m)), 5000)
-    probe.node.create_subscription(Float64MultiArray, "effort_controller/commands", lambda m: cmds.append((time.monotonic(), m)), 1000)
+    probe.node.create_subscription(Float64MultiArray, "effort_controller/commands",
+                                   lambda m, info: cmds.append((info["source_timestamp"] / 1e9, m)), 1000)
     _latched_goal_pub(probe, (0.6, 0.1, 0.3))
     stack.start("sim", {"command_timeout": 0.05})
     policy = stack.start("policy", extra=["--model", str(tiny_model)])
@@ -82,7 +83,7 @@ def test_policy_commands_and_killing_it_zeroes_torque(stack, probe, tiny_model):
     values = np.array([m.data for _, m in cmds[-30:]])
     assert values.shape[1] == 7 and np.abs(values).max() <= 300.0 and np.abs(values).max() > 1.0
     rate = (len(cmds) - 31) / (cmds[-1][0] - cmds[30][0])
-    assert 40 <= rate <= 80, f"policy rate {rate:.1f} Hz"  # 60 Hz; arrivals at a loaded probe jitter
+    assert 40 <= rate <= 80, f"policy rate {rate:.1f} Hz"  # 60 Hz, by the policy node's own send times
     probe.wait_for(lambda: js and any(js[-1][1].effort), 10, "non-zero applied torque")  # the probe may discover the sim late
     t_kill = time.time()  # realtime, as the source timestamps
     policy.kill()
