@@ -1,0 +1,34 @@
+# Screening candidate for the deploy profile (#11), kept reproducible:
+#   iiwa-rl train --profile screening/deploy_c --backend sbx --seed 601 --steps 150000 --out runs/deploy/deploy_c/seed601
+# deploy_b with half the action scale: deploy_b held (hold 0.90-0.94 from 60k) but like a
+# bang-bang controller against the R820's speed caps: worst-joint chatter 0.13-0.23, action
+# rate ~1.0, ~4,000 speed clamps per 500-step episode (28 % of the joint-steps at a cap), EE
+# 0.93-0.97 m/s at the first reach. deploy_a's scale lets one full-scale step change a joint's
+# speed by about its cap; at half of it a joint needs two steps to reach its cap, so the policy
+# can no longer jump from cap to cap in one step.
+# Result that decided it: not run yet.
+algo: curriculum-sac-her
+profile: default
+steps: 300000
+sim:
+  max_torque: 320.0
+  joint_velocity_limits: [1.48, 1.48, 1.75, 1.31, 2.27, 2.36, 2.36]
+  joint_torque_limits: [320.0, 320.0, 176.0, 176.0, 110.0, 40.0, 40.0]
+  gravity_compensation: true
+  mass_scale_range: [0.5, 1.5]
+  mass_scale_per_link: true
+  damping_scale_range: [0.3, 1.5]
+  actuator_gain_range: [0.8, 1.2]
+  latency_range: [0.0, 0.003]
+task:
+  prev_action_in_obs: true
+  obs_history: 2
+  action_rate_penalty: 0.5
+  joint_velocity_penalty: 0.2
+  success_dwell_steps: 1
+  torque_scale: [71.5, 97.0, 28.5, 20.5, 1.2, 0.75, 0.05]
+  obs_noise_std: [0.01, 0.05]
+  action_delay_range: [0, 1]
+run_on_from_stage: 3
+sac: {learning_starts: 1000}
+evaluation: {best_by: control}
