@@ -7,7 +7,12 @@
 # random policy's 0.42 (README "Deployable control"), so Stage 1 stays unsolved by doing
 # nothing; holding is learned from Stage 3's run-on episodes (reward 0 per step inside δ)
 # and judged at evaluation with `--task success_dwell_steps=30`.
-# Result that decided it: not run yet.
+# Result that decided it: seed 601 on SBX, 150k steps (2026-12-19, 8dcbdf4; best model at 60k): Stage 2 at 16,469,
+#   Stage 3 at 24,301, evaluation success 1.00 from 40k on, hold 0.75 at 50k and 0.84-0.94 after;
+#   held-out best model (100 Stage-3 episodes, seed 616161, its own randomized physics): first
+#   touch 1.00, dwell (30 steps) 1.00, hold 0.951, within the R820's limits (enforced; torque
+#   0.84 of them) — but worst-joint chatter 0.157, EE 0.86 m/s at the first reach, 38 % of the
+#   joint-steps at a speed cap: it holds like a bang-bang controller. Next: deploy_c, deploy_d.
 algo: curriculum-sac-her
 profile: default
 steps: 300000
