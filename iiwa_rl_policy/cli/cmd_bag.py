@@ -10,7 +10,7 @@ from __future__ import annotations
 import argparse
 import datetime as _dt
 
-from iiwa_rl_policy.cli.common import UserError, _print_json
+from iiwa_rl_policy.cli.common import UserError, _opt, _print_json, print_reach_figures
 
 
 def _fmt_time(ns: int) -> str:
@@ -161,18 +161,13 @@ def cmd_bag_figures(args: argparse.Namespace) -> int:
         _print_json({"bag": str(args.bag), "model": None if model is None else str(model), **out.to_dict()})
         return 0
     f = out.figures
-    opt = lambda v, fmt: "n/a" if v is None else format(v, fmt)  # noqa: E731
     print(f"{args.bag}: {f.episodes} episodes ({out.incomplete_episodes} without a result left out); "
           f"physics and δ of {model if model is not None else 'the defaults'}")
-    print(f"  success rate             {f.success_rate:.3f} (the curriculum node said {out.node_success_rate:.3f})")
-    if f.dwell_steps > 1:
-        print(f"  dwell success            {f.dwell_success_rate:.3f} ({f.dwell_steps} consecutive steps within {task.distance_threshold:g} m)")
-    print(f"  mean steps to goal       {opt(f.mean_steps_to_reach, '.1f')} (policy steps, successful episodes)")
-    print(f"  EE speed at first reach  {opt(f.mean_ee_speed_at_reach, '.2f')} m/s")
-    print(f"  hold fraction            {opt(f.hold_fraction, '.3f')} (after the first reach to the episode's end; "
-          f"the node's hold: {opt(out.node_hold_fraction, '.3f')})")
-    print(f"  chatter per joint        {f.chatter_per_joint} (max {f.chatter_max:.3f})")
-    print(f"  at velocity cap          {f.frac_at_velocity_cap:.3f} of joint-steps (each joint's own cap)")
+    print_reach_figures(f, task.distance_threshold,
+                        success_note=f" (the curriculum node said {out.node_success_rate:.3f})",
+                        steps_note="policy steps, ",
+                        hold_note="(after the first reach to the episode's end; "
+                                  f"the node's hold: {_opt(out.node_hold_fraction, '.3f')})")
     print(f"  peak joint speed         {out.peak_joint_speed_all_samples} rad/s over every sample "
           f"({out.speed_limit_ratio_all_samples:.2f} x the R820's limit at most)")
     print(f"  peak joint torque        {out.peak_joint_torque_all_samples} N·m over every sample "

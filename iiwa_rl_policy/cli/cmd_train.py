@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from iiwa_rl_policy.cli.common import EPISODES, SEED, _print_json
+from iiwa_rl_policy.cli.common import EPISODES, SEED, _print_json, print_reach_figures
 from iiwa_rl_policy.errors import UserError
 from iiwa_rl_policy.training.config import ALGOS
 from iiwa_rl_policy.training.models import evaluation_policy
@@ -119,19 +119,11 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
     if args.json:
         _print_json(out)
         return 0
-    opt = lambda v, f: "n/a" if v is None else format(v, f)  # noqa: E731
     print(f"{args.model}: stage {args.stage}, {res.episodes} deterministic episodes, seed {args.seed}")
-    print(f"  success rate             {res.success_rate:.3f}")
-    if res.dwell_steps > 1:
-        print(f"  dwell success            {res.dwell_success_rate:.3f} ({res.dwell_steps} consecutive steps within 0.05 m)")
+    print_reach_figures(res, cfg.task_config().distance_threshold)
     print(f"  mean return              {res.mean_return:.1f}")
-    print(f"  mean steps to goal       {opt(res.mean_steps_to_reach, '.1f')} (successful episodes)")
     print(f"  mean final distance      {res.mean_final_distance:.4f} m (at episode end)")
-    print(f"  EE speed at first reach  {opt(res.mean_ee_speed_at_reach, '.2f')} m/s")
-    print(f"  hold fraction            {opt(res.hold_fraction, '.3f')} (run on to 500 steps)")
     print(f"  action rate              {res.action_rate:.3f} (mean |a_t - a_t-1|)")
-    print(f"  chatter per joint        {res.chatter_per_joint} (max {res.chatter_max:.3f})")
-    print(f"  at velocity cap          {res.frac_at_velocity_cap:.3f} of joint-steps (each joint's own cap)")
     print(f"  peak joint speed         {res.peak_joint_speed} rad/s ({res.speed_limit_ratio:.2f} x the R820's limit at most)")
     if res.peak_joint_torque is not None:
         print(f"  peak joint torque        {res.peak_joint_torque} N·m ({res.torque_limit_ratio:.2f} x the R820's limit at most)")

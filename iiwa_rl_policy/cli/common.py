@@ -38,6 +38,24 @@ def _print_json(obj) -> None:
     print(json.dumps(obj, indent=2, default=_json_default))
 
 
+def _opt(value, fmt: str) -> str:
+    return "n/a" if value is None else format(value, fmt)
+
+
+def print_reach_figures(res, threshold: float, *, success_note: str = "", steps_note: str = "",
+                        hold_note: str = "(run on to 500 steps)") -> None:
+    """The reach-and-hold lines that ``evaluate`` and ``bag-figures`` share, from an EvalResult."""
+    print(f"  success rate             {res.success_rate:.3f}{success_note}")
+    if res.dwell_steps > 1:
+        print(f"  dwell success            {res.dwell_success_rate:.3f} "
+              f"({res.dwell_steps} consecutive steps within {threshold:g} m)")
+    print(f"  mean steps to goal       {_opt(res.mean_steps_to_reach, '.1f')} ({steps_note}successful episodes)")
+    print(f"  EE speed at first reach  {_opt(res.mean_ee_speed_at_reach, '.2f')} m/s")
+    print(f"  hold fraction            {_opt(res.hold_fraction, '.3f')} {hold_note}")
+    print(f"  chatter per joint        {res.chatter_per_joint} (max {res.chatter_max:.3f})")
+    print(f"  at velocity cap          {res.frac_at_velocity_cap:.3f} of joint-steps (each joint's own cap)")
+
+
 def _parse_overrides(items: Sequence[str] | None, flag: str) -> dict:
     """``["key=value", ...]`` -> dict; values are read as YAML scalars/lists."""
     import yaml

@@ -127,6 +127,16 @@ def longest_run(inside: np.ndarray) -> int:
     return best
 
 
+def speed_limit_ratio(peak_qd) -> float:
+    """max_i peak |q̇_i| / the R820's speed limit of joint i (≤ 1: every joint within its limit)."""
+    return float(np.max(np.asarray(peak_qd) / np.array(IIWA14_R820_VELOCITY_LIMITS)))
+
+
+def torque_limit_ratio(peak_tau) -> float:
+    """max_i peak |τ_i| / the R820's torque limit of joint i (≤ 1: every joint within its limit)."""
+    return float(np.max(np.asarray(peak_tau) / np.array(IIWA14_R820_TORQUE_LIMITS)))
+
+
 def summarize(records: list[EpisodeRecord], threshold: float, policy_hz: float, speed_cap: float | np.ndarray,
               dwell_steps: int = 1) -> EvalResult:
     """Paper and control-quality figures from run-on episodes. ``speed_cap``: the
@@ -181,8 +191,8 @@ def summarize(records: list[EpisodeRecord], threshold: float, policy_hz: float, 
         inside_at_limit=float(np.mean(np.array(final_d_runon) <= threshold)),
         peak_joint_speed=[round(float(x), 4) for x in peak_qd],
         peak_joint_torque=None if peak_tau is None else [round(float(x), 3) for x in peak_tau],
-        speed_limit_ratio=float(np.max(peak_qd / np.array(IIWA14_R820_VELOCITY_LIMITS))),
-        torque_limit_ratio=None if peak_tau is None else float(np.max(peak_tau / np.array(IIWA14_R820_TORQUE_LIMITS))),
+        speed_limit_ratio=speed_limit_ratio(peak_qd),
+        torque_limit_ratio=None if peak_tau is None else torque_limit_ratio(peak_tau),
         speed_clamps_per_episode=float(np.mean([r.speed_clamps for r in records])),
         successes=[bool(s) for s in succ],
     )

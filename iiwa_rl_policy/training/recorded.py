@@ -24,8 +24,13 @@ from typing import Iterable
 
 import numpy as np
 
-from iiwa_rl_policy.training.evaluation import EpisodeRecord, EvalResult, summarize
-from iiwa_rl_sim.config import IIWA14_R820_TORQUE_LIMITS, IIWA14_R820_VELOCITY_LIMITS
+from iiwa_rl_policy.training.evaluation import (
+    EpisodeRecord,
+    EvalResult,
+    speed_limit_ratio,
+    summarize,
+    torque_limit_ratio,
+)
 
 
 @dataclass(frozen=True)
@@ -145,8 +150,8 @@ def figures(samples: list[Sample], goals: list[Goal], results: list[Result], thr
         node_hold_fraction=float(np.mean(holds)) if holds else None,
         peak_joint_speed_all_samples=[round(float(x), 4) for x in peak_qd],
         peak_joint_torque_all_samples=[round(float(x), 3) for x in peak_tau],
-        speed_limit_ratio_all_samples=float(np.max(peak_qd / np.array(IIWA14_R820_VELOCITY_LIMITS))),
-        torque_limit_ratio_all_samples=float(np.max(peak_tau / np.array(IIWA14_R820_TORQUE_LIMITS))),
+        speed_limit_ratio_all_samples=speed_limit_ratio(peak_qd),
+        torque_limit_ratio_all_samples=torque_limit_ratio(peak_tau),
         samples_per_step=step,
         incomplete_episodes=missing,
     )
