@@ -1,0 +1,35 @@
+# Screening candidate for the deploy profile (#11), kept reproducible:
+#   iiwa-rl train --profile screening/deploy_e --backend sbx --seed 601 --steps 150000 --out runs/deploy/deploy_e/seed601
+# deploy_b with a joint-speed penalty that the R820's speeds feel (μ 0.2 -> 100): deploy_b
+# arrived at 0.86 m/s with 38 % of the joint-steps at a speed cap. The penalty
+# −μ‖q̇ · 0.1‖²/7 was sized for the URDF's 10 rad/s: at the R820's caps (1.31-2.36 rad/s) μ 0.2
+# costs 0.007 per step, nothing against the 1 per step outside δ. With μ 100 every joint at its
+# cap costs 3.6 per step, so a reach that trades time (1 per step) against speed has its
+# optimum near half the caps (f* = 1/sqrt(0.0364 μ) = 0.52), i.e. about 0.45 m/s at the EE;
+# inside δ (reward 0) any motion costs, so holding still pays.
+# Result that decided it: not run yet.
+algo: curriculum-sac-her
+profile: default
+steps: 300000
+sim:
+  max_torque: 320.0
+  joint_velocity_limits: [1.48, 1.48, 1.75, 1.31, 2.27, 2.36, 2.36]
+  joint_torque_limits: [320.0, 320.0, 176.0, 176.0, 110.0, 40.0, 40.0]
+  gravity_compensation: true
+  mass_scale_range: [0.5, 1.5]
+  mass_scale_per_link: true
+  damping_scale_range: [0.3, 1.5]
+  actuator_gain_range: [0.8, 1.2]
+  latency_range: [0.0, 0.003]
+task:
+  prev_action_in_obs: true
+  obs_history: 2
+  action_rate_penalty: 0.5
+  joint_velocity_penalty: 100.0
+  success_dwell_steps: 1
+  torque_scale: [143.0, 194.0, 57.0, 41.0, 2.4, 1.5, 0.1]
+  obs_noise_std: [0.01, 0.05]
+  action_delay_range: [0, 1]
+run_on_from_stage: 3
+sac: {learning_starts: 1000}
+evaluation: {best_by: control}
