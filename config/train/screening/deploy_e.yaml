@@ -1,7 +1,8 @@
 # Screening candidate for the deploy profile (#11), kept reproducible:
 #   iiwa-rl train --profile screening/deploy_e --backend sbx --seed 601 --steps 150000 --out runs/deploy/deploy_e/seed601
-# deploy_b with a joint-speed penalty that the R820's speeds feel (μ 0.2 -> 100): deploy_b
-# arrived at 0.86 m/s with 38 % of the joint-steps at a speed cap. The penalty
+# deploy_c (half deploy_b's action scale) with a joint-speed penalty that the R820's speeds
+# feel (μ 0.2 -> 100): deploy_c brought worst-joint chatter to 0.05 (deploy_b 0.14) by 60k
+# steps but still arrived at 0.73 m/s with 24 % of the joint-steps at a speed cap. The penalty
 # −μ‖q̇ · 0.1‖²/7 was sized for the URDF's 10 rad/s: at the R820's caps (1.31-2.36 rad/s) μ 0.2
 # costs 0.007 per step, nothing against the 1 per step outside δ. With μ 100 every joint at its
 # cap costs 3.6 per step, so a reach that trades time (1 per step) against speed has its
@@ -27,7 +28,7 @@ task:
   action_rate_penalty: 0.5
   joint_velocity_penalty: 100.0
   success_dwell_steps: 1
-  torque_scale: [143.0, 194.0, 57.0, 41.0, 2.4, 1.5, 0.1]
+  torque_scale: [71.5, 97.0, 28.5, 20.5, 1.2, 0.75, 0.05]
   obs_noise_std: [0.01, 0.05]
   action_delay_range: [0, 1]
 run_on_from_stage: 3
