@@ -231,3 +231,65 @@ def test_local_backend_counts_runs_of_another_process(tmp_path):
                                                        lambda m: None)
     sleeper.wait()
     assert marker.is_file() and time.monotonic() - t0 >= 2.5  # waited for the other run's slot
+
+
+def test_deploy_targets_check_on_known_figures():
+    """Each target met or missed exactly at its bound; a missing figure misses; every
+    perturbed condition is judged by its hold alone."""
+    from types import SimpleNamespace
+
+    from iiwa_rl_policy.study.targets import NOMINAL_TARGETS, ROBUST_HOLD, check
+
+    good = dict(success_rate=0.98, dwell_success_rate=0.95, hold_fraction=0.95, chatter_max=0.05,
+                mean_ee_speed_at_reach=0.5, speed_limit_ratio=1.0, torque_limit_ratio=1.0)
+    verdicts = check({"nominal": SimpleNamespace(**good), "mass_at_0.5": SimpleNamespace(hold_fraction=ROBUST_HOLD)})
+    assert [v.target for v in verdicts] == [t.name for t in NOMINAL_TARGETS] + ["hold"]
+    assert all(v.met for v in verdicts), [v for v in verdicts if not v.met]
+    for field, worse in [("success_rate", 0.97), ("dwell_success_rate", 0.94), ("hold_fraction", None),
+                         ("chatter_max", 0.051), ("mean_ee_speed_at_reach", 0.51), ("speed_limit_ratio", 1.01),
+                         ("torque_limit_ratio", float("nan"))]:
+        missed = [v for v in check({"nominal": SimpleNamespace(**{**good, field: worse})}) if not v.met]
+        assert len(missed) == 1 and missed[0].value != missed[0].bound, (field, missed)
+    [delay] = [v for v in check({"nominal": SimpleNamespace(**good), "action_delay_1": SimpleNamespace(hold_fraction=0.18)})
+               if v.condition == "action_delay_1"]
+    assert not delay.met and delay.bound == ROBUST_HOLD and delay.value == 0.18
+    with pytest.raises(ValueError, match="nominal"):
+        check({"mass_at_0.5": SimpleNamespace(hold_fraction=1.0)})
+
+
+def test_deploy_conditions_fix_one_factor_of_the_models_own_physics():
+    """``deploy`` is selected by name only; its mass conditions fix every link at ×0.5 / ×1.5
+    of the URDF's mass (not half the training range), the rest keep the model's own ranges."""
+    from iiwa_rl_policy.study.robustness import CONDITIONS, DEPLOY_CONDITIONS, select
+    from iiwa_rl_policy.training.config import TrainConfig
+
+    assert select(["deploy"]) == list(DEPLOY_CONDITIONS) and select(["mass_at_0.5"]) == [DEPLOY_CONDITIONS[1]]
+    assert select(None) == list(CONDITIONS) and not {"mass_at_0.5", "mass_at_1.5"} & {c.name for c in CONDITIONS}
+    assert [c.name for c in DEPLOY_CONDITIONS] == ["nominal", "mass_at_0.5", "mass_at_1.5", "action_delay_1",
+                                                   "latency_0_3ms", "obs_noise", "gain_x0.8", "gain_x1.2"]
+    cfg = TrainConfig.from_dict({"sim": {"mass_scale_range": [0.5, 1.5], "mass_scale_per_link": True,
+                                         "actuator_gain_range": [0.8, 1.2]}})
+    by = {c.name: c.configs(cfg.sim_config(), cfg.task_config()) for c in DEPLOY_CONDITIONS}
+    assert by["mass_at_0.5"][0].mass_scale_range == (0.5, 0.5) and by["mass_at_1.5"][0].mass_scale_range == (1.5, 1.5)
+    assert by["mass_at_0.5"][0].actuator_gain_range == (0.8, 1.2)  # the other randomization stays on
+    assert by["gain_x0.8"][0].actuator_gain_range == (0.8, 0.8) and by["gain_x0.8"][0].mass_scale_range == (0.5, 1.5)
+    assert by["action_delay_1"][1].action_delay_range == (1, 1)
+
+
+def test_deploy_check_cli(tiny_model, tmp_path):
+    """``iiwa-rl deploy-check``: every deploy condition evaluated, one verdict per target, exit 1
+    when a target is missed (a 200-step model misses them); text mode ends with the count."""
+    model = tmp_path / "m.zip"
+    model.write_bytes(Path(tiny_model).read_bytes())
+    (tmp_path / "m.config.yaml").write_text(yaml.safe_dump({"task": {"max_episode_steps": 20}}))
+    cli = [sys.executable, "-m", "iiwa_rl_policy", "deploy-check", str(model), "--episodes", "1"]
+    out = subprocess.run(cli + ["--json"], capture_output=True, text=True)
+    assert out.returncode == 1, out.stderr
+    data = json.loads(out.stdout)
+    assert [c["name"] for c in data["conditions"]][:3] == ["nominal", "mass_at_0.5", "mass_at_1.5"]
+    assert data["conditions"][1]["sim"] == {"mass_scale_range": [0.5, 0.5]}
+    assert len(data["targets"]) == 7 + 7 and data["met"] is False
+    assert not data["targets"][0]["met"]  # first-touch success of a 200-step model
+    text = subprocess.run(cli, capture_output=True, text=True)
+    assert text.returncode == 1 and text.stdout.strip().splitlines()[-1].endswith("deploy targets"), text.stdout
+    assert "misses" in text.stdout.strip().splitlines()[-1]

@@ -1,4 +1,4 @@
-"""``iiwa-rl study run|status|report`` and ``iiwa-rl robustness``."""
+"""``iiwa-rl study run|status|report``, ``iiwa-rl robustness`` and ``iiwa-rl deploy-check``."""
 
 from __future__ import annotations
 
@@ -137,6 +137,49 @@ def cmd_robustness(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_deploy_check(args: argparse.Namespace) -> int:
+    """The deploy targets (issue #11) on one model: exit 0 if it meets every one, 1 if not."""
+    from iiwa_rl_policy.study import targets
+    from iiwa_rl_policy.study.robustness import DEPLOY_CONDITIONS, evaluate_condition
+    from iiwa_rl_policy.training.models import evaluation_policy
+
+    if args.episodes < 1:
+        raise UserError(f"--episodes must be >= 1, got {args.episodes}")
+    import torch
+
+    torch.set_num_threads(1)
+    policy, cfg = evaluation_policy(Path(args.model))
+    if not args.json:
+        print(f"{args.model}: {args.episodes} deterministic Stage-3 episodes per condition, seed {args.seed}, "
+              f"its own physics; dwell {targets.DWELL_STEPS} steps", flush=True)
+    results, rows = {}, []
+    for c in DEPLOY_CONDITIONS:
+        res, sim, task = evaluate_condition(policy, cfg, c, args.episodes, args.seed, targets.DWELL_STEPS)
+        results[c.name] = res
+        row = {"name": c.name, "label": c.label, "sim": sim, "task": task, **res.to_dict()}
+        row.pop("successes")
+        rows.append(row)
+        if not args.json:
+            hold = "n/a" if res.hold_fraction is None else f"{res.hold_fraction:.3f}"
+            speed = "n/a" if res.mean_ee_speed_at_reach is None else f"{res.mean_ee_speed_at_reach:.2f}"
+            print(f"  {c.name:<16} first-touch {res.success_rate:.3f}  dwell {res.dwell_success_rate:.3f}  hold {hold}"
+                  f"  chatter {res.chatter_max:.3f}  EE {speed} m/s  at cap {res.frac_at_velocity_cap:.3f}", flush=True)
+    verdicts = targets.check(results)
+    missed = [v for v in verdicts if not v.met]
+    if args.json:
+        print(json.dumps({"model": str(args.model), "episodes": args.episodes, "seed": args.seed,
+                          "dwell_steps": targets.DWELL_STEPS, "conditions": rows,
+                          "targets": [v.to_dict() for v in verdicts], "met": not missed}, indent=2, default=float))
+        return 1 if missed else 0
+    print("targets:")
+    for v in verdicts:
+        value = "n/a" if v.value is None else f"{v.value:.3f}"
+        print(f"  {'met ' if v.met else 'MISS'}  {v.condition:<16} {v.label:<32} {value:>7} {v.op} {v.bound:g}")
+    print(f"{args.model}: meets all {len(verdicts)} deploy targets" if not missed
+          else f"{args.model}: misses {len(missed)} of {len(verdicts)} deploy targets")
+    return 1 if missed else 0
+
+
 def register(sub: argparse._SubParsersAction) -> None:
     from iiwa_rl_policy.cli.common import EPISODES, SEED
     from iiwa_rl_sim.params import ParamSpec, cli_type
@@ -177,11 +220,19 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--episodes", type=cli_type(EPISODES), default=100, help="per condition per model")
     p.add_argument("--seed", type=cli_type(SEED), default=777)
     p.add_argument("--conditions", default=None,
-                   help="comma-separated condition names or families (paper, joint_friction, mass_sweep, future); default all")
+                   help="comma-separated condition names or families (paper, joint_friction, mass_sweep, future; "
+                        "deploy: the deploy targets' conditions, not in the default); default all but deploy")
     p.add_argument("--dwell-steps", type=cli_type(dwell), default=None,
                    help="N of the dwell success (default: the model's own if > 1, else 30 = 0.5 s)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(func=cmd_robustness)
+
+    p = sub.add_parser("deploy-check", help="a model against the deploy targets (held-out; exit 1 if it misses one)")
+    p.add_argument("model", help="model .zip (with its config beside it)")
+    p.add_argument("--episodes", type=cli_type(EPISODES), default=100, help="per condition")
+    p.add_argument("--seed", type=cli_type(SEED), default=616161, help="use a seed the model never trained or was picked on")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.set_defaults(func=cmd_deploy_check)
 
 
 __all__ = ["register"]

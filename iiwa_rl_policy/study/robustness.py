@@ -7,7 +7,7 @@ success (within δ for ``dwell_steps`` consecutive steps), hold fraction (share 
 steps after the first reach spent within δ), share of episodes inside the ball at the
 time limit, the worst joint's chatter and the EE speed at the first reach.
 
-The conditions (:data:`CONDITIONS`), in three families:
+The conditions of the suite (:data:`CONDITIONS`), in four families:
 
 * ``paper`` — the paper's Figure 6: nominal; contact ("joint lateral") friction ×2 and
   ×0.5; link mass ×1.5 and ×0.5; mass ×1.5 with friction ×2. A factor multiplies the
@@ -20,6 +20,9 @@ The conditions (:data:`CONDITIONS`), in three families:
   ×1.5, actuator gain ×0.8 and ×1.2, control latency U[0, 3] ms per policy step,
   observation noise σ 0.01 rad / 0.05 rad/s, a one-policy-step action delay, goal box
   ×1.2 and ×1.5 (the last stage's half-extents, goals drawn outside the trained box).
+
+Beside them, :data:`DEPLOY_CONDITIONS` (family ``deploy``, selected by name only) are the
+conditions of the deploy targets (:mod:`iiwa_rl_policy.study.targets`).
 
 Pure core (no rclpy).
 """
@@ -105,20 +108,45 @@ CONDITIONS: tuple[Condition, ...] = (
 FAMILIES = ("paper", "joint_friction", "mass_sweep", "future")
 
 
+def _named(name: str) -> Condition:
+    return next(c for c in CONDITIONS if c.name == name)
+
+
+#: The conditions of the deploy targets (issue #11; ``iiwa-rl deploy-check``), family
+#: ``deploy``, not in the default suite: the model's own randomized physics with one factor
+#: *fixed*. Unlike the paper's ``mass_x0.5`` (which halves the training range), the mass
+#: conditions set every link to ×0.5 / ×1.5 of the URDF's mass, the ends of the payload
+#: range a deploy model is trained on.
+DEPLOY_CONDITIONS: tuple[Condition, ...] = (
+    _named("nominal"),
+    Condition("mass_at_0.5", "deploy", sim=lambda s: {"mass_scale_range": (0.5, 0.5)},
+              label="every link's mass ×0.5 (fixed)", factor=0.5),
+    Condition("mass_at_1.5", "deploy", sim=lambda s: {"mass_scale_range": (1.5, 1.5)},
+              label="every link's mass ×1.5 (fixed)", factor=1.5),
+    _named("action_delay_1"),
+    _named("latency_0_3ms"),
+    _named("obs_noise"),
+    _named("gain_x0.8"),
+    _named("gain_x1.2"),
+)
+
+
 def select(names: list[str] | None) -> list[Condition]:
     """Conditions by name or family (all for None); an unknown name raises ValueError."""
     if not names:
         return list(CONDITIONS)
-    by_name = {c.name: c for c in CONDITIONS}
+    by_name = {c.name: c for c in CONDITIONS + DEPLOY_CONDITIONS}
     out: list[Condition] = []
     for n in names:
-        if n in FAMILIES:
+        if n == "deploy":
+            out += [c for c in DEPLOY_CONDITIONS if c not in out]
+        elif n in FAMILIES:
             out += [c for c in CONDITIONS if c.family == n and c not in out]
         elif n in by_name:
             if by_name[n] not in out:
                 out.append(by_name[n])
         else:
-            raise ValueError(f"unknown robustness condition {n!r}; families: {', '.join(FAMILIES)}; "
+            raise ValueError(f"unknown robustness condition {n!r}; families: {', '.join(FAMILIES + ('deploy',))}; "
                              f"conditions: {', '.join(by_name)}")
     return out
 
@@ -133,8 +161,9 @@ def _changed(base, perturbed) -> dict[str, Any]:
     return {k: v for k, v in _config_dict(perturbed).items() if v != before[k]}
 
 
-def run_condition(policy, train_cfg, condition: Condition, episodes: int, seed: int, dwell_steps: int) -> dict[str, Any]:
-    """One condition for one model: the figures of :mod:`iiwa_rl_policy.training.evaluation`."""
+def evaluate_condition(policy, train_cfg, condition: Condition, episodes: int, seed: int, dwell_steps: int):
+    """One condition for one model: (its EvalResult, the changed sim fields, the changed
+    task fields)."""
     from iiwa_rl_policy.training.evaluation import evaluate
     from iiwa_rl_sim.env import IiwaReachEnv
 
@@ -145,7 +174,12 @@ def run_condition(policy, train_cfg, condition: Condition, episodes: int, seed: 
         res = evaluate(env, policy, episodes, seed, dwell_steps=dwell_steps)
     finally:
         env.close()
-    changed_sim, changed_task = _changed(base_sim, sim), _changed(base_task, task)
+    return res, _changed(base_sim, sim), _changed(base_task, task)
+
+
+def run_condition(policy, train_cfg, condition: Condition, episodes: int, seed: int, dwell_steps: int) -> dict[str, Any]:
+    """One condition for one model: the figures of :mod:`iiwa_rl_policy.training.evaluation`."""
+    res, changed_sim, changed_task = evaluate_condition(policy, train_cfg, condition, episodes, seed, dwell_steps)
     return {
         "name": condition.name,
         "family": condition.family,
@@ -182,4 +216,5 @@ def robustness(policy, train_cfg, conditions: list[Condition], episodes: int = 1
     return {"episodes": int(episodes), "seed": int(seed), "dwell_steps": dwell, "conditions": rows}
 
 
-__all__ = ["CONDITIONS", "Condition", "DEFAULT_DWELL_STEPS", "FAMILIES", "MASS_SWEEP", "robustness", "run_condition", "select"]
+__all__ = ["CONDITIONS", "Condition", "DEFAULT_DWELL_STEPS", "DEPLOY_CONDITIONS", "FAMILIES", "MASS_SWEEP",
+           "evaluate_condition", "robustness", "run_condition", "select"]
