@@ -6,7 +6,13 @@
 # 0.93-0.97 m/s at the first reach. deploy_a's scale lets one full-scale step change a joint's
 # speed by about its cap; at half of it a joint needs two steps to reach its cap, so the policy
 # can no longer jump from cap to cap in one step.
-# Result that decided it: not run yet.
+# Result that decided it: seed 601 on SBX, 150k steps (2026-12-20, 9ce7e75, 1,949 s; best model at 100k):
+#   Stage 2 at 16,002, Stage 3 at 25,434, evaluation success 1.00 from 30k on, worst-joint
+#   chatter 0.02-0.06 (deploy_b 0.11-0.23), torque 0.47-0.50 of the limits. Held out
+#   (`iiwa-rl deploy-check results/deploy/deploy_c/seed601/best_model.zip --episodes 100 --seed 616161`):
+#   meets 12 of 14 targets — first touch 1.00, dwell 1.00, chatter 0.030, hold >= 0.93 under
+#   every deploy condition — but nominal hold 0.948 (target 0.95) and EE 0.88 m/s at the first
+#   reach (target 0.5), 27 % of the joint-steps at a speed cap. Next: deploy_e (its speed penalty).
 algo: curriculum-sac-her
 profile: default
 steps: 300000
