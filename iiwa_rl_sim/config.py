@@ -245,6 +245,12 @@ class TaskConfig:
             every step's reward (paper's future work; 0 = off). Goal-independent, so HER
             carries it unchanged through relabelling.
         joint_velocity_penalty: μ of −μ‖q̇ · velocity_scale‖²/7 per step (0 = off).
+        goal_speed_ref: v_ref, m/s — arrival shaping: a step that ends within δ earns
+            −min(1, (v / v_ref)²) instead of 0, v = ‖Δx_EE‖ · policy_hz the EE's speed over
+            the step, so passing through the ball fast earns what missing it does and
+            arriving slowly and staying still earns ~0 (0 = off: the paper's 0 inside δ).
+            Goal-dependent: HER recomputes it for a relabelled goal from the stored
+            achieved goals before and after the step.
         prev_action_in_obs: append a_{t−1} (7) to ``observation`` (needed for the
             action-rate penalty to be Markov).
         torque_scale: N·m per unit action, one per joint (7), or None: ``max_torque`` on
@@ -276,6 +282,7 @@ class TaskConfig:
     velocity_scale: float = 0.1
     action_rate_penalty: float = 0.0
     joint_velocity_penalty: float = 0.0
+    goal_speed_ref: float = 0.0
     prev_action_in_obs: bool = False
     success_dwell_steps: int = 1
     torque_scale: tuple[float, ...] | None = None
@@ -320,6 +327,8 @@ class TaskConfig:
         _check(self.velocity_scale > 0, "velocity_scale must be > 0")
         _check(self.action_rate_penalty >= 0, "action_rate_penalty must be >= 0")
         _check(self.joint_velocity_penalty >= 0, "joint_velocity_penalty must be >= 0")
+        _check(math.isfinite(self.goal_speed_ref) and self.goal_speed_ref >= 0,
+               f"goal_speed_ref must be a finite speed >= 0 m/s (0: off), got {self.goal_speed_ref!r}")
         _check(
             isinstance(self.success_dwell_steps, (int, np.integer))
             and not isinstance(self.success_dwell_steps, bool)

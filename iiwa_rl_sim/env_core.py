@@ -39,6 +39,20 @@ def step_penalty(task_config: TaskConfig, action: np.ndarray, prev_action: np.nd
     return penalty
 
 
+def goal_speed_cost(task_config: TaskConfig, policy_hz: float, prev_achieved: np.ndarray, achieved: np.ndarray,
+                    in_goal: np.ndarray) -> np.ndarray:
+    """Arrival shaping (``task_config.goal_speed_ref`` v_ref; ≤ 0): −min(1, (v / v_ref)²) where
+    ``in_goal``, else 0, with v = ‖achieved − prev_achieved‖ · policy_hz; vectorized over
+    the leading axes, float32 like the sparse reward. The one definition the env's step
+    reward and HER's relabelled reward share."""
+    in_goal = np.asarray(in_goal, dtype=bool)
+    if not task_config.goal_speed_ref:
+        return np.zeros(in_goal.shape, dtype=np.float32)
+    step = np.asarray(achieved, dtype=np.float64) - np.asarray(prev_achieved, dtype=np.float64)
+    v = np.sqrt(np.sum(step * step, axis=-1)) * float(policy_hz)
+    return -np.where(in_goal, np.minimum(1.0, (v / task_config.goal_speed_ref) ** 2), 0.0).astype(np.float32)
+
+
 def judge_step(
     task_config: TaskConfig,
     obs: dict[str, np.ndarray],
@@ -49,6 +63,8 @@ def judge_step(
     stage: int,
     dwell: int = 0,
     penalty_scale: float = 1.0,
+    prev_achieved: np.ndarray | None = None,
+    policy_hz: float = 60.0,
 ) -> tuple[float, bool, bool, dict[str, Any]]:
     """(reward, terminated, truncated, info) of a policy step — the one definition that
     :class:`IiwaReachEnv` and the ROS env (``iiwa_rl_policy.training.ros_env``) share.
@@ -56,6 +72,9 @@ def judge_step(
     Args:
         dwell: consecutive steps within δ before this one (the env's counter).
         penalty_scale: factor on the shaping penalty (a schedule may ramp it in).
+        prev_achieved: the EE position before the step (for ``goal_speed_ref``; None: no
+            arrival shaping on this step).
+        policy_hz: the policy rate, for the EE speed of the arrival shaping.
 
     One distance, from the float32 goals HER will see, so reward, success and
     ``compute_reward`` can never disagree. ``info["in_goal"]`` is "within δ now" (what
@@ -66,11 +85,14 @@ def judge_step(
     dwell = dwell + 1 if in_goal else 0
     success = dwell >= task_config.success_dwell_steps
     penalty = penalty_scale * step_penalty(task_config, action, prev_action, obs["observation"])
-    reward = (0.0 if in_goal else -1.0) + penalty
+    arrival = 0.0
+    if task_config.goal_speed_ref and prev_achieved is not None:
+        arrival = float(goal_speed_cost(task_config, policy_hz, prev_achieved, obs["achieved_goal"], in_goal))
+    reward = (0.0 if in_goal else -1.0) + arrival + penalty
     terminated = success and terminate_on_success
     truncated = elapsed >= task_config.max_episode_steps and not terminated
     info = {"is_success": success, "in_goal": in_goal, "dwell": dwell, "distance": distance, "stage": stage,
-            "penalty": penalty, "terminate_on_success": bool(terminate_on_success)}
+            "penalty": penalty, "goal_speed_cost": arrival, "terminate_on_success": bool(terminate_on_success)}
     return reward, terminated, truncated, info
 
 
@@ -80,8 +102,9 @@ class EpisodeJudge:
 
     ``terminate_on_success`` and ``stage`` stay on the env (a wrapper may change them)."""
 
-    def __init__(self, task_config: TaskConfig) -> None:
+    def __init__(self, task_config: TaskConfig, policy_hz: float = 60.0) -> None:
         self.task_config = task_config
+        self.policy_hz = float(policy_hz)
         self.penalty_scale = 1.0
         #: N·m per unit action per joint, or None (max_torque on every joint)
         self.torque_scale = None if task_config.torque_scale is None else np.array(task_config.torque_scale)
@@ -98,9 +121,12 @@ class EpisodeJudge:
         return bool(in_goal) and self.task_config.success_dwell_steps == 1
 
     def reset(self) -> None:
+        """A new episode (the env then sets ``prev_achieved``, the EE position at its start,
+        for the arrival shaping of the first step)."""
         self.elapsed = 0
         self.dwell = 0
         self.prev_action = np.zeros(NUM_JOINTS)
+        self.prev_achieved: np.ndarray | None = None
 
     def take(self, action: np.ndarray) -> np.ndarray:
         """Record the (clipped) action of the step about to be judged; returns a_{t−1}."""
@@ -111,17 +137,25 @@ class EpisodeJudge:
     def judge(self, obs: dict[str, np.ndarray], action: np.ndarray, prev_action: np.ndarray,
               terminate_on_success: bool, stage: int) -> tuple[float, bool, bool, dict[str, Any]]:
         out = judge_step(self.task_config, obs, action, prev_action, self.elapsed, terminate_on_success, stage,
-                         self.dwell, self.penalty_scale)
+                         self.dwell, self.penalty_scale, self.prev_achieved, self.policy_hz)
         self.dwell = out[3]["dwell"]
+        self.prev_achieved = np.array(obs["achieved_goal"])
         return out
 
 
-def reward_with_penalty(task: ReachTask, achieved_goal: np.ndarray, desired_goal: np.ndarray, info: Any) -> np.ndarray:
+def reward_with_penalty(task: ReachTask, achieved_goal: np.ndarray, desired_goal: np.ndarray, info: Any,
+                        policy_hz: float = 60.0) -> np.ndarray:
     """Vectorized reward as HER calls it: the sparse part from the goals, the step's
-    goal-independent penalty from ``info["penalty"]`` (a dict, or one dict per row).
-    HER buffers that pass no infos add the stored penalty themselves
-    (:class:`iiwa_rl_policy.training.her.GoalTerminalHerReplayBuffer` does)."""
+    goal-independent penalty from ``info["penalty"]`` (a dict, or one dict per row), and
+    with ``goal_speed_ref`` the arrival shaping from ``info["prev_achieved_goal"]`` (a dict
+    holding the EE positions before the steps; without it, none). HER buffers that pass no
+    infos add the stored penalty themselves
+    (:class:`iiwa_rl_policy.training.her.GoalTerminalHerReplayBuffer` does, and passes the
+    positions before the steps)."""
     reward = task.compute_reward(achieved_goal, desired_goal)
+    if isinstance(info, dict) and info.get("prev_achieved_goal") is not None and task.config.goal_speed_ref:
+        reward = reward + goal_speed_cost(task.config, policy_hz, info["prev_achieved_goal"], achieved_goal,
+                                          reward == 0)
     if isinstance(info, dict):
         reward = reward + np.float32(info.get("penalty", 0.0))
     elif info is not None and len(info) and isinstance(info[0], dict) and "penalty" in info[0]:
@@ -183,7 +217,7 @@ class ReachEnvCore(gym.Env):
         self.action_space = spaces.Box(-1.0, 1.0, shape=(NUM_JOINTS,), dtype=np.float32)
         self.home_ee = home_ee_position(self.sim_config.home_pose)
         self.goal = self.task.sample_goal(self.stage, np.random.default_rng(0), self.home_ee)
-        self.judge = EpisodeJudge(self.task_config)
+        self.judge = EpisodeJudge(self.task_config, self.sim_config.policy_hz)
 
     # ------------------------------------------------------------------ API
     def set_stage(self, stage: int) -> None:
@@ -208,7 +242,8 @@ class ReachEnvCore(gym.Env):
         self.goal, dynamics, (q, qd, ee) = self._physics_reset(seed, goal)
         self.judge.reset()
         self.obs_builder.reset()
-        obs = self._observe(q, qd, ee)
+        obs = self._observe(q, qd, ee)  # reads the judge's a_{t-1}: after its reset
+        self.judge.prev_achieved = np.array(obs["achieved_goal"])
         info = {
             "is_success": self.judge.success_at_reset(self.task.is_success(obs["achieved_goal"], obs["desired_goal"])),
             "stage": self.stage,
@@ -228,7 +263,7 @@ class ReachEnvCore(gym.Env):
     def compute_reward(self, achieved_goal: np.ndarray, desired_goal: np.ndarray, info: Any = None) -> np.ndarray:
         """Vectorized reward, as HER calls it; shape ``(...)`` for ``(..., 3)`` inputs
         (see :func:`reward_with_penalty`)."""
-        return reward_with_penalty(self.task, achieved_goal, desired_goal, info)
+        return reward_with_penalty(self.task, achieved_goal, desired_goal, info, self.sim_config.policy_hz)
 
     @property
     def elapsed_steps(self) -> int:

@@ -211,3 +211,40 @@ def test_one_pass_sample_equals_sb3s_two_pass_sample(n_sampled_goal, dwell):
     assert buf.full and (buf.ep_length[:, 0] == 0).any(), "the buffer should have wrapped over an old episode"
     np.testing.assert_array_equal(buf.valid_indices(), np.flatnonzero(buf.ep_length > 0))
     env.close()
+
+
+V_REF = 5.0  # m/s: random full-scale torques move the EE at ~1-10 m/s, so the costs spread over (0, 1]
+
+
+def test_arrival_shaping_recomputed_for_relabelled_goals():
+    """``goal_speed_ref``: a step ending within δ of a goal earns −min(1, (v/v_ref)²) instead
+    of 0 — in the env's reward and, for a relabelled goal, from the stored EE positions
+    before and after the step; steps outside δ stay at −1 (+ penalty)."""
+    task = TaskConfig(max_episode_steps=40, goal_speed_ref=V_REF)
+    buf, vec, env = _filled_buffer(task=task, terminate_on_success=False)
+    b, e = _indices(buf, 1024)
+    s = buf._get_virtual_samples(b, e)
+    success, rewards, _ = _check_samples(buf, s, False)
+    v = np.linalg.norm(s.next_observations["achieved_goal"].numpy().astype(np.float64)
+                       - s.observations["achieved_goal"].numpy(), axis=-1) * env.sim_config.policy_hz
+    expected = np.where(success, -np.minimum(1.0, (v / V_REF) ** 2), -1.0)
+    np.testing.assert_allclose(rewards, expected, rtol=0, atol=1e-6)
+    inside = rewards[success]
+    assert success.sum() > 20 and (inside < 0).all() and (inside > -1).any(), inside  # the cost reaches the reward
+    # the env's step rewards are the same function of the stored positions
+    real = buf._get_real_samples(b, e)
+    r_succ, r_rewards, _ = _check_samples(buf, real, False)
+    v = np.linalg.norm(real.next_observations["achieved_goal"].numpy().astype(np.float64)
+                       - real.observations["achieved_goal"].numpy(), axis=-1) * env.sim_config.policy_hz
+    np.testing.assert_allclose(r_rewards, np.where(r_succ, -np.minimum(1.0, (v / V_REF) ** 2), -1.0), rtol=0, atol=1e-6)
+    # off (the default): 0 inside δ, whatever the speed
+    assert env.compute_reward(s.next_observations["achieved_goal"].numpy()[success][:3],
+                              s.observations["desired_goal"].numpy()[success][:3],
+                              {"prev_achieved_goal": s.observations["achieved_goal"].numpy()[success][:3]}).min() < 0
+    plain = IiwaReachEnv(task_config=TaskConfig(max_episode_steps=40))
+    np.testing.assert_array_equal(
+        plain.compute_reward(s.next_observations["achieved_goal"].numpy()[success],
+                             s.observations["desired_goal"].numpy()[success],
+                             {"prev_achieved_goal": s.observations["achieved_goal"].numpy()[success]}), 0.0)
+    plain.close()
+    env.close()

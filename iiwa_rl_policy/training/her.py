@@ -32,6 +32,9 @@ It also stores each step's goal-independent penalty (``info["penalty"]``, e.g. t
 torque-rate penalty) in an array of its own and adds it to the relabelled sparse reward,
 so the penalty survives relabelling without ``copy_info_dict`` (SB3 passes empty infos to
 ``compute_reward`` by default, and a penalty carried in ``info`` would silently vanish).
+The goal-dependent arrival shaping (``goal_speed_ref``) is recomputed for the new goal:
+``compute_reward`` gets the stored achieved goals before the steps as
+``info["prev_achieved_goal"]``.
 """
 
 from __future__ import annotations
@@ -146,7 +149,9 @@ class GoalTerminalHerReplayBuffer(HerReplayBuffer):
         rewards = _take(self.rewards, flat).astype(np.float32)
         if n_virtual:
             assert self.env is not None, "GoalTerminalHerReplayBuffer needs a VecEnv to compute rewards"
-            sparse = self.env.env_method("compute_reward", next_obs["achieved_goal"][n_real:], new_goals, None, indices=[0])[0]
+            before = {"prev_achieved_goal": obs["achieved_goal"][n_real:]}  # for the arrival shaping
+            sparse = self.env.env_method("compute_reward", next_obs["achieved_goal"][n_real:], new_goals, before,
+                                         indices=[0])[0]
             rewards[n_real:] = sparse.astype(np.float32) + _take(self.penalties, flat[n_real:])
         b, e = np.unravel_index(flat, self.ep_length.shape)
         dones = self._dones(next_obs["achieved_goal"], obs["desired_goal"], b, e)
@@ -208,7 +213,8 @@ class GoalTerminalHerReplayBuffer(HerReplayBuffer):
         obs["desired_goal"] = new_goals
         next_obs["desired_goal"] = new_goals
         assert self.env is not None, "GoalTerminalHerReplayBuffer needs a VecEnv to compute rewards"
-        sparse = self.env.env_method("compute_reward", next_obs["achieved_goal"], new_goals, None, indices=[0])[0]
+        before = {"prev_achieved_goal": obs["achieved_goal"]}  # for the arrival shaping
+        sparse = self.env.env_method("compute_reward", next_obs["achieved_goal"], new_goals, before, indices=[0])[0]
         rewards = sparse.astype(np.float32) + self.penalties[batch_indices, env_indices]
         dones = self._dones(next_obs["achieved_goal"], new_goals, batch_indices, env_indices)
         obs = self._normalize_obs(obs, env)  # type: ignore[assignment]

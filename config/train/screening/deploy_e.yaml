@@ -8,7 +8,12 @@
 # cap costs 3.6 per step, so a reach that trades time (1 per step) against speed has its
 # optimum near half the caps (f* = 1/sqrt(0.0364 μ) = 0.52), i.e. about 0.45 m/s at the EE;
 # inside δ (reward 0) any motion costs, so holding still pays.
-# Result that decided it: not run yet.
+# Result that decided it: seed 601 on SBX, stopped at 100k (2026-12-20, 351360c; checkpoint at 100k kept):
+#   Stage 3 at 25,630, evaluation success 1.00 from 40k, 8-12 % of the joint-steps at a speed
+#   cap (deploy_c 22-29 %) — but EE 0.72-1.0 m/s at the first reach (no slower than deploy_c's)
+#   and hold 0.22-0.68 (deploy_c 0.81-0.97 over the same steps): the penalty slows the whole
+#   motion, not the arrival, and makes every correction inside δ cost. Not pursued; next
+#   deploy_f / deploy_g (arrival shaping).
 algo: curriculum-sac-her
 profile: default
 steps: 300000
