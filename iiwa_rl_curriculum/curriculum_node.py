@@ -15,7 +15,10 @@ without a reset); with ``wait_for_commands``
 the first episode starts (from a sim reset) when the first valid
 ``/effort_controller/commands`` arrives (7 finite values: the sim's own
 :func:`~iiwa_rl_sim.sim_core.validate_command`; a NaN or wrong-length command starts
-nothing), so a policy that is still loading does not lose episodes. With ``judge: false`` a
+nothing), so a policy that is still loading does not lose episodes; with
+``wait_for_recorder: NAME`` it also waits until the node NAME (``iiwa-rl up --record``'s
+recorder) has subscribed to every topic of an episode (:data:`EPISODE_TOPICS` and the
+node's own three), so the bag holds episode 1 from its first sample. With ``judge: false`` a
 trainer reports outcomes on ``/curriculum/outcome`` (std_msgs/Bool). Services
 ``/curriculum/advance`` and ``/curriculum/reset`` (std_srvs/Trigger, ``iiwa_rl_sim.ros.qos.SERVICE_QOS``:
 keep-last 1000, so a burst of concurrent calls is answered in full).
@@ -44,6 +47,10 @@ from std_msgs.msg import Bool, Float64MultiArray, Int32
 from std_srvs.srv import Trigger
 
 RUNTIME_PARAMS = tuple(s.name for s in CURRICULUM_NODE_PARAMS if s.runtime and not s.builtin)
+
+#: The other nodes' topics an episode is made of (``wait_for_recorder`` checks the recorder
+#: subscribes to these and to the curriculum node's goal, stage and episode topics).
+EPISODE_TOPICS = ("joint_states", "ee_position", "effort_controller/commands")
 
 
 class CurriculumNode(Node):
@@ -95,6 +102,9 @@ class CurriculumNode(Node):
         # judge nothing until a controller commands: the first episode then starts from a
         # sim reset, not from an arm that fell while the policy was still loading
         self._armed = not (self.judge and g("wait_for_commands"))
+        self._recorder = g("wait_for_recorder") if not self._armed else ""
+        self._commanded = False  # a valid command came; with a recorder to wait for, not armed yet
+        self._recorder_log = LogThrottle(5.0)
         if not self._armed:  # depth 1: only the newest command matters
             self._cmd_sub = self.create_subscription(Float64MultiArray, "effort_controller/commands", self.command_callback, 1)
             self._reject_log = LogThrottle(1.0)
@@ -132,8 +142,32 @@ class CurriculumNode(Node):
                 self.get_logger().warning(f"waiting for a controller: ignored a command the sim rejects too ({exc})"
                                           + (f"; {held} more since the last report" if held else ""))
             return
+        if not self._commanded:
+            self._commanded = True
+            self.destroy_subscription(self._cmd_sub)
+        self._try_arm()
+
+    def _recorder_missing(self) -> list[str]:
+        """The episode topics the ``wait_for_recorder`` node does not subscribe to yet."""
+        topics = [self.resolve_topic_name(t) for t in EPISODE_TOPICS]
+        topics += [p.topic_name for p in (self.goal_pub, self.stage_pub, self.episode_pub)]
+        return [t for t in topics
+                if not any(i.node_name == self._recorder for i in self.get_subscriptions_info_by_topic(t))]
+
+    def _try_arm(self) -> None:
+        """Episode 1 starts once a controller commands and (``wait_for_recorder``) the
+        recorder is on every episode topic; called per command and by the 10 Hz timer."""
+        if self._armed or not self._commanded:
+            return
+        if self._recorder:
+            missing = self._recorder_missing()
+            if missing:
+                if self._recorder_log.due(time.monotonic()) is not None:
+                    self.get_logger().info(f"a controller is commanding; waiting for the recorder {self._recorder} "
+                                           f"to subscribe to {', '.join(missing)}")
+                return
+            self.get_logger().info(f"recorder {self._recorder} is on every episode topic")
         self._armed = True
-        self.destroy_subscription(self._cmd_sub)
         self.get_logger().info("a controller is commanding: episode 1 starts")
         self.next_episode(new_goal=False)
 
@@ -209,7 +243,8 @@ class CurriculumNode(Node):
     def _watch_sim_reset(self) -> None:
         """Note the sim's reset service once it appears, and send the reset an episode is
         waiting for (one for however many episodes began meanwhile: the newest goal is
-        the one that starts)."""
+        the one that starts); and look again for the recorder episode 1 waits for."""
+        self._try_arm()
         if self._reset_waiting and not self.reset_sim:  # reset_sim turned off meanwhile
             self._reset_waiting = self._resetting = False
             self.publish_goal()

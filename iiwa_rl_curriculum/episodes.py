@@ -230,6 +230,10 @@ def _curriculum_node_params() -> tuple[ParamSpec, ...]:
         ParamSpec("sim_reset_service", "str", "/sim/reset", pattern=r"~?/?[A-Za-z_][A-Za-z0-9_]*(/[A-Za-z_][A-Za-z0-9_]*)*",
                   pattern_doc="a ROS service name like /sim/reset", doc="the sim's reset service"),
         ParamSpec("wait_for_commands", "bool", True, doc="judge nothing until the first /effort_controller/commands"),
+        ParamSpec("wait_for_recorder", "str", "", pattern=r"([A-Za-z_][A-Za-z0-9_]*)?",
+                  pattern_doc="a ROS node name like iiwa_rl_recorder, or empty",
+                  doc="with wait_for_commands: episode 1 also waits until this node (a recorder) subscribes to "
+                      "every topic of an episode, so its bag holds the run from the start; empty: off"),
         ParamSpec("frame_id", "str", "world", nonempty=True, doc="frame of /curriculum/goal"),
         ParamSpec("executor", **EXECUTOR),
         *ROS_BUILTIN_PARAMS,

@@ -154,3 +154,43 @@ def test_an_episode_begun_before_the_sim_is_up_starts_with_its_reset(stack, prob
     assert sim_log.count("reset to the home pose") == 1, sim_log  # one reset for the three episodes
     log = stack.log("curriculum")
     assert "sim reset service ready" in log and "sim reset failed" not in log, log
+
+
+def test_episode_one_waits_for_the_recorder_on_every_episode_topic(stack, probe, tmp_path):
+    """wait_for_recorder: with the sim up and a controller commanding, no episode starts
+    until the named recorder subscribes to every episode topic; then the bag holds episode 1
+    from its first sample: its goal before its samples, its result, the commands."""
+    import sys
+
+    from iiwa_rl_policy import bag
+    from iiwa_rl_policy.bag.recorder import NODE_NAME
+    from iiwa_rl_sim.ros import launcher
+
+    seen = _listen(probe)
+    stack.start("sim", {"seed": 0})
+    stack.start("curriculum", {"seed": 0, "stage": 3, "wait_for_recorder": NODE_NAME})
+    stack.start("policy", {"policy": "scripted"})
+    probe.wait_for(lambda: "waiting for the recorder" in stack.log("curriculum"), 60, "the curriculum node waiting")
+    probe.spin_for(2.0)  # a scripted reach takes < 1 s: without the gate an episode would end now
+    assert not seen["episode"] and "episode 1 starts" not in stack.log("curriculum"), stack.log("curriculum")
+    path = tmp_path / "bag"
+    stack.procs["recorder"] = launcher.start([sys.executable, "-m", "iiwa_rl_policy", "record", str(path)],
+                                             stack.domain_id, tmp_path / "recorder.log")
+    probe.wait_for(lambda: len(seen["episode"]) >= 1, 90, "episode 1 once the recorder is on")
+    assert f"recorder {NODE_NAME} is on every episode topic" in stack.log("curriculum")
+    probe.spin_for(0.5)
+    launcher.stop([stack.procs.pop("recorder")])
+    from rclpy.serialization import deserialize_message
+    from std_msgs.msg import Float64MultiArray
+
+    from iiwa_rl_curriculum.episodes import EpisodeResult
+
+    msgs = list(bag.read_messages(path, ("/curriculum/goal", "/curriculum/episode", "/ee_position")))
+    goals = [m.log_time_ns for m in msgs if m.topic == "/curriculum/goal"]
+    results = [m for m in msgs if m.topic == "/curriculum/episode"]
+    samples = [m.log_time_ns for m in msgs if m.topic == "/ee_position"]
+    assert results and goals and results[0].log_time_ns > goals[0], "episode 1's result and a goal before it"
+    first = EpisodeResult.from_vector(deserialize_message(results[0].data, Float64MultiArray).data)
+    assert first.episode == 1, first
+    start = max(g for g in goals if g < results[0].log_time_ns)  # the goal episode 1 ran to
+    assert sum(start < t < results[0].log_time_ns for t in samples) >= 10  # its samples are in the bag

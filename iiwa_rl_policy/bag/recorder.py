@@ -42,6 +42,10 @@ def _hidden(topic: str) -> bool:
     return any(part.startswith("_") for part in topic.split("/") if part)
 
 
+#: The recorder's ROS node name (``iiwa-rl up --record`` has the curriculum node wait for it).
+NODE_NAME = "iiwa_rl_recorder"
+
+
 def _log(text: str) -> None:
     print(f"record: {text}", flush=True)
 
@@ -63,7 +67,7 @@ def make_node(writer: bagmod.BagWriter, topics: Iterable[str] | None = None,
         """Subscribes (raw) to every discovered topic and writes what arrives into ``writer``."""
 
         def __init__(self):
-            super().__init__("iiwa_rl_recorder", context=context)
+            super().__init__(NODE_NAME, context=context)
             self.writer = writer
             self.wanted = None if topics is None else set(topics)
             self.subscriptions_by_topic: dict = {}

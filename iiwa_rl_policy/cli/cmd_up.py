@@ -84,6 +84,7 @@ def _recorder_argv(directory: str) -> list[str]:
 def cmd_up(args: argparse.Namespace) -> int:
     import tempfile
 
+    from iiwa_rl_policy.bag import recorder
     from iiwa_rl_sim.ros import dds, launcher
 
     if args.episodes < 1:
@@ -105,8 +106,10 @@ def cmd_up(args: argparse.Namespace) -> int:
     print(f"iiwa-rl up: physics = {sim_text}")
     commands = {
         "sim": launcher.node_command("sim", {**sim_params, "seed": args.seed}),
+        # with --record, episode 1 waits for the recorder on every episode topic: the bag holds it all
         "curriculum": launcher.node_command("curriculum", {"seed": args.seed, "stage": args.stage,
-                                                           "hold_time": float(args.hold)}),
+                                                           "hold_time": float(args.hold),
+                                                           **({"wait_for_recorder": recorder.NODE_NAME} if args.record else {})}),
         "policy": launcher.node_command("policy", policy_params, extra=policy_extra),
     }
     if args.record:
