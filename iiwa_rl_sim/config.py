@@ -251,6 +251,10 @@ class TaskConfig:
             arriving slowly and staying still earns ~0 (0 = off: the paper's 0 inside δ).
             Goal-dependent: HER recomputes it for a relabelled goal from the stored
             achieved goals before and after the step.
+        goal_speed_cap: the most a step within δ can cost, −min(cap, (v / v_ref)²) (1: a fast
+            step inside is worth a miss, so only the final stillness pays — braking inside
+            the ball costs what braking before it does; > 1: a fast step inside costs more
+            than one outside, so slowing *before* entering pays).
         prev_action_in_obs: append a_{t−1} (7) to ``observation`` (needed for the
             action-rate penalty to be Markov).
         torque_scale: N·m per unit action, one per joint (7), or None: ``max_torque`` on
@@ -283,6 +287,7 @@ class TaskConfig:
     action_rate_penalty: float = 0.0
     joint_velocity_penalty: float = 0.0
     goal_speed_ref: float = 0.0
+    goal_speed_cap: float = 1.0
     prev_action_in_obs: bool = False
     success_dwell_steps: int = 1
     torque_scale: tuple[float, ...] | None = None
@@ -329,6 +334,8 @@ class TaskConfig:
         _check(self.joint_velocity_penalty >= 0, "joint_velocity_penalty must be >= 0")
         _check(math.isfinite(self.goal_speed_ref) and self.goal_speed_ref >= 0,
                f"goal_speed_ref must be a finite speed >= 0 m/s (0: off), got {self.goal_speed_ref!r}")
+        _check(math.isfinite(self.goal_speed_cap) and self.goal_speed_cap > 0,
+               f"goal_speed_cap must be a finite cost > 0 per step, got {self.goal_speed_cap!r}")
         _check(
             isinstance(self.success_dwell_steps, (int, np.integer))
             and not isinstance(self.success_dwell_steps, bool)

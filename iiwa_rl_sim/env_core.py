@@ -41,7 +41,7 @@ def step_penalty(task_config: TaskConfig, action: np.ndarray, prev_action: np.nd
 
 def goal_speed_cost(task_config: TaskConfig, policy_hz: float, prev_achieved: np.ndarray, achieved: np.ndarray,
                     in_goal: np.ndarray) -> np.ndarray:
-    """Arrival shaping (``task_config.goal_speed_ref`` v_ref; ≤ 0): −min(1, (v / v_ref)²) where
+    """Arrival shaping (``task_config.goal_speed_ref`` v_ref, ``goal_speed_cap`` c; ≤ 0): −min(c, (v / v_ref)²) where
     ``in_goal``, else 0, with v = ‖achieved − prev_achieved‖ · policy_hz; vectorized over
     the leading axes, float32 like the sparse reward. The one definition the env's step
     reward and HER's relabelled reward share."""
@@ -50,7 +50,8 @@ def goal_speed_cost(task_config: TaskConfig, policy_hz: float, prev_achieved: np
         return np.zeros(in_goal.shape, dtype=np.float32)
     step = np.asarray(achieved, dtype=np.float64) - np.asarray(prev_achieved, dtype=np.float64)
     v = np.sqrt(np.sum(step * step, axis=-1)) * float(policy_hz)
-    return -np.where(in_goal, np.minimum(1.0, (v / task_config.goal_speed_ref) ** 2), 0.0).astype(np.float32)
+    cost = np.minimum(task_config.goal_speed_cap, (v / task_config.goal_speed_ref) ** 2)
+    return -np.where(in_goal, cost, 0.0).astype(np.float32)
 
 
 def judge_step(

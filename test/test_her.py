@@ -237,6 +237,14 @@ def test_arrival_shaping_recomputed_for_relabelled_goals():
     v = np.linalg.norm(real.next_observations["achieved_goal"].numpy().astype(np.float64)
                        - real.observations["achieved_goal"].numpy(), axis=-1) * env.sim_config.policy_hz
     np.testing.assert_allclose(r_rewards, np.where(r_succ, -np.minimum(1.0, (v / V_REF) ** 2), -1.0), rtol=0, atol=1e-6)
+    # a cap above 1: a fast step inside δ costs more than a miss
+    capped = IiwaReachEnv(task_config=TaskConfig(max_episode_steps=40, goal_speed_ref=V_REF, goal_speed_cap=4.0))
+    before, after = s.observations["achieved_goal"].numpy()[success], s.next_observations["achieved_goal"].numpy()[success]
+    got = capped.compute_reward(after, s.observations["desired_goal"].numpy()[success], {"prev_achieved_goal": before})
+    v_in = np.linalg.norm(after.astype(np.float64) - before, axis=-1) * env.sim_config.policy_hz
+    np.testing.assert_allclose(got, -np.minimum(4.0, (v_in / V_REF) ** 2), rtol=0, atol=1e-6)
+    assert got.min() < -1.0, got.min()  # some steps inside δ were faster than v_ref
+    capped.close()
     # off (the default): 0 inside δ, whatever the speed
     assert env.compute_reward(s.next_observations["achieved_goal"].numpy()[success][:3],
                               s.observations["desired_goal"].numpy()[success][:3],

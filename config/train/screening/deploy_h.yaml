@@ -1,0 +1,37 @@
+# Screening candidate for the deploy profile (#11), kept reproducible:
+#   iiwa-rl train --profile screening/deploy_h --backend sbx --seed 601 --steps 150000 --out runs/deploy/deploy_h/seed601
+# deploy_g (arrival shaping, v_ref 0.5 m/s) with the cost of a step within δ capped at 4
+# instead of 1 (task.goal_speed_cap). deploy_f and deploy_g arrived no slower than deploy_c
+# (0.68-0.81 m/s) because with the cap at 1 a fast step inside the ball costs what a step
+# outside does: braking inside the ball costs the same as braking before it, so only the
+# final stillness pays. With the cap at 4 a step inside at v > v_ref costs (v/0.5)² > 1, more
+# than a miss: at 0.75 m/s 2.25, so slowing to v_ref before entering pays, and the break-even
+# entry speed is the target's 0.5 m/s.
+# Result that decided it: not run yet.
+algo: curriculum-sac-her
+profile: default
+steps: 300000
+sim:
+  max_torque: 320.0
+  joint_velocity_limits: [1.48, 1.48, 1.75, 1.31, 2.27, 2.36, 2.36]
+  joint_torque_limits: [320.0, 320.0, 176.0, 176.0, 110.0, 40.0, 40.0]
+  gravity_compensation: true
+  mass_scale_range: [0.5, 1.5]
+  mass_scale_per_link: true
+  damping_scale_range: [0.3, 1.5]
+  actuator_gain_range: [0.8, 1.2]
+  latency_range: [0.0, 0.003]
+task:
+  prev_action_in_obs: true
+  obs_history: 2
+  action_rate_penalty: 0.5
+  joint_velocity_penalty: 0.2
+  goal_speed_ref: 0.5
+  goal_speed_cap: 4.0
+  success_dwell_steps: 1
+  torque_scale: [71.5, 97.0, 28.5, 20.5, 1.2, 0.75, 0.05]
+  obs_noise_std: [0.01, 0.05]
+  action_delay_range: [0, 1]
+run_on_from_stage: 3
+sac: {learning_starts: 1000}
+evaluation: {best_by: control}
