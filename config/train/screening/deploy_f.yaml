@@ -9,7 +9,10 @@
 # percentile), so v_ref sets how much of HER's relabelled successes keep a reward above −1:
 # deploy_f (v_ref 1.0) keeps most, deploy_g (v_ref 0.5, the target) makes a fast arrival worth
 # no more than a miss.
-# Result that decided it: not run yet.
+# Result that decided it: seed 601 on SBX, 150k steps (2026-12-20, 448d58e, 2,295 s; best model at 130k):
+#   Stage 2 at 16,530, Stage 3 at 25,898, evaluation success 1.00 from 40k on, EE at the first
+#   reach 0.68-0.81 m/s (deploy_c 0.73-1.00), chatter 0.02-0.06, hold 0.60-0.90 over 100k-150k
+#   (deploy_c 0.92-0.97): a little slower, less steady; held out in results/deploy/deploy_f_seed601_best_check.json.
 algo: curriculum-sac-her
 profile: default
 steps: 300000

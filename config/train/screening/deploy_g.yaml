@@ -9,7 +9,11 @@
 # percentile), so v_ref sets how much of HER's relabelled successes keep a reward above −1:
 # deploy_f (v_ref 1.0) keeps most, deploy_g (v_ref 0.5, the target) makes a fast arrival worth
 # no more than a miss.
-# Result that decided it: not run yet.
+# Result that decided it: seed 601 on SBX, stopped between 80k and 90k (2026-12-20, 448d58e; checkpoint
+#   at 80k kept): Stage 2 at 20,621, Stage 3 at 27,619, success 0.97-1.00 from 30k, EE 0.73-0.79
+#   m/s at the first reach, hold 0.13-0.53: no slower arrival than deploy_f, much less hold.
+#   With the cap at 1 a fast step inside δ costs what a step outside does, so braking inside
+#   the ball is as good as braking before it; next deploy_h (cap 4).
 algo: curriculum-sac-her
 profile: default
 steps: 300000
