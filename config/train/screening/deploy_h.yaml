@@ -7,7 +7,17 @@
 # final stillness pays. With the cap at 4 a step inside at v > v_ref costs (v/0.5)² > 1, more
 # than a miss: at 0.75 m/s 2.25, so slowing to v_ref before entering pays, and the break-even
 # entry speed is the target's 0.5 m/s.
-# Result that decided it: not run yet.
+# Result that decided it: seed 601 on SBX, stopped after its 80k evaluation (2026-12-20, 18952b2;
+#   checkpoint at 80k kept): Stage 2 at 20,137, Stage 3 at 30,273 (later than deploy_c's
+#   25,434), success 0.77-1.00 on Stage 3, EE 0.72-0.84 m/s at the first reach, hold 0.18-0.50.
+#   An in-process look at deploy_c's best model (5 episodes) says why the arrival shaping
+#   barely moves the entry speed: the policy brakes from 1.0-2.2 m/s to 0.7-1.0 m/s at the
+#   ball's edge and keeps 0.6-1.1 m/s for the 3-4 steps to the goal's centre; a reach of
+#   0.25-0.35 m in 15-24 steps (0.25-0.4 s) cannot enter at 0.5 m/s (a minimum-jerk reach
+#   enters 5 cm out at 1.3-1.45x its mean speed: a 0.25 m reach entering at 0.5 m/s takes
+#   >= 0.72 s, 43 steps), so the target asks for reaches two to three times as long against
+#   the 1-per-step cost of time; a cost inside of 2-4 per fast step is about what the extra
+#   steps outside would cost, so it does not pay.
 algo: curriculum-sac-her
 profile: default
 steps: 300000
