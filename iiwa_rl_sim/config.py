@@ -89,6 +89,11 @@ class SimConfig:
             apply on joint i (command, gravity compensation included) is clipped to
             ±min(max_torque, limit_i) (None: ±max_torque on every joint). The R820's:
             :data:`IIWA14_R820_TORQUE_LIMITS`.
+        ee_speed_limit: the controller's Cartesian speed limit, m/s (None: none): after
+            every physics step (and the per-joint caps), if the end effector's linear
+            speed exceeds it, every joint's speed is scaled down by the same factor, so the
+            EE keeps its direction at the limit (velocity scaling, as a speed-monitored
+            real controller's reduced-speed mode; a hard clamp like the joint caps).
         latency_range: control latency, s, drawn at every policy step, (low, high): the
             new command takes effect ``latency`` after the step starts, the previous
             one is held until then (within a physics step, the torque is the
@@ -119,6 +124,7 @@ class SimConfig:
     latency_range: tuple[float, float] = (0.0, 0.0)
     joint_velocity_limits: tuple[float, ...] | None = None
     joint_torque_limits: tuple[float, ...] | None = None
+    ee_speed_limit: float | None = None
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "home_pose", tuple(float(x) for x in self.home_pose))
@@ -150,6 +156,10 @@ class SimConfig:
         _check(
             self.joint_limit_force is None or self.joint_limit_force > 0,
             f"joint_limit_force must be > 0 N·m or null, got {self.joint_limit_force}",
+        )
+        _check(
+            self.ee_speed_limit is None or (math.isfinite(self.ee_speed_limit) and self.ee_speed_limit > 0),
+            f"ee_speed_limit must be a finite speed > 0 m/s or null, got {self.ee_speed_limit}",
         )
         _check(self.joint_friction >= 0, f"joint_friction must be >= 0 N·m, got {self.joint_friction}")
         _check(

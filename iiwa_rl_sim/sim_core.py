@@ -58,6 +58,7 @@ SIM_PARAM_FIELDS: tuple[str, ...] = (
     "gravity_compensation",
     "joint_velocity_limits",
     "joint_torque_limits",
+    "ee_speed_limit",
 )
 
 MODES = ("free_run", "lockstep")
@@ -73,7 +74,7 @@ def params_from_sim_config(cfg: SimConfig) -> dict[str, Any]:
     out: dict[str, Any] = {}
     for name in SIM_PARAM_FIELDS:
         v = d[name]
-        if name == "joint_limit_force":
+        if name in ("joint_limit_force", "ee_speed_limit"):
             v = 0.0 if v is None else float(v)
         elif name in PER_JOINT_LIMITS:
             v = [0.0] * NUM_JOINTS if v is None else [float(x) for x in v]
@@ -90,7 +91,8 @@ def params_from_sim_config(cfg: SimConfig) -> dict[str, Any]:
 def sim_config_from_params(params: Mapping[str, Any]) -> SimConfig:
     """A validated SimConfig from node parameter values; raises ConfigError with the name.
 
-    ``joint_limit_force <= 0`` means PyBullet's default (the config's ``None``); seven zeros
+    ``joint_limit_force <= 0`` means PyBullet's default (the config's ``None``), ``ee_speed_limit
+    <= 0`` no limit; seven zeros
     in a per-joint limit mean none (the scalar cap on every joint).
     """
     kwargs = {}
@@ -98,7 +100,7 @@ def sim_config_from_params(params: Mapping[str, Any]) -> SimConfig:
         if name not in params:
             continue
         v = params[name]
-        if name == "joint_limit_force":
+        if name in ("joint_limit_force", "ee_speed_limit"):
             v = None if v is None or float(v) <= 0 else float(v)
         elif name in PER_JOINT_LIMITS:
             v = None if v is None or all(float(x) == 0.0 for x in v) else tuple(float(x) for x in v)
@@ -138,6 +140,8 @@ def _sim_node_params() -> tuple[ParamSpec, ...]:
                   length=NUM_JOINTS, doc="per-joint speed caps; all 0 = max_joint_velocity on every joint"),
         ParamSpec("joint_torque_limits", "floats", d["joint_torque_limits"], "[0, 1000]", "N·m",
                   length=NUM_JOINTS, doc="per-joint torque clip (with max_torque); all 0 = max_torque only"),
+        ParamSpec("ee_speed_limit", "float", d["ee_speed_limit"], "[0, 100]", "m/s",
+                  doc="Cartesian EE speed limit (joint speeds scaled down together); 0 = none"),
     )
     assert tuple(s.name for s in physics) == SIM_PARAM_FIELDS
     return physics + (

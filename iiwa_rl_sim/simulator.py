@@ -144,7 +144,8 @@ class IiwaSimulator:
         self._zero_forces = [0.0] * NUM_JOINTS
         self.dynamics = DynamicsSample(np.ones(NUM_JOINTS), 0.5)
         self.physics_steps = 0
-        self.speed_clamps = 0  # joint-steps a per-joint speed cap clamped (see _clamp_speeds)
+        self.speed_clamps = 0  # joint-steps a per-joint speed cap clamped (see _step_physics)
+        self.ee_speed_clamps = 0  # physics steps the EE speed limit scaled (see _ee_limited)
         self._markers: list[tuple[int, list[float], float]] = []
         self._model_cid = self._connect_nominal_model() if self.config.gravity_compensation else -1
         self.reset()
@@ -212,7 +213,9 @@ class IiwaSimulator:
             settings.append({"jointLimitForce": cfg.joint_limit_force})
         # CRUCIAL: PyBullet's maxJointVelocity is one cap for the whole multibody (the last
         # call wins, measured): it is set to the highest per-joint cap, and joints with a
-        # lower one are clamped after every physics step (:meth:`_clamp_speeds`).
+        # lower one are clamped after every physics step (:meth:`_step_physics`), the angle
+        # integrated again at the clamped speed (left as PyBullet integrated it, a joint moved
+        # up to 1.8x its cap under a bang-bang command while its reported speed stayed at it).
         caps = np.array(cfg.velocity_limits, dtype=np.float64)
         settings.append({"maxJointVelocity": float(caps.max())})
         self._speed_caps = caps if np.any(caps < caps.max()) else None
@@ -367,23 +370,53 @@ class IiwaSimulator:
         self.physics_steps += substeps
 
     def _step_physics(self) -> None:
-        """One ``stepSimulation``, then the per-joint speed caps PyBullet cannot hold."""
+        """One ``stepSimulation``, then the per-joint speed caps PyBullet cannot hold and the
+        EE speed limit."""
+        clamping = self._speed_caps is not None or self.config.ee_speed_limit is not None
+        q_before = self.joint_state()[0] if clamping else None
         p.stepSimulation(physicsClientId=self._cid)
-        if self._speed_caps is not None:
-            self._clamp_speeds()
-
-    def _clamp_speeds(self) -> None:
-        """Clamp each joint's speed to its cap, as PyBullet clamps the multibody's (a hard
-        velocity clamp after the solver, the angle left as integrated)."""
-        q, qd = self.joint_state()
-        fast = np.abs(qd) > self._speed_caps
-        if not fast.any():
+        if not clamping:
             return
-        self.speed_clamps += int(fast.sum())
-        capped = np.clip(qd, -self._speed_caps, self._speed_caps)
-        for j in np.flatnonzero(fast):
-            p.resetJointState(self.robot_id, self.joint_indices[j], float(q[j]), float(capped[j]),
-                              physicsClientId=self._cid)
+        q, qd = self.joint_state()
+        limited = qd
+        if self._speed_caps is not None:
+            fast = np.abs(qd) > self._speed_caps
+            if fast.any():
+                self.speed_clamps += int(fast.sum())
+                limited = np.clip(qd, -self._speed_caps, self._speed_caps)
+        if self.config.ee_speed_limit is not None:
+            limited = self._ee_limited(q, qd, limited, self.config.ee_speed_limit)
+        if limited is not qd:
+            q_new = q_before + limited * self.config.dt
+            self._set_state(q_new, limited)
+            if self.config.ee_speed_limit is not None:  # at the corrected angles the Jacobian moved a little
+                speed = float(np.linalg.norm(self.ee_velocity()))
+                if speed > self.config.ee_speed_limit:
+                    self._set_state(q_new, limited * (self.config.ee_speed_limit / speed))
+
+    def _ee_limited(self, q: np.ndarray, qd: np.ndarray, limited: np.ndarray, limit: float) -> np.ndarray:
+        """``limited`` scaled by limit / ‖v_EE‖ where the EE would move faster than ``limit``
+        with those joint speeds (v_EE is linear in q̇: the EE then moves at the limit, in the
+        same direction)."""
+        if limited is not qd:
+            self._set_state(q, limited)
+        speed = float(np.linalg.norm(self.ee_velocity()))
+        if speed <= limit:
+            return limited
+        self.ee_speed_clamps += 1
+        return limited * (limit / speed)
+
+    def _set_state(self, q: np.ndarray, qd: np.ndarray) -> None:
+        for j in range(NUM_JOINTS):
+            p.resetJointState(self.robot_id, self.joint_indices[j], float(q[j]), float(qd[j]), physicsClientId=self._cid)
+
+    def ee_velocity(self) -> np.ndarray:
+        """Linear velocity of the EE point (the origin of ``lbr_iiwa_link_7``), m/s, (3,):
+        the link's centre-of-mass velocity plus ω × (origin − centre of mass)."""
+        s = p.getLinkState(self.robot_id, EE_LINK_INDEX, computeLinkVelocity=True, computeForwardKinematics=True,
+                           physicsClientId=self._cid)
+        com, origin = np.array(s[0]), np.array(s[4])
+        return np.array(s[6]) + np.cross(np.array(s[7]), origin - com)
 
     # ------------------------------------------------------------------ state
     def joint_state(self) -> tuple[np.ndarray, np.ndarray]:

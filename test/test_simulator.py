@@ -88,20 +88,27 @@ def test_per_joint_limits_hold_on_every_joint():
 
     def peaks(cfg):
         with IiwaSimulator(cfg) as sim:
-            speed, torque = np.zeros(7), np.zeros(7)
+            speed, torque, moved = np.zeros(7), np.zeros(7), np.zeros(7)
+            prev = sim.joint_state()[0]
             for k in range(120):
                 sim.step((1 if (k // 30) % 2 == 0 else -1) * np.full(7, 1000.0))
-                speed = np.maximum(speed, np.abs(sim.joint_state()[1]))
+                q, qd = sim.joint_state()
+                speed = np.maximum(speed, np.abs(qd))
+                moved = np.maximum(moved, np.abs(q - prev) * cfg.policy_hz)  # the speed the angles show
+                prev = q
                 torque = np.maximum(torque, np.abs(sim.applied_torque))
-            return speed, torque, sim.speed_clamps
+            return speed, torque, sim.speed_clamps, moved
 
     base = dict(randomize=False, gravity_compensation=True, max_torque=320.0)
-    speed, torque, clamps = peaks(SimConfig(**base, joint_velocity_limits=V, joint_torque_limits=T))
+    speed, torque, clamps, moved = peaks(SimConfig(**base, joint_velocity_limits=V, joint_torque_limits=T))
     assert np.all(speed <= np.array(V) + 1e-9), speed
+    # the angles move no faster than the caps either (they were integrated at the unclamped
+    # speed before 2026-12-20: up to 1.8x the cap on joint 4 while the speed read 1.0x)
+    assert np.all(moved <= np.array(V) * (1 + 1e-6)), moved / np.array(V)
     assert np.all(speed >= np.array(V) * 0.99), speed  # each joint reached its own cap
     np.testing.assert_array_equal(torque, np.array(T))
     assert clamps > 0
-    free_speed, free_torque, free_clamps = peaks(SimConfig(**base))
+    free_speed, free_torque, free_clamps, _ = peaks(SimConfig(**base))
     assert np.all(free_speed > np.array(V) * 2) and np.all(free_torque == 320.0) and free_clamps == 0
 
 
@@ -118,6 +125,59 @@ def test_per_joint_limits_reach_the_ros_parameters():
     assert sim_config_from_params(none) == SimConfig()
     with pytest.raises(ConfigError, match="joint_torque_limits must be 7 finite values > 0"):
         sim_config_from_params({**none, "joint_torque_limits": [0.0] * 6 + [40.0]})
+
+
+def test_ee_speed_limit_holds_and_keeps_the_direction():
+    """``ee_speed_limit``: under a bang-bang command at the R820's limits the EE's speed after
+    every physics step is at most the limit (the unlimited arm goes far past it), the joint
+    speeds are scaled together (the EE keeps its direction), and over a policy step the EE
+    moves at most ~ the limit; the ROS parameter carries it (0 = none)."""
+    from iiwa_rl_sim.config import IIWA14_R820_TORQUE_LIMITS as T, IIWA14_R820_VELOCITY_LIMITS as V
+    from iiwa_rl_sim.sim_core import params_from_sim_config, sim_config_from_params
+
+    base = dict(randomize=False, gravity_compensation=True, max_torque=320.0, joint_velocity_limits=V,
+                joint_torque_limits=T)
+
+    def run(limit):
+        with IiwaSimulator(SimConfig(**base, ee_speed_limit=limit)) as sim:
+            physics, per_step, dirs = [], [], []
+            original_step = sim._step_physics
+
+            def step_and_look():
+                original_step()
+                physics.append(float(np.linalg.norm(sim.ee_velocity())))
+
+            sim._step_physics = step_and_look
+            prev = sim.ee_position()
+            for k in range(90):
+                sim.step((1 if (k // 30) % 2 == 0 else -1) * np.array(T))
+                ee = sim.ee_position()
+                per_step.append(float(np.linalg.norm(ee - prev)) * sim.config.policy_hz)
+                prev = ee
+            return np.array(physics), np.array(per_step), sim.ee_speed_clamps
+
+    physics, per_step, clamps = run(0.4)
+    assert physics.max() <= 0.4 + 1e-9 and clamps > 0, physics.max()
+    # the EE moved no faster than allowed, within 2 %: each step is scaled with the Jacobian of
+    # the angles PyBullet integrated, not of the corrected ones (measured 1.1 % over at most)
+    assert per_step.max() <= 0.4 * 1.02, per_step.max()
+    free_physics, free_step, free_clamps = run(None)
+    assert free_physics.max() > 1.0 and free_step.max() > 1.0 and free_clamps == 0
+    # velocity scaling: one factor on every joint, so the EE velocity's direction is kept
+    with IiwaSimulator(SimConfig(**base)) as sim:
+        sim.step(np.array(T))
+        q, qd = sim.joint_state()
+        v = sim.ee_velocity()
+        scaled = sim._ee_limited(q, qd, qd, 0.5 * float(np.linalg.norm(v)))
+        np.testing.assert_allclose(scaled, 0.5 * qd, rtol=1e-9, atol=1e-12)
+        sim._set_state(q, scaled)
+        np.testing.assert_allclose(sim.ee_velocity(), 0.5 * v, rtol=1e-6, atol=1e-9)
+    params = params_from_sim_config(SimConfig(ee_speed_limit=0.5))
+    assert params["ee_speed_limit"] == 0.5 and sim_config_from_params(params).ee_speed_limit == 0.5
+    assert params_from_sim_config(SimConfig())["ee_speed_limit"] == 0.0
+    assert sim_config_from_params(params_from_sim_config(SimConfig())).ee_speed_limit is None
+    with pytest.raises(ValueError, match="ee_speed_limit must be a finite speed > 0"):
+        SimConfig(ee_speed_limit=-1.0)
 
 
 def test_domain_randomization_inside_ranges():

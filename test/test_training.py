@@ -245,7 +245,7 @@ def test_screening_candidates_load_by_their_folder_and_by_their_recorded_name():
     shipped = {p.stem for p in (REPO / "config" / "train").glob("*.yaml")}
     assert shipped == {"default", "paper", "smooth", "fast"}
     screening = sorted(p.stem for p in (REPO / "config" / "train" / "screening").glob("*.yaml"))
-    assert screening == sorted([f"smooth_{x}" for x in "abcdefghij"] + [f"deploy_{x}" for x in "abcdefghi"] + [f"fast_{x}" for x in "abcdefghij"])
+    assert screening == sorted([f"smooth_{x}" for x in "abcdefghij"] + [f"deploy_{x}" for x in "abcdefghij"] + [f"fast_{x}" for x in "abcdefghij"])
     for name in screening:
         path = profile_path(f"screening/{name}")
         assert path == profile_path(name) and path.parent.name == "screening"
