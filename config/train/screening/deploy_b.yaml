@@ -13,6 +13,9 @@
 #   touch 1.00, dwell (30 steps) 1.00, hold 0.951, within the R820's limits (enforced; torque
 #   0.84 of them) — but worst-joint chatter 0.157, EE 0.86 m/s at the first reach, 38 % of the
 #   joint-steps at a speed cap: it holds like a bang-bang controller. Next: deploy_c, deploy_d.
+# Read with care (2026-12-20): trained and evaluated on the simulator whose per-joint speed clamp
+#   left the angles as integrated: joints moved at up to 1.3-1.6x their caps while their speeds
+#   read 1.0x (docs/FIDELITY.md "Joint limits"); the speed figures above are those readings.
 algo: curriculum-sac-her
 profile: default
 steps: 300000

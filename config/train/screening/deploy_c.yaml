@@ -13,6 +13,9 @@
 #   meets 12 of 14 targets — first touch 1.00, dwell 1.00, chatter 0.030, hold >= 0.93 under
 #   every deploy condition — but nominal hold 0.948 (target 0.95) and EE 0.88 m/s at the first
 #   reach (target 0.5), 27 % of the joint-steps at a speed cap. Next: deploy_e (its speed penalty).
+# Read with care (2026-12-20): trained and evaluated on the simulator whose per-joint speed clamp
+#   left the angles as integrated: joints moved at up to 1.3-1.6x their caps while their speeds
+#   read 1.0x (docs/FIDELITY.md "Joint limits"); the speed figures above are those readings.
 algo: curriculum-sac-her
 profile: default
 steps: 300000
