@@ -8,7 +8,7 @@
 # for it); a real arm's controller enforces such a limit itself (speed monitoring, reduced
 # speed), so the policy only has to reach and hold under it. 0.45 leaves 10 % to the 0.5 m/s
 # target for the step-to-step scaling error (<= 2 %, test_simulator).
-# Result so far: seed 601 on SBX, 150k steps (2026-12-20, fefce04, 2,569 s; best model at 140k): Stage 2 at
+# Result that decided it (so far): seed 601 on SBX, 150k steps (2026-12-20, fefce04, 2,569 s; best model at 140k): Stage 2 at
 #   14,425, Stage 3 at 23,636, evaluation success 1.00 from 60k, EE 0.42-0.45 m/s at the first
 #   reach, hold 0.91-1.00 from 80k; the best model at 80k held out (30 episodes per condition)
 #   met 9 of 14 deploy targets (misses: hold 0.897, chatter 0.058, hold 0.881 at mass x1.5).
