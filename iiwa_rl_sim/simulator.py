@@ -384,27 +384,40 @@ class IiwaSimulator:
             if fast.any():
                 self.speed_clamps += int(fast.sum())
                 limited = np.clip(qd, -self._speed_caps, self._speed_caps)
-        if self.config.ee_speed_limit is not None:
-            limited = self._ee_limited(q, qd, limited, self.config.ee_speed_limit)
+        limit = self.config.ee_speed_limit
+        if limit is not None:
+            limited = self._ee_limited(q, qd, limited, limit)
         if limited is not qd:
             q_new = q_before + limited * self.config.dt
+            if limit is not None:  # at the corrected angles the Jacobian moved a little
+                speed = float(np.linalg.norm(self.ee_jacobian(q_new) @ limited))
+                if speed > limit:
+                    limited = limited * (limit / speed)
             self._set_state(q_new, limited)
-            if self.config.ee_speed_limit is not None:  # at the corrected angles the Jacobian moved a little
-                speed = float(np.linalg.norm(self.ee_velocity()))
-                if speed > self.config.ee_speed_limit:
-                    self._set_state(q_new, limited * (self.config.ee_speed_limit / speed))
 
     def _ee_limited(self, q: np.ndarray, qd: np.ndarray, limited: np.ndarray, limit: float) -> np.ndarray:
         """``limited`` scaled by limit / ‖v_EE‖ where the EE would move faster than ``limit``
-        with those joint speeds (v_EE is linear in q̇: the EE then moves at the limit, in the
-        same direction)."""
-        if limited is not qd:
-            self._set_state(q, limited)
-        speed = float(np.linalg.norm(self.ee_velocity()))
+        with those joint speeds at angles ``q`` (v_EE = J(q) q̇ is linear in q̇: the EE then
+        moves at the limit, in the same direction). ``qd`` (PyBullet's speeds) is returned
+        as is where nothing changes."""
+        speed = float(np.linalg.norm(self.ee_jacobian(q) @ limited))
         if speed <= limit:
             return limited
         self.ee_speed_clamps += 1
         return limited * (limit / speed)
+
+    def ee_jacobian(self, q: np.ndarray) -> np.ndarray:
+        """Linear Jacobian of the EE point (the origin of ``lbr_iiwa_link_7``) at angles ``q``,
+        (3, 7): v_EE = J q̇. Computed from ``q`` alone (PyBullet's ``calculateJacobian``), so
+        the speed limit reads no joint state it has to write first.
+
+        CRUCIAL: ``localPosition`` is in the *link* frame, not around the centre of mass as
+        PyBullet's guide says (measured: [0, 0, 0] gives :meth:`ee_velocity`; the link's
+        CoM offset, 0.02 m, gives a velocity 3 % off)."""
+        zeros = [0.0] * NUM_JOINTS
+        lin, _ = p.calculateJacobian(self.robot_id, EE_LINK_INDEX, [0.0, 0.0, 0.0], [float(x) for x in q], zeros, zeros,
+                                     physicsClientId=self._cid)
+        return np.asarray(lin, dtype=np.float64)
 
     def _set_state(self, q: np.ndarray, qd: np.ndarray) -> None:
         for j in range(NUM_JOINTS):

@@ -157,7 +157,8 @@ def test_ee_speed_limit_holds_and_keeps_the_direction():
             return np.array(physics), np.array(per_step), sim.ee_speed_clamps
 
     physics, per_step, clamps = run(0.4)
-    assert physics.max() <= 0.4 + 1e-9 and clamps > 0, physics.max()
+    # (PyBullet's link velocity and J(q) q̇ differ by ~1e-7 relative: the limit is exact to 1e-6)
+    assert physics.max() <= 0.4 * (1 + 1e-6) and clamps > 0, physics.max()
     # the EE moved no faster than allowed, within 2 %: each step is scaled with the Jacobian of
     # the angles PyBullet integrated, not of the corrected ones (measured 1.1 % over at most)
     assert per_step.max() <= 0.4 * 1.02, per_step.max()
@@ -168,10 +169,18 @@ def test_ee_speed_limit_holds_and_keeps_the_direction():
         sim.step(np.array(T))
         q, qd = sim.joint_state()
         v = sim.ee_velocity()
-        scaled = sim._ee_limited(q, qd, qd, 0.5 * float(np.linalg.norm(v)))
+        scaled = sim._ee_limited(q, qd, qd, 0.5 * float(np.linalg.norm(sim.ee_jacobian(q) @ qd)))
         np.testing.assert_allclose(scaled, 0.5 * qd, rtol=1e-9, atol=1e-12)
         sim._set_state(q, scaled)
         np.testing.assert_allclose(sim.ee_velocity(), 0.5 * v, rtol=1e-6, atol=1e-9)
+    # the Jacobian the limit uses is PyBullet's own EE velocity, at any state, any mass
+    with IiwaSimulator(SimConfig(randomize=True, mass_scale_range=(0.5, 1.5), mass_scale_per_link=True)) as sim:
+        rng = np.random.default_rng(3)
+        sim.reset(rng)
+        for _ in range(5):
+            q, qd = rng.uniform(-2.0, 2.0, 7), rng.uniform(-1.5, 1.5, 7)
+            sim._set_state(q, qd)
+            np.testing.assert_allclose(sim.ee_jacobian(q) @ qd, sim.ee_velocity(), rtol=1e-6, atol=1e-7)
     params = params_from_sim_config(SimConfig(ee_speed_limit=0.5))
     assert params["ee_speed_limit"] == 0.5 and sim_config_from_params(params).ee_speed_limit == 0.5
     assert params_from_sim_config(SimConfig())["ee_speed_limit"] == 0.0
