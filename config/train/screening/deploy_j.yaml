@@ -11,8 +11,11 @@
 # Result that decided it (so far): seed 601 on SBX, 150k steps (2026-12-20, fefce04, 2,569 s; best model at 140k): Stage 2 at
 #   14,425, Stage 3 at 23,636, evaluation success 1.00 from 60k, EE 0.42-0.45 m/s at the first
 #   reach, hold 0.91-1.00 from 80k; the best model at 80k held out (30 episodes per condition)
-#   met 9 of 14 deploy targets (misses: hold 0.897, chatter 0.058, hold 0.881 at mass x1.5).
-#   Next: `iiwa-rl deploy-check results/deploy/deploy_j/seed601/best_model.zip --episodes 100 --seed 616161 --json`.
+#   met 9 of 14 deploy targets (misses: hold 0.897, chatter 0.058, hold 0.881 at mass x1.5);
+#   the best model at 140k, 100 episodes per condition (`iiwa-rl deploy-check
+#   results/deploy/deploy_j/seed601/best_model.zip --episodes 100 --seed 616161 --json`), met
+#   all 14: first touch 1.00, dwell 1.00, hold 0.977, chatter 0.031, EE 0.431 m/s, peak speed
+#   1.00 / torque 0.50 of the R820's, hold 0.959-0.977 under every condition. Next: seeds 602, 603.
 algo: curriculum-sac-her
 profile: default
 steps: 300000
