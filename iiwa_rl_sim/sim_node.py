@@ -129,6 +129,7 @@ class SimNode(Node):
             f"ready: mode {self.mode}, {self.config.physics_hz:g} Hz physics, {self.config.substeps} substeps "
             f"per policy step, torque clip ±{limits_text(self.config.torque_limit)} N·m, command_timeout {timeout:g} s, "
             f"speed cap {limits_text(self.config.velocity_limits)} rad/s, "
+            f"EE speed limit {'none' if self.config.ee_speed_limit is None else f'{self.config.ee_speed_limit:g} m/s'}, "
             f"gravity compensation {'on' if self.config.gravity_compensation else 'off'}"
         )
 

@@ -89,7 +89,7 @@ def test_up_runs_a_sac_model(tmp_path, tiny_model):
     model.parent.mkdir()
     shutil.copy(tiny_model, model)
     model.with_name(model.stem + ".config.yaml").write_text(
-        "algo: curriculum-sac-her\nprofile: paper\nsim: {gravity_compensation: true}\n")
+        "algo: curriculum-sac-her\nprofile: paper\nsim: {gravity_compensation: true, ee_speed_limit: 0.45}\n")
     out = subprocess.run(UP + ["--model", str(model), "--episodes", "1", "--stage", "1", "--log-dir", str(tmp_path)],
                          capture_output=True, text=True, timeout=180)
     text = out.stdout + out.stderr
@@ -97,7 +97,8 @@ def test_up_runs_a_sac_model(tmp_path, tiny_model):
     assert f"the SAC actor from {model}" in text and "SCRIPTED" not in text
     assert f"physics = as in training (the config beside {model.name})" in text
     sim_log = (tmp_path / "sim.log").read_text()
-    assert "speed cap 100 rad/s, gravity compensation on" in sim_log, sim_log  # the paper's cap + the model's compensation
+    # the paper's cap + the model's compensation and Cartesian limit
+    assert "speed cap 100 rad/s, EE speed limit 0.45 m/s, gravity compensation on" in sim_log, sim_log
     assert len(re.findall(r"^episode +1: (SUCCESS|failure)", text, re.M)) == 1, text
     assert "policy sac" in text and "SAC actor 23 -> [64, 64] -> 7" in (tmp_path / "policy.log").read_text()
     assert all(not pid_alive(pid) for pid in _children(text).values())
