@@ -50,6 +50,22 @@ def test_summarize_paper_and_quality_figures():
     assert res.mean_final_distance == pytest.approx((0.04 + 0.3) / 2)
 
 
+def test_settled_speed_is_the_ee_speed_from_one_second_after_the_reach():
+    """The arm reaches at step 2 (of 130, policy 60 Hz), keeps moving at 0.6 m/s for 1 s, then
+    at 0.06 m/s: the settled speed reads only the part from 1 s after the reach."""
+    T = 130
+    dist = np.full(T, 0.02)
+    dist[:2] = 0.2
+    ee = np.zeros((T + 1, 3))
+    step = np.where(np.arange(T) < 2 + 1 + 60, 0.01, 0.001)  # m per step: 0.6, then 0.06 m/s
+    ee[1:, 0] = np.cumsum(step)
+    rec = EpisodeRecord(dist, ee, np.zeros((T + 1, 7)), np.zeros((T, 7)))
+    res = summarize([rec, _record([0.3] * 10)], 0.05, 60.0, 10.0)
+    assert res.ee_speed_settled == pytest.approx(0.06)
+    short = summarize([_record([0.2, 0.04] + [0.03] * 8)], 0.05, 60.0, 10.0)  # 10 steps: no settled second
+    assert short.success_rate == 1.0 and short.ee_speed_settled is None
+
+
 def test_dwell_success_needs_a_long_enough_stay():
     stays_2 = [0.2, 0.04, 0.03, 0.07, 0.02, 0.09, 0.1, 0.1, 0.1, 0.1]  # in the ball for 2, then 1 step
     stays_3 = [0.2, 0.1, 0.04, 0.03, 0.02, 0.2, 0.2, 0.2, 0.2, 0.2]

@@ -52,6 +52,7 @@ def print_reach_figures(res, threshold: float, *, success_note: str = "", steps_
     print(f"  mean steps to goal       {_opt(res.mean_steps_to_reach, '.1f')} ({steps_note}successful episodes)")
     print(f"  EE speed at first reach  {_opt(res.mean_ee_speed_at_reach, '.2f')} m/s")
     print(f"  hold fraction            {_opt(res.hold_fraction, '.3f')} {hold_note}")
+    print(f"  EE speed, settled        {_opt(res.ee_speed_settled, '.3f')} m/s (from 1 s after the first reach; 0 = at rest)")
     print(f"  chatter per joint        {res.chatter_per_joint} (max {res.chatter_max:.3f})")
     print(f"  at velocity cap          {res.frac_at_velocity_cap:.3f} of joint-steps (each joint's own cap)")
 

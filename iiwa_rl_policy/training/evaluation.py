@@ -76,6 +76,10 @@ class EvalResult:
     speed_limit_ratio: float | None = None  # max_i peak |q̇_i| / R820 limit_i
     torque_limit_ratio: float | None = None  # max_i peak |τ_i| / R820 limit_i
     speed_clamps_per_episode: float = 0.0
+    # mean EE speed, m/s, from 1 s after the first reach to the episode's end (successful
+    # episodes that run on that long): does the arm come to rest at the goal, or keep moving
+    # inside the ball? (a hold fraction cannot tell)
+    ee_speed_settled: float | None = None
     successes: list[bool] = field(default_factory=list)
 
     def to_dict(self) -> dict:
@@ -142,7 +146,8 @@ def summarize(records: list[EpisodeRecord], threshold: float, policy_hz: float, 
     """Paper and control-quality figures from run-on episodes. ``speed_cap``: the
     simulator's speed cap, rad/s, one for every joint or (7,) per joint."""
     succ, returns, lengths, final_d, final_d_runon, dwelled = [], [], [], [], [], []
-    reach_steps, reach_speed, holds, rates, flips, at_cap = [], [], [], [], [], []
+    reach_steps, reach_speed, holds, rates, flips, at_cap, settled = [], [], [], [], [], [], []
+    settle = int(round(policy_hz))  # 1 s of policy steps
     for r in records:
         inside = r.distances <= threshold
         first = int(np.argmax(inside)) if inside.any() else None
@@ -161,6 +166,9 @@ def summarize(records: list[EpisodeRecord], threshold: float, policy_hz: float, 
             reach_speed.append(float(np.linalg.norm(r.ee[first + 1] - r.ee[first]) * policy_hz))
             after = inside[first + 1 :]
             holds.append(float(after.mean()) if len(after) else 1.0)
+            if first + 1 + settle < len(r.ee) - 1:  # ee[k]: after step k - 1
+                speeds = np.linalg.norm(np.diff(r.ee[first + 1 + settle :], axis=0), axis=1) * policy_hz
+                settled.append(float(speeds.mean()))
         final_d_runon.append(float(r.distances[-1]))
         dwelled.append(longest_run(inside) >= dwell_steps)
         if len(r.actions) > 1:
@@ -194,6 +202,7 @@ def summarize(records: list[EpisodeRecord], threshold: float, policy_hz: float, 
         speed_limit_ratio=speed_limit_ratio(peak_qd),
         torque_limit_ratio=None if peak_tau is None else torque_limit_ratio(peak_tau),
         speed_clamps_per_episode=float(np.mean([r.speed_clamps for r in records])),
+        ee_speed_settled=mean(settled),
         successes=[bool(s) for s in succ],
     )
 
