@@ -1,5 +1,6 @@
 """Short training runs: every algorithm, the curriculum, resume after SIGKILL."""
 
+import dataclasses
 import json
 import os
 import signal
@@ -243,9 +244,9 @@ def test_screening_candidates_load_by_their_folder_and_by_their_recorded_name():
     from iiwa_rl_policy.training.config import profile_path
 
     shipped = {p.stem for p in (REPO / "config" / "train").glob("*.yaml")}
-    assert shipped == {"default", "paper", "smooth", "fast"}
+    assert shipped == {"default", "paper", "smooth", "fast", "deploy"}
     screening = sorted(p.stem for p in (REPO / "config" / "train" / "screening").glob("*.yaml"))
-    assert screening == sorted([f"smooth_{x}" for x in "abcdefghij"] + [f"deploy_{x}" for x in "abcdefghij"] + [f"fast_{x}" for x in "abcdefghij"])
+    assert screening == sorted([f"smooth_{x}" for x in "abcdefghij"] + [f"deploy_{x}" for x in "abcdefghijk"] + [f"fast_{x}" for x in "abcdefghij"])
     for name in screening:
         path = profile_path(f"screening/{name}")
         assert path == profile_path(name) and path.parent.name == "screening"
@@ -254,6 +255,8 @@ def test_screening_candidates_load_by_their_folder_and_by_their_recorded_name():
         TrainConfig.load(profile_path("smooth")).to_dict()  # smooth is smooth_f, chosen
     assert TrainConfig.load(profile_path("screening/fast_j")).to_dict() == \
         TrainConfig.load(profile_path("fast")).to_dict()  # fast is fast_j, chosen
+    deploy_j = TrainConfig.load(profile_path("screening/deploy_j"))  # deploy is deploy_j at its seeds' budget
+    assert dataclasses.replace(deploy_j, steps=150_000, backend="sbx").to_dict() == TrainConfig.load(profile_path("deploy")).to_dict()
 
 
 def test_cli_unknown_profile_is_a_clear_error(tmp_path):
