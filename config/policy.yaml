@@ -1,7 +1,7 @@
 # policy_node parameters (ros2 run iiwa_rl_policy policy_node --model M --ros-args --params-file config/policy.yaml)
 policy:
   ros__parameters:
-    model: ""                     # SB3 SAC .zip; "" = models/curriculum_sac_her/best_model.zip (--model overrides)
+    model: ""                     # SB3 SAC .zip; "" = models/curriculum_sac_her_deploy/best_model.zip, the bundled deploy model (--model overrides)
     policy: sac                   # sac (the trained actor) | scripted (IK + computed-torque stand-in)
     velocity_scale: -1.0          # joint-velocity factor of the observation; -1 = from the model's config, else 0.1
     # physics: -1 = the model's training config (its torque limits, substeps, rate), else

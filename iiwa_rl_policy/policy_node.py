@@ -32,7 +32,7 @@ import numpy as np
 from iiwa_rl_policy.action_grid import ActionGrid, SamplePairer
 from iiwa_rl_policy.actor import ModelFormatError, load_actor, model_sim_config, model_task_config
 from iiwa_rl_sim.observation import action_torque
-from iiwa_rl_policy.policy_params import POLICY_NODE_PARAMS
+from iiwa_rl_policy.policy_params import BUNDLED_MODEL, POLICY_NODE_PARAMS
 from iiwa_rl_sim.ros.node import declare_parameters, run_node, stamp_seconds
 from iiwa_rl_sim.ros.qos import LATCHED_QOS, SAMPLE_STREAM_QOS
 from iiwa_rl_sim.params import check_update, limits_text
@@ -47,7 +47,7 @@ from rclpy.parameter import Parameter
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
-DEFAULT_MODEL = "models/curriculum_sac_her/best_model.zip"
+DEFAULT_MODEL = BUNDLED_MODEL
 
 
 class LatencyStats:

@@ -6,7 +6,7 @@ policy:=sac the sim node gets the physics the model was trained with (the traini
 beside the model: speed cap, damping, home pose, gravity compensation), as ``iiwa-rl up``.
 
 Arguments:
-    model:=PATH     SB3 SAC .zip for the policy node (default: the bundled best model)
+    model:=PATH     SB3 SAC .zip for the policy node (default: the bundled deploy model)
     policy:=sac     sac | scripted (the IK + computed-torque stand-in)
     stage:=3        curriculum stage of the goals
     seed:=0         goal and domain-randomization seed
@@ -19,6 +19,9 @@ from launch import LaunchDescription
 from launch.actions import DeclareLaunchArgument, OpaqueFunction, SetEnvironmentVariable
 from launch.substitutions import LaunchConfiguration
 from launch_ros.actions import Node
+
+from iiwa_rl_policy.policy_params import BUNDLED_MODEL
+
 
 
 def _sim_node(context, config):
@@ -41,7 +44,7 @@ def generate_launch_description():
     stage = LaunchConfiguration("stage")
     seed = LaunchConfiguration("seed")
     return LaunchDescription([
-        DeclareLaunchArgument("model", default_value="models/curriculum_sac_her/best_model.zip",
+        DeclareLaunchArgument("model", default_value=BUNDLED_MODEL,
                               description="SB3 SAC .zip for the policy node"),
         DeclareLaunchArgument("policy", default_value="sac", description="sac | scripted"),
         DeclareLaunchArgument("stage", default_value="3", description="curriculum stage of the goals"),

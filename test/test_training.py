@@ -210,6 +210,29 @@ def test_evaluate_json_on_the_bundled_model():
     assert len(res["chatter_per_joint"]) == 7 and res["mean_ee_speed_at_reach"] > 0
 
 
+def test_the_bundled_model_is_the_deploy_model_within_the_r820_limits():
+    """``iiwa-rl up``'s default is the deploy model (issue #11): its physics is the deploy
+    profile's (R820 limits, Cartesian limit, compensation), and held out it reaches, holds
+    and keeps every joint within the R820's speed and torque limits."""
+    from iiwa_rl_policy.cli.common import default_model
+    from iiwa_rl_policy.model_config import model_sim_params
+    from iiwa_rl_sim.config import IIWA14_R820_TORQUE_LIMITS, IIWA14_R820_VELOCITY_LIMITS
+
+    model = default_model()
+    assert model == REPO / "models" / "curriculum_sac_her_deploy" / "best_model.zip", model
+    physics, _ = model_sim_params(model)
+    assert physics["joint_velocity_limits"] == list(IIWA14_R820_VELOCITY_LIMITS)
+    assert physics["joint_torque_limits"] == list(IIWA14_R820_TORQUE_LIMITS)
+    assert physics["ee_speed_limit"] == 0.45 and physics["gravity_compensation"] is True
+    p = _cli("evaluate", str(model), "--episodes", "10", "--stage", "3", "--seed", "24680", "--json")
+    out, err = p.communicate(timeout=300)
+    assert p.returncode == 0, err
+    res = json.loads(out)
+    assert res["success_rate"] >= 0.9 and res["hold_fraction"] >= 0.9, res
+    assert res["speed_limit_ratio"] <= 1.0 + 1e-6 and res["torque_limit_ratio"] <= 1.0, res
+    assert res["mean_ee_speed_at_reach"] <= 0.5, res
+
+
 def test_run_on_from_stage_switches_termination():
     env = IiwaReachEnv(task_config=TaskConfig(distance_threshold=0.5, min_start_distance=0.0))
     wrapped = CurriculumWrapper(env, CurriculumScheduler(window=2, threshold=0.8), run_on_from_stage=2)

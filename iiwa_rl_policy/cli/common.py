@@ -12,6 +12,7 @@ from typing import Sequence
 import numpy as np
 
 from iiwa_rl_policy.errors import UserError
+from iiwa_rl_policy.policy_params import BUNDLED_MODEL
 from iiwa_rl_sim.params import ParamSpec
 
 #: Numeric options several subcommands share (argparse ``type=cli_type(...)``).
@@ -111,11 +112,11 @@ def _add_config_args(p: argparse.ArgumentParser) -> None:
                    help="override a TaskConfig field, e.g. --task velocity_scale=1.0 (repeatable)")
 
 
-DEFAULT_MODEL = Path("models/curriculum_sac_her/best_model.zip")
+DEFAULT_MODEL = Path(BUNDLED_MODEL)
 
 
 def default_model() -> Path | None:
-    """The bundled model: ``models/curriculum_sac_her/best_model.zip`` under the working
+    """The bundled model (:data:`~iiwa_rl_policy.policy_params.BUNDLED_MODEL`) under the working
     directory or the source checkout this module runs from, if it exists (``iiwa-rl up``'s
     policy, ``iiwa-rl bag-figures``' physics)."""
     for base in (Path.cwd(), Path(__file__).resolve().parents[1]):

@@ -15,7 +15,9 @@
 #   the best model at 140k, 100 episodes per condition (`iiwa-rl deploy-check
 #   results/deploy/deploy_j/seed601/best_model.zip --episodes 100 --seed 616161 --json`), met
 #   all 14: first touch 1.00, dwell 1.00, hold 0.977, chatter 0.031, EE 0.431 m/s, peak speed
-#   1.00 / torque 0.50 of the R820's, hold 0.959-0.977 under every condition. Next: seeds 602, 603.
+#   1.00 / torque 0.50 of the R820's, hold 0.959-0.977 under every condition. Seeds 602 and
+#   603 (2026-12-20, 06fd00a) met all 14 too (hold 0.963 / 0.953, chatter 0.029 / 0.049):
+#   chosen as the `deploy` profile (config/train/deploy.yaml); seed 601 is the bundled model.
 algo: curriculum-sac-her
 profile: default
 steps: 300000
