@@ -262,5 +262,9 @@ def test_rate_holds_under_a_10khz_command_flood(stack, probe, domain_id, tmp_pat
     valid_effort = figures["valid"]["effort"]
     assert (valid_effort[len(valid_effort) // 2:] == 7.0).all()  # the newest valid command is applied ...
     assert (figures["invalid"]["effort"] == 7.0).all()  # ... and stays in force through the invalid flood
-    rejected = stack.log("sim").count("command rejected")
-    assert 1 <= rejected <= 3 + 2, f"{rejected} 'command rejected' lines in 3 s: not throttled"
+    sim_log = stack.log("sim")
+    rejected = sim_log.count("command rejected")
+    # (0 seen once, in a full suite at load ~5, with every other figure of the invalid phase
+    # in bounds; not again in 9 runs of this test at load 4-6: the logs, to tell next time)
+    assert 1 <= rejected <= 3 + 2, (f"{rejected} 'command rejected' lines in 3 s: not throttled\nsim log (end):\n"
+                                    f"{sim_log[-2000:]}\nflood log:\n{(tmp_path / 'flood.log').read_text()[-1500:]}")

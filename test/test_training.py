@@ -256,6 +256,8 @@ def test_every_shipped_training_profile_is_valid(path):
     assert cfg.evaluation.episodes == 30  # the paper's protocol, every profile
     if path.stem.startswith("fast"):  # the fast profile's budget: 20k steps, evaluated every 2k
         assert cfg.steps == 20_000 and cfg.evaluation.freq == 2_000
+    elif path.stem == "deploy":  # the budget its seeds were trained to (deploy_j, --steps 150000)
+        assert cfg.steps == 150_000 and cfg.evaluation.freq == 10_000
     else:
         assert cfg.steps == 300_000 and cfg.evaluation.freq == 10_000
 
