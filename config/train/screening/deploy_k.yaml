@@ -8,7 +8,11 @@
 # 0.04 m/s), joints at their caps on 13 % of the joint-steps, wandering 1-4 cm inside the
 # ball. The cap 0.5 keeps a fast step inside better than a step outside, so the reach
 # signal stays; the Cartesian limit already does the arrival.
-# Result that decided it: (running)
+# Result that decided it: seed 601 on SBX, 150k steps (2026-12-20, d8ff4cd, 2,829 s): Stage 3 at
+#   23,651, success 1.00 from 40k, EE 0.41-0.44 m/s at the first reach, but the EE still moves
+#   at 0.31-0.37 m/s from 1 s after the reach (deploy_j: 0.33) and hold fell to 0.57-0.82
+#   from 80k (deploy_j: 0.83-0.98): the cost made leaving the ball cheaper relative to staying
+#   and moving, not stillness easier to find. Rejected; deploy_j stays the deploy profile.
 algo: curriculum-sac-her
 profile: default
 steps: 300000
