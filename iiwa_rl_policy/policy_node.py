@@ -47,8 +47,6 @@ from rclpy.parameter import Parameter
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
-DEFAULT_MODEL = BUNDLED_MODEL
-
 
 class LatencyStats:
     """Rolling latency samples (s) -> percentiles in ms."""
@@ -82,7 +80,7 @@ class PolicyNode(Node):
         vs = float(g("velocity_scale"))
         source = "parameter velocity_scale"
         if kind == "sac":
-            model = g("model") or DEFAULT_MODEL
+            model = g("model") or BUNDLED_MODEL
             if not Path(model).is_file():
                 raise ModelFormatError(f"model file not found: {model} (pass --model PATH, or -p policy:=scripted)")
             import torch

@@ -66,6 +66,9 @@ MODES = ("free_run", "lockstep")
 #: The per-joint limits: a ROS double array of 7, all zeros for "none" (SimConfig's None).
 PER_JOINT_LIMITS = ("joint_velocity_limits", "joint_torque_limits")
 
+#: The optional scalars: a ROS double, 0 (or less) for "none" (SimConfig's None).
+OPTIONAL_SCALARS = ("joint_limit_force", "ee_speed_limit")
+
 
 def params_from_sim_config(cfg: SimConfig) -> dict[str, Any]:
     """ROS parameter values for ``cfg`` (``joint_limit_force=None`` becomes 0.0, a per-joint
@@ -74,7 +77,7 @@ def params_from_sim_config(cfg: SimConfig) -> dict[str, Any]:
     out: dict[str, Any] = {}
     for name in SIM_PARAM_FIELDS:
         v = d[name]
-        if name in ("joint_limit_force", "ee_speed_limit"):
+        if name in OPTIONAL_SCALARS:
             v = 0.0 if v is None else float(v)
         elif name in PER_JOINT_LIMITS:
             v = [0.0] * NUM_JOINTS if v is None else [float(x) for x in v]
@@ -100,7 +103,7 @@ def sim_config_from_params(params: Mapping[str, Any]) -> SimConfig:
         if name not in params:
             continue
         v = params[name]
-        if name in ("joint_limit_force", "ee_speed_limit"):
+        if name in OPTIONAL_SCALARS:
             v = None if v is None or float(v) <= 0 else float(v)
         elif name in PER_JOINT_LIMITS:
             v = None if v is None or all(float(x) == 0.0 for x in v) else tuple(float(x) for x in v)

@@ -386,7 +386,7 @@ class IiwaSimulator:
                 limited = np.clip(qd, -self._speed_caps, self._speed_caps)
         limit = self.config.ee_speed_limit
         if limit is not None:
-            limited = self._ee_limited(q, qd, limited, limit)
+            limited = self._ee_limited(q, limited, limit)
         if limited is not qd:
             q_new = q_before + limited * self.config.dt
             if limit is not None:  # at the corrected angles the Jacobian moved a little
@@ -395,11 +395,10 @@ class IiwaSimulator:
                     limited = limited * (limit / speed)
             self._set_state(q_new, limited)
 
-    def _ee_limited(self, q: np.ndarray, qd: np.ndarray, limited: np.ndarray, limit: float) -> np.ndarray:
+    def _ee_limited(self, q: np.ndarray, limited: np.ndarray, limit: float) -> np.ndarray:
         """``limited`` scaled by limit / ‖v_EE‖ where the EE would move faster than ``limit``
         with those joint speeds at angles ``q`` (v_EE = J(q) q̇ is linear in q̇: the EE then
-        moves at the limit, in the same direction). ``qd`` (PyBullet's speeds) is returned
-        as is where nothing changes."""
+        moves at the limit, in the same direction); the same array where it would not."""
         speed = float(np.linalg.norm(self.ee_jacobian(q) @ limited))
         if speed <= limit:
             return limited

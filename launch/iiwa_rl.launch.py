@@ -23,7 +23,6 @@ from launch_ros.actions import Node
 from iiwa_rl_policy.policy_params import BUNDLED_MODEL
 
 
-
 def _sim_node(context, config):
     """sim_node with config/sim.yaml, overridden by the model's training physics."""
     physics = {}

@@ -169,7 +169,7 @@ def test_ee_speed_limit_holds_and_keeps_the_direction():
         sim.step(np.array(T))
         q, qd = sim.joint_state()
         v = sim.ee_velocity()
-        scaled = sim._ee_limited(q, qd, qd, 0.5 * float(np.linalg.norm(sim.ee_jacobian(q) @ qd)))
+        scaled = sim._ee_limited(q, qd, 0.5 * float(np.linalg.norm(sim.ee_jacobian(q) @ qd)))
         np.testing.assert_allclose(scaled, 0.5 * qd, rtol=1e-9, atol=1e-12)
         sim._set_state(q, scaled)
         np.testing.assert_allclose(sim.ee_velocity(), 0.5 * v, rtol=1e-6, atol=1e-9)

@@ -161,10 +161,9 @@ def cmd_deploy_check(args: argparse.Namespace) -> int:
         row.pop("successes")
         rows.append(row)
         if not args.json:
-            hold = "n/a" if res.hold_fraction is None else f"{res.hold_fraction:.3f}"
-            speed = "n/a" if res.mean_ee_speed_at_reach is None else f"{res.mean_ee_speed_at_reach:.2f}"
-            print(f"  {c.name:<16} first-touch {res.success_rate:.3f}  dwell {res.dwell_success_rate:.3f}  hold {hold}"
-                  f"  chatter {res.chatter_max:.3f}  EE {speed} m/s  at cap {res.frac_at_velocity_cap:.3f}"
+            print(f"  {c.name:<16} first-touch {res.success_rate:.3f}  dwell {res.dwell_success_rate:.3f}"
+                  f"  hold {_opt(res.hold_fraction, '.3f')}  chatter {res.chatter_max:.3f}"
+                  f"  EE {_opt(res.mean_ee_speed_at_reach, '.2f')} m/s  at cap {res.frac_at_velocity_cap:.3f}"
                   f"  EE settled {_opt(res.ee_speed_settled, '.3f')} m/s", flush=True)
     verdicts = targets.check(results)
     missed = [v for v in verdicts if not v.met]

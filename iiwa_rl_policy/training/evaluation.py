@@ -162,13 +162,13 @@ def summarize(records: list[EpisodeRecord], threshold: float, policy_hz: float, 
             lengths.append(first + 1)
             final_d.append(float(r.distances[first]))
             reach_steps.append(first + 1)
-            # EE speed over the reaching step: ee[first + 1] is after step first
-            reach_speed.append(float(np.linalg.norm(r.ee[first + 1] - r.ee[first]) * policy_hz))
+            # EE speed over each step: speeds[k] from ee[k] to ee[k + 1] (ee[k + 1] is after step k)
+            speeds = np.linalg.norm(np.diff(r.ee, axis=0), axis=1) * policy_hz
+            reach_speed.append(float(speeds[first]))
             after = inside[first + 1 :]
             holds.append(float(after.mean()) if len(after) else 1.0)
-            if first + 1 + settle < len(r.ee) - 1:  # ee[k]: after step k - 1
-                speeds = np.linalg.norm(np.diff(r.ee[first + 1 + settle :], axis=0), axis=1) * policy_hz
-                settled.append(float(speeds.mean()))
+            if len(speeds[first + 1 + settle :]):
+                settled.append(float(speeds[first + 1 + settle :].mean()))
         final_d_runon.append(float(r.distances[-1]))
         dwelled.append(longest_run(inside) >= dwell_steps)
         if len(r.actions) > 1:
