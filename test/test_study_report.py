@@ -58,7 +58,7 @@ def _write_run(study_dir: Path, group: dict, seed: int, rates, claimed_seed: int
                                                      "evaluation": {"freq": FREQ, "episodes": 30}}))
     (run / "evaluations.json").write_text(json.dumps({
         "algo": group["algo"], "profile": "default", "seed": seed if claimed_seed is None else claimed_seed,
-        "steps": STEPS, "evaluations": _history(rates)}))
+        "steps": STEPS, "evaluations": _history(rates), "wall_time_s": 360.0 * len(rates)}))
     return run
 
 
@@ -157,6 +157,19 @@ def test_known_runs_give_the_known_table(study, study_dir):
     assert cur["paper"]["final_success_pct"] == {"mean": 84.8, "std": 11.0}
     assert base["paper"]["final_success_pct"] == {"mean": 70.3, "std": 33.6}
     assert slow["paper"]["average_return"] == {"mean": -42.2, "std": 3.8}
+
+
+def test_trainer_time_is_summed_over_the_complete_runs_and_shown(study, study_dir):
+    _, table, _, stats = _report(study, study_dir)
+    c = table["compute"]
+    # complete: Cur 1, 2, Base 11, 12, Slow 21 (10 evaluations, 3,600 s each) and Slow 22 (12: 4,320 s)
+    assert c["complete"] == {"runs": 6, "timed": 6, "train_time_s": 5 * 3600.0 + 4320.0}
+    # with the incomplete Cur 3 (6 evaluations); missing 13 and mismatched 14 are not counted
+    assert c["all"] == {"runs": 7, "timed": 7, "train_time_s": 5 * 3600.0 + 4320.0 + 2160.0}
+    assert c["per_group"]["Slow"]["train_time_s"] == 7920.0
+    md = R.table3_markdown(table, stats)
+    assert "Trainer time: 6.20 h over the 6 complete runs; 6.80 h with the incomplete ones" in md
+    assert next(line for line in md.splitlines() if line.startswith("| Slow | 22 |")).endswith("| 1.20 |")
 
 
 def test_markdown_shows_ours_the_papers_and_every_run_not_used(study, study_dir):

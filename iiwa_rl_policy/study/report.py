@@ -141,6 +141,7 @@ class RunRecord:
     best_success: float | None = None
     best_step: int | None = None
     best_model: str | None = None  # path of best_model.zip if present
+    train_time_s: float | None = None  # the trainer's wall-clock over all its resumes (evaluations.json)
 
     @property
     def complete(self) -> bool:
@@ -199,6 +200,8 @@ def load_run(group: Group, seed: int, study_dir: Path, steps: int) -> RunRecord:
     within = [e for e in history if e["step"] <= steps]
     beyond = [e for e in history if e["step"] > steps]
     rec.evaluations = within
+    wall = data.get("wall_time_s")
+    rec.train_time_s = float(wall) if _number(wall) else None
     rec.last_step = int(within[-1]["step"]) if within else 0
     have = {int(e["step"]) for e in within}
     want = [freq * k for k in range(1, expected + 1)]
@@ -293,6 +296,22 @@ def table3(study: Study, study_dir: Path, runs: dict[str, list[RunRecord]], seed
         "episodes_per_evaluation": sorted({int(e["episodes"]) for rs in runs.values() for r in rs if r.complete
                                            for e in r.evaluations if "episodes" in e}),
         "groups": [group_row(g, runs[g.name], seed, resamples) for g in study.groups],
+        "compute": compute_summary(runs),
+    }
+
+
+def compute_summary(runs: dict[str, list[RunRecord]]) -> dict:
+    """The trainers' wall-clock: each run's own clock, summed over its resumes (one torch thread per run)."""
+    def total(recs: list[RunRecord]) -> dict:
+        timed = [r.train_time_s for r in recs if r.train_time_s is not None]
+        return {"runs": len(recs), "timed": len(timed), "train_time_s": float(sum(timed)) if timed else None}
+    every = [r for rs in runs.values() for r in rs]
+    return {
+        "definition": ("per run the trainer's wall-clock from its evaluations.json (wall_time_s), summed over "
+                       "its resumes; time a run spent paused counts, time between a kill and its resume does not"),
+        "complete": total([r for r in every if r.complete]),
+        "all": total([r for r in every if r.status in ("complete", "incomplete")]),
+        "per_group": {name: total([r for r in rs if r.complete]) for name, rs in runs.items()},
     }
 
 
@@ -515,6 +534,21 @@ def _runs_cell(g: dict) -> str:
     return "; ".join(parts)
 
 
+def _hours(seconds: float | None) -> str:
+    return "—" if seconds is None else f"{seconds / 3600:.2f}"
+
+
+def _compute_line(c: dict) -> str:
+    done, every = c["complete"], c["all"]
+    parts = [f"Trainer time: {_hours(done['train_time_s'])} h over the {done['timed']} complete runs"
+             + (f" ({done['runs'] - done['timed']} without a recorded time)" if done["runs"] > done["timed"] else "")]
+    if every["train_time_s"] is not None and every["runs"] > done["runs"]:
+        parts.append(f"{_hours(every['train_time_s'])} h with the incomplete ones")
+    groups = "; ".join(f"{name} {_hours(t['train_time_s'])} h" for name, t in c["per_group"].items() if t["timed"])
+    return ("; ".join(parts) + (f" ({groups})" if groups else "") + ". Each run's own wall-clock, one torch thread, "
+            "summed over its resumes; time paused counts.")
+
+
 def _episodes(table: dict) -> str:
     eps = table.get("episodes_per_evaluation") or []
     return " or ".join(str(e) for e in eps) if eps else "?"
@@ -555,8 +589,9 @@ def table3_markdown(table: dict, stats: dict | None = None, command: str | None 
         "",
         "## Per run",
         "",
-        "| Group | Seed | Status | Final success % | Convergence step | Return (last 5) | Best evaluation % (step) |",
-        "|---|---|---|---|---|---|---|",
+        "| Group | Seed | Status | Final success % | Convergence step | Return (last 5) | Best evaluation % (step) | "
+        "Trainer time (h) |",
+        "|---|---|---|---|---|---|---|---|",
     ]
     for g in table["groups"]:
         for r in g["runs"]:
@@ -568,7 +603,10 @@ def table3_markdown(table: dict, stats: dict | None = None, command: str | None 
                 fs = f"({fs}, not used)" if fs != "—" else fs
                 cs = "—" if r["final_success"] is None else f"({cs}, not used)"
                 ret = f"({ret}, not used)" if ret != "—" else ret
-            lines.append(f"| {g['name']} | {r['seed']} | {r['note']} | {fs} | {cs} | {ret} | {best} |")
+            lines.append(f"| {g['name']} | {r['seed']} | {r['note']} | {fs} | {cs} | {ret} | {best} | "
+                         f"{_hours(r.get('train_time_s'))} |")
+    if table.get("compute"):
+        lines += ["", _compute_line(table["compute"])]
     missing = [(g["name"], r) for g in table["groups"] for r in g["not_used"]]
     lines += ["", "## Runs not used", ""]
     if missing:
