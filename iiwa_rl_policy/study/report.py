@@ -604,9 +604,8 @@ def table3_markdown(table: dict, stats: dict | None = None, command: str | None 
                 cs = "—" if r["final_success"] is None else f"({cs}, not used)"
                 ret = f"({ret}, not used)" if ret != "—" else ret
             lines.append(f"| {g['name']} | {r['seed']} | {r['note']} | {fs} | {cs} | {ret} | {best} | "
-                         f"{_hours(r.get('train_time_s'))} |")
-    if table.get("compute"):
-        lines += ["", _compute_line(table["compute"])]
+                         f"{_hours(r['train_time_s'])} |")
+    lines += ["", _compute_line(table["compute"])]
     missing = [(g["name"], r) for g in table["groups"] for r in g["not_used"]]
     lines += ["", "## Runs not used", ""]
     if missing:
