@@ -256,8 +256,7 @@ class RosReachEnv(ReachEnvCore):
                            else "a curriculum_node (judge:=false) answering")
                 raise RosTransportError(f"no {missing} found on DDS domain {self.domain_id} within {startup_timeout:g} s")
             self._executor.spin_once(timeout_sec=0.05)
-        if self._proc is None:
-            self._check_remote_parameters(max(5.0, deadline - time.monotonic()))
+        self._check_remote_parameters(max(5.0, deadline - time.monotonic()))
 
     def _recorder_connected(self) -> bool:
         """The recorder has a subscription, matched to its publisher, on every topic of the
@@ -315,7 +314,16 @@ class RosReachEnv(ReachEnvCore):
                     and self._stage_seen and self._goals_heard)
 
     def _check_remote_parameters(self, timeout: float) -> None:
-        """A sim node we did not start must run lock-step with our physics and goal boxes."""
+        """The sim node runs lock-step with our physics and goal boxes, and knows our readers.
+
+        The parameter round trip is also the handshake before the first request: matching
+        is one-sided, and our readers seeing the node's writers does not mean its writers
+        see our readers; a reply written before they do is lost (volatile QoS), and the
+        first reset then waits out ``timeout`` (CI, stop 22, under load). Our participant
+        announces its readers in order on one reliable discovery writer, and this client's
+        reply reader is announced after every reader of this env and its recorder, so a
+        reply from the node's parameter service means the node has matched all of them.
+        The request is read-only, so it is re-sent each second until one is answered."""
         import time
 
         from rcl_interfaces.srv import GetParameters
@@ -329,10 +337,15 @@ class RosReachEnv(ReachEnvCore):
                 raise RosTransportError("the sim node's parameter service /sim/get_parameters did not appear")
             self._executor.spin_once(timeout_sec=0.05)
         names = list(expected)
-        future = client.call_async(GetParameters.Request(names=names))
-        while not future.done():
-            if time.monotonic() > deadline:
+        future, sent = None, 0.0
+        while future is None or not future.done():
+            now = time.monotonic()
+            if now > deadline:
                 raise RosTransportError("the sim node did not report its parameters")
+            if now - sent >= 1.0:
+                if future is not None:
+                    client.remove_pending_request(future)
+                future, sent = client.call_async(GetParameters.Request(names=names)), now
             self._executor.spin_once(timeout_sec=0.05)
         from rclpy.parameter import parameter_value_to_python
 
@@ -471,6 +484,7 @@ class RosReachEnv(ReachEnvCore):
                 raise RosTransportError(
                     f"sim_node did not answer within {self.timeout:g} s on DDS domain {self.domain_id}"
                     + ("" if alive else f" (it exited with status {self._proc.returncode})")
+                    + ("" if self._proc is None else f"; its log: {_tail(self.log_path)}")
                 )
             self._executor.spin_once(timeout_sec=0.01)
 
