@@ -6,13 +6,16 @@
 #
 # Usage: bash scripts/study_continue.sh [STUDY_FILE=config/studies/paper.yaml] [DIR=runs/paper] [JOBS=2]
 #   IIWA_RL_SNAPSHOT (default /work/snap-study) and IIWA_RL_STUDY_VENV (default /root/venv-study)
-#   choose the snapshot worktree and its venv; an existing pair is reused as it is.
+#   choose the snapshot worktree and its venv; an existing pair is reused as it is. A missing
+#   worktree is made at IIWA_RL_SNAPSHOT_REV (default HEAD): on a new machine, give the revision
+#   the study's runs were trained at (results/paper: 1a10021) so the rest train with the same code.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 STUDY=${1:-config/studies/paper.yaml}
 DIR=${2:-runs/paper}
 JOBS=${3:-2}
 SNAP=${IIWA_RL_SNAPSHOT:-/work/snap-study}
+REV=${IIWA_RL_SNAPSHOT_REV:-HEAD}
 VENV=${IIWA_RL_STUDY_VENV:-/root/venv-study}
 NAME=$(basename "$DIR")
 if [ ! -d "$DIR" ] && [ -d "results/$NAME/runs" ]; then
@@ -21,7 +24,7 @@ if [ ! -d "$DIR" ] && [ -d "results/$NAME/runs" ]; then
 fi
 mkdir -p "$DIR"
 if [ ! -x "$VENV/bin/iiwa-rl" ] || [ ! -d "$SNAP" ]; then
-    [ -d "$SNAP" ] || git worktree add --detach "$SNAP" HEAD
+    [ -d "$SNAP" ] || git worktree add --detach "$SNAP" "$REV"
     (cd "$SNAP" && IIWA_RL_VENV="$VENV" bash scripts/setup.sh)
 fi
 ABS_DIR=$(cd "$DIR" && pwd)
