@@ -323,10 +323,13 @@ class RosReachEnv(ReachEnvCore):
         announces its readers in order on one reliable discovery writer, and this client's
         reply reader is announced after every reader of this env and its recorder, so a
         reply from the node's parameter service means the node has matched all of them.
-        The request is read-only, so it is re-sent each second until one is answered."""
+        The request is read-only, so it is re-sent each second until one is answered
+        (:func:`iiwa_rl_sim.ros.node.call_until_answered`)."""
         import time
 
         from rcl_interfaces.srv import GetParameters
+
+        from iiwa_rl_sim.ros.node import call_until_answered
 
         expected = yaml_params(self.sim_config, self.task_config)
         expected["lockstep_topics"] = self.publish_topics
@@ -337,19 +340,12 @@ class RosReachEnv(ReachEnvCore):
                 raise RosTransportError("the sim node's parameter service /sim/get_parameters did not appear")
             self._executor.spin_once(timeout_sec=0.05)
         names = list(expected)
-        future, sent = None, 0.0
-        while future is None or not future.done():
-            now = time.monotonic()
-            if now > deadline:
-                raise RosTransportError("the sim node did not report its parameters")
-            if now - sent >= 1.0:
-                if future is not None:
-                    client.remove_pending_request(future)
-                future, sent = client.call_async(GetParameters.Request(names=names)), now
-            self._executor.spin_once(timeout_sec=0.05)
+        reply = call_until_answered(client, lambda: GetParameters.Request(names=names), self._executor, deadline)
+        if reply is None:
+            raise RosTransportError("the sim node did not report its parameters")
         from rclpy.parameter import parameter_value_to_python
 
-        values = [parameter_value_to_python(v) for v in future.result().values]
+        values = [parameter_value_to_python(v) for v in reply.values]
         wrong = []
         for name, got in zip(names, values):
             want = expected[name]

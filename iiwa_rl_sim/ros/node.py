@@ -144,6 +144,25 @@ def make_executor(kind: str, context=None):
     raise ConfigError(f"executor must be 'events' or 'single', got {kind!r}")
 
 
+def call_until_answered(client, make_request, executor, deadline: float, resend_s: float = 1.0):
+    """Call ``client`` and re-send ``make_request()`` every ``resend_s`` until any of the
+    calls is answered, spinning ``executor``; the response, or None at ``deadline``
+    (``time.monotonic()``). Only for idempotent requests: a request sent before the
+    server's reader (or its reply writer) has matched ours is lost, and re-sending is the
+    only cure a client has; every call stays pending, so a late answer to an earlier one
+    counts."""
+    futures: list = []
+    while time.monotonic() < deadline:
+        futures.append(client.call_async(make_request()))
+        resend = min(time.monotonic() + resend_s, deadline)
+        while time.monotonic() < resend:
+            executor.spin_once(timeout_sec=0.05)
+            done = next((f for f in futures if f.done()), None)
+            if done is not None:
+                return done.result()
+    return None
+
+
 class StopFlag:
     """Set by SIGINT/SIGTERM; a ``spin_once`` loop checks it between calls, so a callback
     is never cut off half-way by a context shutting down under it and the owner always

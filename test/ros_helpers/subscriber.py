@@ -43,6 +43,7 @@ end = time.monotonic() + args.timeout
 if args.resume:
     from std_srvs.srv import Trigger
 
+    from iiwa_rl_sim.ros.node import call_until_answered
     from iiwa_rl_sim.ros.qos import SERVICE_QOS
 
     client = node.create_client(Trigger, args.resume, qos_profile=SERVICE_QOS)
@@ -50,13 +51,7 @@ if args.resume:
         executor.spin_once(timeout_sec=0.05)
     # a request sent before the server's reader matched ours is lost: resend (resuming twice
     # is harmless) every second until one is answered
-    futures, answered = [], None
-    while answered is None and time.monotonic() < end:
-        futures.append(client.call_async(Trigger.Request()))
-        resend = time.monotonic() + 1.0
-        while answered is None and time.monotonic() < min(resend, end):
-            executor.spin_once(timeout_sec=0.05)
-            answered = next((f.result() for f in futures if f.done()), None)
+    answered = call_until_answered(client, Trigger.Request, executor, end)
     print("resumed" if answered is not None and answered.success else "resume failed", flush=True)
 while len(received) < args.count and time.monotonic() < end:
     executor.spin_once(timeout_sec=0.05)
