@@ -108,6 +108,10 @@ def test_pacer_catches_up_and_caps():
     assert p.due(1 / 240 + 2e-6) == 0
     assert p.due(5 / 240 + 1e-6) == 4  # a late tick does the missed steps
     assert p.due(1.0) == 8 and p.dropped == 240 - 5 - 8
+    assert p.take_dropped() == 240 - 5 - 8 and p.take_dropped() == 0  # handed out once
+    assert p.due(1.0 + 20 / 240 + 1e-6) == 8 and p.take_dropped() == 12 and p.dropped == 240 - 5 - 8 + 12
+    p.restart(2.0)
+    assert p.dropped == 0 and p.take_dropped() == 0
     # over a long run the count is exact
     p = RealTimePacer(240.0, start=0.0)
     total = sum(p.due(t) for t in np.arange(0.0, 5.0, 0.0037))
