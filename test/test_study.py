@@ -95,6 +95,13 @@ def test_local_backend_start_skip_and_move_aside(tmp_path):
     other = _study(tmp_path, steps=300, name="other")
     with pytest.raises(StudyError, match="another study"):
         run_study(other, root, jobs=1, report=messages.append)
+    # the same runs with more robustness groups: accepted, the stored copy follows, nothing retrains
+    more = yaml.safe_load(path.read_text())
+    more["robustness"] = {"groups": ["A", "B"], "episodes": 5, "seed": 3}
+    path.write_text(yaml.safe_dump(more))
+    assert run_study(path, root, jobs=1, report=messages.append) == {k: "skip" for k in summary}
+    assert Study.load(root / "study.yaml").robustness_groups == ("A", "B")
+    assert any("robustness changed" in m for m in messages)
 
 
 def test_a_killed_run_resumes_and_is_not_started_twice(tmp_path):

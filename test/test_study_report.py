@@ -70,8 +70,9 @@ def _condition(name, family, first_touch, hold, sim=None):
             "ee_speed_at_reach": 1.0}
 
 
-def _robustness(study_dir: Path, seed: int, ft: float, hold, episodes: int = 100) -> None:
-    path = study_dir / "robustness" / "default" / "curriculum-sac-her" / f"seed{seed}.json"
+def _robustness(study_dir: Path, seed: int, ft: float, hold, episodes: int = 100, algo: str = "curriculum-sac-her",
+                group: str = "Cur") -> None:
+    path = study_dir / "robustness" / "default" / algo / f"seed{seed}.json"
     path.parent.mkdir(parents=True, exist_ok=True)
     conds = [
         _condition("nominal", "paper", ft, hold),
@@ -81,8 +82,8 @@ def _robustness(study_dir: Path, seed: int, ft: float, hold, episodes: int = 100
         _condition("mass_per_link_pm15", "future", ft, 0.9, {"mass_scale_range": [0.85, 1.15]}),
     ] + [_condition(f"mass_sweep_x{m:g}", "mass_sweep", max(0.0, ft - abs(m - 1.0) * 0.5), 0.8,
                     {"mass_scale_range": [0.9 * m, 1.1 * m]}) for m in (0.5, 1.0, 1.5, 2.0)]
-    path.write_text(json.dumps({"model": f"runs/seed{seed}/best_model.zip", "run": f"default/curriculum-sac-her/seed{seed}",
-                                "group": "Cur", "episodes": episodes, "seed": 777, "dwell_steps": 30,
+    path.write_text(json.dumps({"model": f"runs/seed{seed}/best_model.zip", "run": f"default/{algo}/seed{seed}",
+                                "group": group, "episodes": episodes, "seed": 777, "dwell_steps": 30,
                                 "conditions": conds, "wall_time_s": 1.0}))
 
 
@@ -299,6 +300,36 @@ def test_robustness_summary_over_the_complete_runs_models(study, study_dir):
     assert "chatter_per_joint" not in nominal["metrics"]  # lists are not averaged
     assert [c["mass_scale"] for c in rob["conditions"] if c["family"] == "mass_sweep"] == [0.5, 1.0, 1.5, 2.0]
     assert by_name["mass_per_link_pm15"]["mass_scale"] is None  # not a sweep point
+
+
+def test_robustness_groups_are_summarized_apart_never_pooled(study_path, study_dir, tmp_path):
+    data = yaml.safe_load(study_path.read_text())
+    data["robustness"]["groups"] = ["Cur", "Base"]
+    study = Study.from_dict(data)
+    _robustness(study_dir, 11, 0.5, 0.2, algo="sac-her", group="Base")
+    _robustness(study_dir, 12, 0.3, 0.4, algo="sac-her", group="Base")
+    rob = R.robustness_summary(study, study_dir, R.load_runs(study, study_dir))
+    assert rob["primary"] == "Cur" and rob["groups"] == ["Cur", "Base"]
+    # the top level (Fig. 6, the paper's column) is the primary group's alone
+    nominal = next(c for c in rob["conditions"] if c["name"] == "nominal")
+    assert nominal["metrics"]["first_touch_success"]["mean"] == pytest.approx(0.85)
+    assert nominal["models"] == ["Cur seed 1", "Cur seed 2"]
+    base = rob["by_group"]["Base"]
+    assert base["models"] == ["Base seed 11", "Base seed 12"]
+    b_nominal = next(c for c in base["conditions"] if c["name"] == "nominal")
+    assert b_nominal["metrics"]["first_touch_success"]["mean"] == pytest.approx(0.4)
+    assert b_nominal["metrics"]["hold_fraction"]["std"] == pytest.approx(np.std([0.2, 0.4], ddof=1))
+    status = {m["label"]: m["status"] for m in rob["models"] if m["group"] == "Base"}
+    assert status == {"Base seed 11": "used", "Base seed 12": "used", "Base seed 13": "missing",
+                      "Base seed 14": "missing"}
+    md = R.robustness_markdown(rob)
+    row = next(line for line in md.splitlines() if line.startswith("| nominal |") and "/" in line)
+    assert "40.0 ± 14.1 / 0.300 ± 0.141" in row and row.count("/") == 2
+    from iiwa_rl_policy.study import figures
+    made = figures.robustness_by_group(rob, tmp_path / "fig6b.png")
+    assert made["file"] and (tmp_path / "fig6b.png").stat().st_size > 10_000
+    assert "mass_x1.5" in made["note"] and "damping" not in made["note"]
+    assert figures.robustness(rob, tmp_path / "fig6.png")["used"] == ["Cur seed 1", "Cur seed 2"]
 
 
 def test_robustness_with_other_episodes_is_excluded(study, study_dir):

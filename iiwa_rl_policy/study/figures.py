@@ -159,9 +159,12 @@ def final_performance(table: dict, stats: dict, path: Path) -> dict:
 
 
 # ---------------------------------------------------------------------- Fig. 6 and the mass sweep
-def _models(rob: dict) -> tuple[list[str], list[str]]:
-    used = [m["label"] for m in rob["models"] if m["status"] == "used"]
-    return used, [f"{m['label']}: {m['note']}" for m in rob["models"] if m["status"] != "used"]
+def _models(rob: dict, group: str | None = None) -> tuple[list[str], list[str]]:
+    """The models behind a figure: the primary robustness group's (``group``: another's)."""
+    group = group or rob.get("primary")
+    mine = [m for m in rob["models"] if m.get("group", group) == group]
+    used = [m["label"] for m in mine if m["status"] == "used"]
+    return used, [f"{m['label']}: {m['note']}" for m in mine if m["status"] != "used"]
 
 
 def _metric(c: dict, key: str, scale: float) -> tuple[float | None, float | None, list[float]]:
@@ -231,6 +234,54 @@ def robustness(rob: dict, path: Path) -> dict:
     plt.close(fig)
     return {"file": str(path), "used": used, "not_used": not_used,
             "note": "conditions: " + ", ".join(c["name"] for c in conds)}
+
+
+def robustness_by_group(rob: dict, path: Path) -> dict:
+    """Fig. 6b: every robustness group side by side on the paper's six conditions and the
+    one-step action delay — first-touch success (top) and hold fraction (bottom), bars =
+    mean ± std over each group's best models, dots = models. Written only when two or more
+    groups have results."""
+    groups = [g for g, v in (rob.get("by_group") or {}).items() if v["conditions"]]
+    used = [lb for g in groups for lb in rob["by_group"][g]["models"]]
+    not_used = [f"{m['label']}: {m['note']}" for m in rob["models"] if m["status"] != "used"]
+    if len(groups) < 2:
+        return {"file": None, "used": used, "not_used": not_used,
+                "note": "not written: fewer than two robustness groups with results"}
+    names = list(dict.fromkeys(c["name"] for g in groups for c in rob["by_group"][g]["conditions"]
+                               if c["family"] == "paper" or c["name"].startswith("action_delay")))
+    labels = {c["name"]: c.get("label") or c["name"] for g in groups for c in rob["by_group"][g]["conditions"]}
+    fig, axes = plt.subplots(2, 1, figsize=(max(9.0, 1.3 * len(names) + 3), 7.5), sharex=True)
+    rng = np.random.default_rng(0)
+    w = 0.8 / len(groups)
+    for ax, key, ylabel in ((axes[0], "first_touch_success", "first-touch success, % of episodes"),
+                            (axes[1], "hold_fraction", "hold, % of steps after the touch")):
+        for j, g in enumerate(groups):
+            color, _ = _style(j)
+            by_name = {c["name"]: c for c in rob["by_group"][g]["conditions"]}
+            for i, name in enumerate(names):
+                x = i - 0.4 + w * (j + 0.5)
+                if name not in by_name:
+                    continue
+                mean, std, vals = _metric(by_name[name], key, 100.0)
+                if mean is None:
+                    ax.text(x, 1, "n/a", ha="center", fontsize=6, rotation=90)
+                    continue
+                ax.bar(x, mean, width=w, color=color, alpha=0.6, yerr=std, capsize=2, error_kw={"lw": 0.8},
+                       label=f"{g} (n = {len(rob['by_group'][g]['models'])})" if i == 0 else None)
+                ax.scatter(x + rng.uniform(-0.25 * w, 0.25 * w, len(vals)), vals, s=6, color="k", zorder=3)
+        ax.set_ylim(0, 110)
+        ax.set_ylabel(ylabel, fontsize=8)
+        ax.grid(axis="y", alpha=0.3)
+    axes[0].legend(loc="lower left", fontsize=7, ncol=2)
+    axes[1].set_xticks(np.arange(len(names)))
+    axes[1].set_xticklabels([_wrap(labels[n], 18) for n in names], rotation=30, ha="right", fontsize=7)
+    axes[0].set_title(f"Fig. 6b — zero-shot robustness per group (best models, {rob['episodes']} episodes per "
+                      "condition each)", fontsize=10)
+    fig.tight_layout()
+    fig.savefig(path, dpi=DPI, bbox_inches="tight")
+    plt.close(fig)
+    return {"file": str(path), "used": used, "not_used": not_used,
+            "note": "groups: " + ", ".join(groups) + "; conditions: " + ", ".join(names)}
 
 
 def mass_sweep(rob: dict, path: Path) -> dict:
@@ -304,4 +355,5 @@ def task_sequence(frames, path: Path) -> dict:
                                                                 "did not touch the goal: closest approach shown")}
 
 
-__all__ = ["final_performance", "learning_curves", "mass_sweep", "robustness", "task_sequence"]
+__all__ = ["final_performance", "learning_curves", "mass_sweep", "robustness", "robustness_by_group",
+           "task_sequence"]

@@ -389,49 +389,75 @@ def _number(v: Any) -> bool:
 
 
 def robustness_summary(study: Study, study_dir: Path, runs: dict[str, list[RunRecord]]) -> dict:
-    """``robustness.json``: each condition's mean ± std over the robustness groups' best
+    """``robustness.json``: each condition's mean ± std over a robustness group's best
     models, per metric, with every model's value. A model is used when its result file
-    reads, matches the study's episodes and seed, and its training run is complete."""
-    out: dict[str, Any] = {"groups": list(study.robustness_groups), "episodes": study.robustness_episodes,
+    reads, matches the study's episodes and seed, and its training run is complete.
+
+    Groups are never pooled: ``by_group`` holds every robustness group's conditions;
+    the top-level ``conditions`` (Fig. 6, the mass sweep, the paper's column) are the
+    first group's, ``primary`` — the study's method, compared with the paper's Fig. 6."""
+    groups = list(study.robustness_groups)
+    out: dict[str, Any] = {"groups": groups, "primary": groups[0] if groups else None,
+                           "episodes": study.robustness_episodes,
                            "seed": study.robustness_seed, "models": [], "metrics": [], "conditions": [],
+                           "by_group": {},
                            "paper_fig6_pct": PAPER_FIG6, "paper_mass_plateau_pct": PAPER_MASS_PLATEAU_PCT,
                            "definitions": {"std": "sample std over models (ddof = 1)",
                                            "null": "a model's null value is left out of mean and std and "
-                                                   "listed in null_models"}}
-    if not study.robustness_groups:
+                                                   "listed in null_models",
+                                           "conditions": "over the primary group's models only; by_group: "
+                                                         "each robustness group's, same layout"}}
+    if not groups:
         out["note"] = "the study names no robustness groups"
         return out
+    for name in groups:
+        used = _robustness_models(study, study_dir, runs, name, out["models"])
+        metrics, conditions = _robustness_conditions(used)
+        out["by_group"][name] = {"models": [label for label, _ in used], "metrics": metrics, "conditions": conditions}
+    primary = out["by_group"][out["primary"]]
+    out["metrics"], out["conditions"] = primary["metrics"], primary["conditions"]
+    return out
+
+
+def _robustness_models(study: Study, study_dir: Path, runs: dict[str, list[RunRecord]], name: str,
+                       models: list[dict]) -> list[tuple[str, list[dict]]]:
+    """The usable (label, conditions) of group ``name``'s best models; appends every
+    model's status to ``models``."""
     used: list[tuple[str, list[dict]]] = []
-    for name in study.robustness_groups:
-        g = study.group(name)
-        by_seed = {r.seed: r for r in runs[name]}
-        for s in g.seeds:
-            label = f"{name} seed {s}"
-            path = robustness_path(_spec(g, s, study.steps), study_dir)
-            m = {"label": label, "group": name, "seed": s, "file": str(path), "status": "used", "note": "",
-                 "model": None, "training": by_seed[s].note}
-            if not path.is_file():
-                m.update(status="missing", note="missing: no result file")
+    g = study.group(name)
+    by_seed = {r.seed: r for r in runs[name]}
+    for s in g.seeds:
+        label = f"{name} seed {s}"
+        path = robustness_path(_spec(g, s, study.steps), study_dir)
+        m = {"label": label, "group": name, "seed": s, "file": str(path), "status": "used", "note": "",
+             "model": None, "training": by_seed[s].note}
+        if not path.is_file():
+            m.update(status="missing", note="missing: no result file")
+        else:
+            try:
+                data = json.loads(path.read_text())
+                conds = list(data["conditions"])
+                assert all(isinstance(c, dict) and "name" in c for c in conds), "a condition without a name"
+            except (OSError, ValueError, KeyError, TypeError, AssertionError) as exc:
+                m.update(status="unreadable", note=f"unreadable: {type(exc).__name__}: {exc}")
             else:
-                try:
-                    data = json.loads(path.read_text())
-                    conds = list(data["conditions"])
-                    assert all(isinstance(c, dict) and "name" in c for c in conds), "a condition without a name"
-                except (OSError, ValueError, KeyError, TypeError, AssertionError) as exc:
-                    m.update(status="unreadable", note=f"unreadable: {type(exc).__name__}: {exc}")
+                m["model"] = data.get("model")
+                m["dwell_steps"] = data.get("dwell_steps")
+                bad = [f"{k}={data.get(k)!r} (study: {v!r})" for k, v in (("episodes", study.robustness_episodes),
+                                                                        ("seed", study.robustness_seed))
+                       if data.get(k) != v]
+                if bad:
+                    m.update(status="excluded", note="excluded: " + ", ".join(bad))
+                elif not by_seed[s].complete:
+                    m.update(status="excluded", note=f"excluded: training run {by_seed[s].note}")
                 else:
-                    m["model"] = data.get("model")
-                    m["dwell_steps"] = data.get("dwell_steps")
-                    bad = [f"{k}={data.get(k)!r} (study: {v!r})" for k, v in (("episodes", study.robustness_episodes),
-                                                                            ("seed", study.robustness_seed))
-                           if data.get(k) != v]
-                    if bad:
-                        m.update(status="excluded", note="excluded: " + ", ".join(bad))
-                    elif not by_seed[s].complete:
-                        m.update(status="excluded", note=f"excluded: training run {by_seed[s].note}")
-                    else:
-                        used.append((label, conds))
-            out["models"].append(m)
+                    used.append((label, conds))
+        models.append(m)
+    return used
+
+
+def _robustness_conditions(used: list[tuple[str, list[dict]]]) -> tuple[list[str], list[dict]]:
+    """Per condition (in the order first met), each metric's mean ± std over ``used``."""
     names: list[str] = []
     first: dict[str, dict] = {}
     metrics: list[str] = list(ROBUSTNESS_METRICS)
@@ -442,7 +468,7 @@ def robustness_summary(study: Study, study_dir: Path, runs: dict[str, list[RunRe
                 first[c["name"]] = c
             metrics += [k for k, v in c.items() if k not in _CONDITION_KEYS and k not in metrics
                         and (_number(v) or v is None)]
-    out["metrics"] = metrics
+    out = []
     for name in names:
         c0 = first[name]
         entry: dict[str, Any] = {"name": name, "family": c0.get("family"), "label": c0.get("label") or name,
@@ -466,8 +492,8 @@ def robustness_summary(study: Study, study_dir: Path, runs: dict[str, list[RunRe
         match = paper_fig6(name)
         entry["paper"] = {"condition": match[0], "first_touch_success_pct": match[1]} if match else None
         entry["mass_scale"] = mass_scale(c0) if c0.get("family") == "mass_sweep" else None
-        out["conditions"].append(entry)
-    return out
+        out.append(entry)
+    return metrics, out
 
 
 def mass_scale(condition: dict) -> float | None:
@@ -668,10 +694,12 @@ def stats_markdown(stats: dict) -> str:
 
 
 def robustness_markdown(rob: dict) -> str:
-    """A short Markdown view of ``robustness.json`` (first-touch success and hold)."""
+    """A short Markdown view of ``robustness.json`` (first-touch success and hold): the
+    primary group's table, then every robustness group side by side."""
     lines = ["## Robustness (robustness.json)", ""]
-    used = [m["label"] for m in rob["models"] if m["status"] == "used"]
-    lines.append(f"Best models used: {', '.join(used) if used else 'none'}.")
+    primary = rob.get("primary")
+    used = [m["label"] for m in rob["models"] if m["status"] == "used" and m.get("group", primary) == primary]
+    lines.append(f"Best models used{f' ({primary})' if primary else ''}: {', '.join(used) if used else 'none'}.")
     not_used = [f"- {m['label']}: {m['note']}" for m in rob["models"] if m["status"] != "used"]
     if not_used:
         lines += ["", "Models not used:", ""] + not_used
@@ -679,12 +707,33 @@ def robustness_markdown(rob: dict) -> str:
         lines += ["", "| Condition | Family | First-touch success % | Paper | Hold fraction | n |", "|---|---|---|---|---|---|"]
         for c in rob["conditions"]:
             ft = c["metrics"]["first_touch_success"]
-            pct = {k: (None if ft[k] is None else 100 * ft[k]) for k in ("mean", "std")}
-            hold = c["metrics"]["hold_fraction"]
-            hold_s = "—" if hold["mean"] is None else (f"{hold['mean']:.3f}" + ("" if hold["std"] is None else f" ± {hold['std']:.3f}"))
             paper = _pct(c["paper"]["first_touch_success_pct"]) if c["paper"] else "—"
-            lines.append(f"| {c['name']} | {c['family']} | {_pct(pct)} | {paper} | {hold_s} | {ft['n']} |")
+            lines.append(f"| {c['name']} | {c['family']} | {_pct(_as_pct(ft))} | {paper} | "
+                         f"{_fraction(c['metrics']['hold_fraction'])} | {ft['n']} |")
+    groups = [g for g, v in (rob.get("by_group") or {}).items() if v["conditions"]]
+    if len(groups) > 1:
+        lines += ["", "### Every robustness group (first-touch success % / hold fraction, mean ± std over its models)",
+                  "", "| Condition | " + " | ".join(f"{g} (n = {len(rob['by_group'][g]['models'])})" for g in groups) + " |",
+                  "|---|" + "---|" * len(groups)]
+        names = list(dict.fromkeys(c["name"] for g in groups for c in rob["by_group"][g]["conditions"]))
+        for name in names:
+            cells = []
+            for g in groups:
+                c = next((c for c in rob["by_group"][g]["conditions"] if c["name"] == name), None)
+                cells.append("—" if c is None else f"{_pct(_as_pct(c['metrics']['first_touch_success']))} / "
+                                                   f"{_fraction(c['metrics']['hold_fraction'])}")
+            lines.append(f"| {name} | " + " | ".join(cells) + " |")
     return "\n".join(lines) + "\n"
+
+
+def _as_pct(m: dict) -> dict:
+    return {k: (None if m[k] is None else 100 * m[k]) for k in ("mean", "std")}
+
+
+def _fraction(m: dict) -> str:
+    if m["mean"] is None:
+        return "—"
+    return f"{m['mean']:.3f}" + ("" if m["std"] is None else f" ± {m['std']:.3f}")
 
 
 __all__ = [

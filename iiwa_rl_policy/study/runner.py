@@ -136,6 +136,12 @@ class Study:
             run.config()
         return study
 
+    def trains_like(self, other: "Study") -> bool:
+        """Same runs (name, budget, groups, overrides): only what is done with finished
+        runs (comparisons, robustness) may differ."""
+        return (self.name, self.steps, self.groups, self.overrides) == (other.name, other.steps, other.groups,
+                                                                          other.overrides)
+
     def runs(self) -> list["RunSpec"]:
         return [RunSpec(g.name, g.algo, g.profile, s, self.steps, self.overrides) for g in self.groups for s in g.seeds]
 
@@ -470,9 +476,14 @@ def run_study(study_path: Path, root: Path, jobs: int, backend: str = "local", a
     root = Path(root)
     root.mkdir(parents=True, exist_ok=True)
     stored = root / "study.yaml"
-    if stored.exists() and Study.load(stored) != study:
-        raise StudyError(f"{root} holds another study ({stored}); use another directory")
-    if not stored.exists():
+    if stored.exists():
+        before = Study.load(stored)
+        if not before.trains_like(study):
+            raise StudyError(f"{root} holds another study ({stored}); use another directory")
+        if before != study:  # the same runs; new comparisons or robustness groups
+            shutil.copyfile(study_path, stored)
+            report(f"{stored}: comparisons or robustness changed (the runs did not); updated from {study_path}")
+    else:
         shutil.copyfile(study_path, stored)
     revision = current_revision()
     tasks, summary, busy = [], {}, []

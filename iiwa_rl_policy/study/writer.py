@@ -26,6 +26,7 @@ FILES = {
     "fig4": "fig4_learning_curves.png",
     "fig5": "fig5_final_performance.png",
     "fig6": "fig6_robustness.png",
+    "fig6b": "fig6b_robustness_by_group.png",
     "mass": "fig_mass_sweep.png",
     "readme": "README.md",
 }
@@ -82,6 +83,7 @@ def write_report(study: Study, study_dir: Path, out: Path, seed: int = 0, resamp
                                            out / FILES["fig4"])
     made["fig5"] = figures.final_performance(table, stats, out / FILES["fig5"])
     made["fig6"] = figures.robustness(rob, out / FILES["fig6"])
+    made["fig6b"] = figures.robustness_by_group(rob, out / FILES["fig6b"])
     made["mass"] = figures.mass_sweep(rob, out / FILES["mass"])
     if render:
         made["fig3"] = _fig3(study, runs, out / FILES["fig3"])
@@ -137,7 +139,7 @@ def readme(study: Study, table: dict, rob: dict, manifest: dict) -> str:
     """The report folder's README: files, the command, and the runs behind each."""
     f = manifest["figures"]
     g_used = _compact([f"{g['name']} seed {s}" for g in table["groups"] for s in g["used_seeds"]])
-    rob_used = _compact([m["label"] for m in rob["models"] if m["status"] == "used"])
+    rob_used = _compact([m["label"] for m in rob["models"] if m["status"] == "used"])  # every group
 
     def fig_row(key: str, what: str) -> str:
         info = f[key]
@@ -167,6 +169,7 @@ def readme(study: Study, table: dict, rob: dict, manifest: dict) -> str:
         fig_row("fig4", "Fig. 4: learning curves, mean ± 1 std"),
         fig_row("fig5", "Fig. 5: final success, per-seed dots, paper markers, p-values"),
         fig_row("fig6", "Fig. 6: robustness, first-touch success and hold fraction per condition"),
+        fig_row("fig6b", "Fig. 6b: robustness of every robustness group, the paper's conditions and the action delay"),
         fig_row("mass", "Mass sweep: success and hold against the link-mass factor"),
         "",
         "## Runs not used",
