@@ -160,6 +160,23 @@ def test_study_status_cli(tmp_path):
         ("default/curriculum-sac-her/seed1", "left", 0), ("default/ddpg/seed2", "left", 0)]
 
 
+def test_study_run_only_the_selected_runs(tmp_path):
+    """``--only PATTERN``: the matching runs train, the others are left as they are; a
+    pattern that matches no run is one line, exit 2, before anything starts."""
+    path = _study(tmp_path)
+    root = tmp_path / "study"
+    cli = [sys.executable, "-m", "iiwa_rl_policy", "study", "run", str(path), "--dir", str(root), "--jobs", "1",
+           "--no-robustness"]
+    out = subprocess.run([*cli, "--only", "paper/*"], capture_output=True, text=True)
+    assert out.returncode == 2 and "matches no run" in out.stderr and len(out.stderr.strip().splitlines()) == 1
+    assert not root.exists()
+    out = subprocess.run([*cli, "--only", "default/ddpg/*"], capture_output=True, text=True)
+    assert out.returncode == 0, out.stdout + out.stderr
+    study = Study.load(path)
+    assert [status(spec, root).state for spec in study.runs()] == ["left", "done"]
+    assert not study.runs()[0].dir(root).exists()
+
+
 def test_study_robustness_cli_on_the_runs_finished_so_far(tmp_path):
     """``iiwa-rl study robustness``: the suite on each finished run of the robustness groups,
     once (a result newer than its model is kept); an unknown directory is one line, exit 2."""

@@ -35,7 +35,8 @@ def cmd_study_run(args: argparse.Namespace) -> int:
     t0 = time.monotonic()
     log = lambda msg: print(f"[study {time.strftime('%H:%M:%S')}] {msg}", flush=True)  # noqa: E731
     try:
-        summary = run_study(Path(args.study), root, args.jobs or default_jobs(), args.backend, args.address, cli, log)
+        summary = run_study(Path(args.study), root, args.jobs or default_jobs(), args.backend, args.address, cli, log,
+                            args.only)
         if not args.no_robustness:
             run_robustness(study, root, log)
     except StudyError as exc:
@@ -197,6 +198,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     r.add_argument("--backend", choices=["local", "ray"], default="local")
     r.add_argument("--address", default=None, help="Ray cluster address (default: a local Ray)")
     r.add_argument("--no-robustness", action="store_true", help="train only")
+    r.add_argument("--only", action="append", metavar="PATTERN",
+                   help="only the runs whose key matches (shell pattern, repeatable), e.g. 'paper/*/seed40[12]'")
     r.set_defaults(func=cmd_study_run)
 
     rb = ss.add_parser("robustness", help="the robustness suite on the runs finished so far (no training)")

@@ -26,6 +26,7 @@ Every run is the SB3 path of ``iiwa-rl train`` in its own process with one torch
 
 from __future__ import annotations
 
+import fnmatch
 import json
 import os
 import shutil
@@ -470,9 +471,16 @@ class RayBackend:
 
 # ---------------------------------------------------------------------- the study
 def run_study(study_path: Path, root: Path, jobs: int, backend: str = "local", address: str | None = None,
-              cli: list[str] | None = None, report: Callable[[str], None] = print) -> dict[str, Any]:
-    """Plan, then run every run that is not finished; returns {key: action/exit}."""
+              cli: list[str] | None = None, report: Callable[[str], None] = print,
+              only: list[str] | None = None) -> dict[str, Any]:
+    """Plan, then run every run that is not finished; returns {key: action/exit}.
+    ``only``: shell patterns on run keys (``paper/curriculum-sac-her/seed40*``); the other
+    runs are left as they are ("not selected")."""
     study = Study.load(study_path)
+    for pattern in only or []:
+        if not any(fnmatch.fnmatchcase(r.key, pattern) for r in study.runs()):
+            raise StudyError(f"--only {pattern!r} matches no run of the study (runs are named like "
+                             f"{study.runs()[0].key})")
     root = Path(root)
     root.mkdir(parents=True, exist_ok=True)
     stored = root / "study.yaml"
@@ -489,6 +497,9 @@ def run_study(study_path: Path, root: Path, jobs: int, backend: str = "local", a
     tasks, summary, busy = [], {}, []
     for spec, action in plan(study, root):
         d = spec.dir(root)
+        if only and not any(fnmatch.fnmatchcase(spec.key, p) for p in only):
+            summary[spec.key] = "not selected"
+            continue
         summary[spec.key] = action
         if action == "running":
             report(f"running elsewhere (pid {lock_owner(d)}): {spec.key}")
