@@ -9,6 +9,8 @@
 #   choose the snapshot worktree and its venv; an existing pair is reused as it is. A missing
 #   worktree is made at IIWA_RL_SNAPSHOT_REV (default HEAD): on a new machine, give the revision
 #   the study's runs were trained at (results/paper: 1a10021) so the rest train with the same code.
+#   The study file is this checkout's (a snapshot older than 9425103 compares it whole with DIR/study.yaml:
+#   copy the file there first when only its comparisons or robustness changed).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 STUDY=${1:-config/studies/paper.yaml}
@@ -28,8 +30,11 @@ if [ ! -x "$VENV/bin/iiwa-rl" ] || [ ! -d "$SNAP" ]; then
     (cd "$SNAP" && IIWA_RL_VENV="$VENV" bash scripts/setup.sh)
 fi
 ABS_DIR=$(cd "$DIR" && pwd)
+# the study file as given here (not the snapshot's copy): the snapshot pins the code, the
+# study file may since have gained comparisons or robustness groups
+ABS_STUDY=$(cd "$(dirname "$STUDY")" && pwd)/$(basename "$STUDY")
 echo "snapshot $SNAP at $(git -C "$SNAP" rev-parse --short HEAD), venv $VENV"
 cd "$SNAP"
-IIWA_RL_CLI="$VENV/bin/iiwa-rl" setsid nohup "$VENV/bin/iiwa-rl" study run "$STUDY" --dir "$ABS_DIR" --jobs "$JOBS" \
+IIWA_RL_CLI="$VENV/bin/iiwa-rl" setsid nohup "$VENV/bin/iiwa-rl" study run "$ABS_STUDY" --dir "$ABS_DIR" --jobs "$JOBS" \
     >> "$ABS_DIR/study.log" 2>&1 < /dev/null &
 echo "study runner PID $! (log $ABS_DIR/study.log; watch: iiwa-rl study status $DIR)"

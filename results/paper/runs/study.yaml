@@ -17,6 +17,8 @@ comparisons:             # one-tailed Mann-Whitney U on final success, first > s
   - [DDPG+HER, DDPG]
   - [Curriculum-SAC-HER, Curriculum-SAC-HER (paper profile)]
 robustness:              # iiwa-rl robustness on each group's best models, after training
-  groups: [Curriculum-SAC-HER]
+  # every group's best models; the first group's are compared with the paper's Fig. 6,
+  # the others are reported beside it (groups are never pooled)
+  groups: [Curriculum-SAC-HER, SAC+HER, DDPG, DDPG+HER, Curriculum-SAC-HER (paper profile)]
   episodes: 100          # per condition per model
   seed: 777              # not a training or evaluation seed of any run
