@@ -272,7 +272,7 @@ def robustness_by_group(rob: dict, path: Path) -> dict:
         ax.set_ylim(0, 110)
         ax.set_ylabel(ylabel, fontsize=8)
         ax.grid(axis="y", alpha=0.3)
-    axes[0].legend(loc="lower left", fontsize=7, ncol=2)
+    axes[0].legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=7, frameon=False)  # off the bars
     axes[1].set_xticks(np.arange(len(names)))
     axes[1].set_xticklabels([_wrap(labels[n], 18) for n in names], rotation=30, ha="right", fontsize=7)
     axes[0].set_title(f"Fig. 6b — zero-shot robustness per group (best models, {rob['episodes']} episodes per "
