@@ -291,8 +291,8 @@ class RealTimePacer:
     The simulation owes ``floor((now - start) · rate)`` steps at ``now``. A late timer
     tick therefore does the missed steps at once (at most ``max_catch_up`` per tick);
     a lag beyond that is dropped (the simulation then runs behind the wall clock) and
-    counted in :attr:`dropped`; :meth:`take_dropped` hands out the steps dropped since it
-    was last called (for a throttled log line).
+    counted in :attr:`dropped`; :attr:`untaken` counts those since :meth:`take_dropped`
+    last handed them out (for a throttled log line).
     """
 
     def __init__(self, rate: float, start: float, max_catch_up: int = 8) -> None:
@@ -308,7 +308,7 @@ class RealTimePacer:
         self._start = float(start)
         self._done = 0
         self.dropped = 0
-        self._untaken = 0
+        self.untaken = 0
 
     def due(self, now: float) -> int:
         """How many steps to do now (0..max_catch_up); they count as done."""
@@ -317,7 +317,7 @@ class RealTimePacer:
             return 0
         if owed > self.max_catch_up:
             self.dropped += owed - self.max_catch_up
-            self._untaken += owed - self.max_catch_up
+            self.untaken += owed - self.max_catch_up
             self._done += owed - self.max_catch_up
             owed = self.max_catch_up
         self._done += owed
@@ -325,7 +325,7 @@ class RealTimePacer:
 
     def take_dropped(self) -> int:
         """Steps dropped since the last call (or the last :meth:`restart`)."""
-        n, self._untaken = self._untaken, 0
+        n, self.untaken = self.untaken, 0
         return n
 
 

@@ -119,7 +119,7 @@ class SimNode(Node):
             self.sim.reset(self.rng)
             self.commands = LatestSample(self, Float64MultiArray, "effort_controller/commands")  # taken per tick
             self.reject_log, self.clip_log, self.stale_log = LogThrottle(1.0), LogThrottle(1.0), LogThrottle(1.0)
-            self.behind_log, self.behind_steps = LogThrottle(1.0), 0
+            self.behind_log = LogThrottle(1.0)
             self.pacer = RealTimePacer(
                 self.config.physics_hz, time.monotonic(), self.get_parameter("max_catch_up").value
             )
@@ -195,16 +195,14 @@ class SimNode(Node):
     def report_lag(self, now: float) -> None:
         """At most once a second, warn of the physics steps the pacer dropped (the node was
         starved of CPU for longer than ``max_catch_up`` steps: sim time now runs behind the
-        wall clock by that much)."""
-        self.behind_steps += self.pacer.take_dropped()
-        if self.behind_steps and self.behind_log.due(now) is not None:
-            hz = self.config.physics_hz
+        wall clock by that much); the pacer keeps the count until then."""
+        if self.pacer.untaken and self.behind_log.due(now) is not None:
+            n, hz = self.pacer.take_dropped(), self.config.physics_hz
             self.get_logger().warning(
-                f"behind the wall clock: {self.behind_steps} physics steps dropped "
-                f"({self.behind_steps / hz * 1e3:.0f} ms of sim time; a tick came more than max_catch_up = "
+                f"behind the wall clock: {n} physics steps dropped "
+                f"({n / hz * 1e3:.0f} ms of sim time; a tick came more than max_catch_up = "
                 f"{self.pacer.max_catch_up} steps late), {self.pacer.dropped} since the start"
             )
-            self.behind_steps = 0
 
     # ------------------------------------------------------------------ lock-step
     def lockstep_command_callback(self, msg: Float64MultiArray) -> None:

@@ -698,7 +698,7 @@ def robustness_markdown(rob: dict) -> str:
     primary group's table, then every robustness group side by side."""
     lines = ["## Robustness (robustness.json)", ""]
     primary = rob.get("primary")
-    used = [m["label"] for m in rob["models"] if m["status"] == "used" and m.get("group", primary) == primary]
+    used = rob["by_group"][primary]["models"] if primary in (rob.get("by_group") or {}) else []
     lines.append(f"Best models used{f' ({primary})' if primary else ''}: {', '.join(used) if used else 'none'}.")
     not_used = [f"- {m['label']}: {m['note']}" for m in rob["models"] if m["status"] != "used"]
     if not_used:
