@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # Copy the small files of every finished run (final_model.zip written) of a study (config, evaluations, run info,
-# best model and its config, the log's tail) and its robustness results into the results
+# best model and its config, the log's tail), its ledger and runner log, and its robustness results into the results
 # folder to commit; never checkpoints, replay buffers, TensorBoard logs or final models.
 # Restore on another machine with: cp -r results/paper/runs/. runs/paper/
 # Usage: bash scripts/keep_study_results.sh [STUDY_DIR=runs/paper] [OUT=results/paper]
@@ -11,6 +11,7 @@ OUT=${2:-results/paper}
 mkdir -p "$OUT/runs"
 cp "$DIR/study.yaml" "$OUT/runs/study.yaml"
 [ -f "$DIR/ledger.json" ] && cp "$DIR/ledger.json" "$OUT/runs/ledger.json"
+[ -f "$DIR/study.log" ] && cp "$DIR/study.log" "$OUT/runs/study.log"   # the runner's own log (this machine's)
 for ev in "$DIR"/*/*/seed*/evaluations.json; do
     run=$(dirname "$ev"); rel=${run#"$DIR"/}
     case "$rel" in *.stale-*) continue;; esac

@@ -65,6 +65,12 @@ def test_local_backend_start_skip_and_move_aside(tmp_path):
     messages = []
     summary = run_study(path, root, jobs=2, report=messages.append)
     assert summary == {"default/curriculum-sac-her/seed1": "exit 0", "default/ddpg/seed2": "exit 0"}, messages
+    # the ledger says when each run was queued, launched and ended, as it happened
+    ledger = json.loads((root / "ledger.json").read_text())["entries"]
+    for key in summary:
+        mine = [e for e in ledger if e["run"] == key]
+        assert [e["action"] for e in mine] == ["queued (start)", "start", "exit 0"], mine
+        assert mine[0]["time"] <= mine[1]["time"] <= mine[2]["time"]
     study = Study.load(path)
     for spec in study.runs():
         st = status(spec, root)
@@ -134,6 +140,8 @@ def test_a_killed_run_resumes_and_is_not_started_twice(tmp_path):
     assert run_study(path, root, jobs=1, report=lambda m: None) == {spec.key: "exit 0"}
     ev = json.loads((spec.dir(root) / "evaluations.json").read_text())
     assert [e["step"] for e in ev["evaluations"]] == [100, 200, 300, 400]  # nothing lost, nothing twice
+    ledger = json.loads((root / "ledger.json").read_text())["entries"]
+    assert [e["action"] for e in ledger if e["run"] == spec.key] == ["queued (resume)", "resume", "exit 0"]
 
 
 def test_ray_backend_finishes_a_two_run_study(tmp_path):
@@ -143,6 +151,8 @@ def test_ray_backend_finishes_a_two_run_study(tmp_path):
     summary = run_study(path, root, jobs=2, backend="ray", report=lambda m: None)
     assert summary == {"default/curriculum-sac-her/seed1": "exit 0", "default/ddpg/seed2": "exit 0"}
     assert all(status(s, root).state == "done" for s in Study.load(path).runs())
+    ledger = json.loads((root / "ledger.json").read_text())["entries"]
+    assert sorted(e["action"] for e in ledger) == sorted(["queued (start)", "start", "exit 0"] * 2)
 
 
 def test_study_status_cli(tmp_path):

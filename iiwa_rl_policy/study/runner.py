@@ -7,7 +7,8 @@ A study directory holds::
     <profile>/<algo>/seed<N>/           one run (see iiwa_rl_policy.training.trainer)
     <profile>/<algo>/seed<N>.log        its output
     robustness/<profile>/<algo>/seed<N>.json   the robustness suite on its best model
-    ledger.json                         which runs were started, resumed, reused, moved aside
+    ledger.json                         which runs were queued, started, resumed, reused, moved
+                                        aside, and how each ended, each with its time (UTC)
 
 Rules, per run (:func:`plan`):
 
@@ -408,7 +409,11 @@ class LocalBackend:
         self.busy = list(busy or [])
         self.poll_s = float(poll_s)
 
-    def run_all(self, tasks: list[tuple[RunSpec, list[str], Path, Path]], report: Callable[[str], None]) -> dict[str, int]:
+    def run_all(self, tasks: list[tuple[RunSpec, list[str], Path, Path]], report: Callable[[str], None],
+                on_start: Callable[[RunSpec], None] = lambda spec: None,
+                on_exit: Callable[[RunSpec, int], None] = lambda spec, rc: None) -> dict[str, int]:
+        """Runs ``tasks``; ``on_start``/``on_exit`` are called (in this thread) as each run
+        is launched and as it ends, so a record survives a runner killed half-way."""
         results: dict[str, int] = {}
         with ThreadPoolExecutor(max_workers=self.jobs) as pool:
             pending: dict[Future, RunSpec] = {}
@@ -418,6 +423,7 @@ class LocalBackend:
                 while queue and len(pending) + len(self.busy) < self.jobs:
                     spec, argv, run_dir, log = queue.pop(0)
                     report(f"started  {spec.key}")
+                    on_start(spec)
                     pending[pool.submit(run_training, argv, str(run_dir), str(log))] = spec
                 if not pending:
                     time.sleep(self.poll_s)  # only runs of another process hold the slots
@@ -427,6 +433,7 @@ class LocalBackend:
                     spec = pending.pop(fut)
                     results[spec.key] = fut.result()
                     report(f"finished {spec.key} (exit {results[spec.key]})")
+                    on_exit(spec, results[spec.key])
         return results
 
 
@@ -449,11 +456,14 @@ class RayBackend:
                 kwargs.update(num_cpus=int(jobs), _temp_dir=str(tmp))
             ray.init(**kwargs, runtime_env={"env_vars": THREAD_ENV})
 
-    def run_all(self, tasks, report) -> dict[str, int]:
+    def run_all(self, tasks, report, on_start=lambda spec: None, on_exit=lambda spec, rc: None) -> dict[str, int]:
+        """As :meth:`LocalBackend.run_all`; a run counts as started when it is submitted
+        (Ray decides when its task begins)."""
         remote = self.ray.remote(num_cpus=1)(run_training)
         refs = {}
         for spec, argv, run_dir, log in tasks:
             report(f"submitted {spec.key}")
+            on_start(spec)
             refs[remote.remote(argv, str(run_dir), str(log))] = spec
         results = {}
         pending = list(refs)
@@ -463,6 +473,7 @@ class RayBackend:
                 spec = refs[ref]
                 results[spec.key] = int(self.ray.get(ref))
                 report(f"finished {spec.key} (exit {results[spec.key]})")
+                on_exit(spec, results[spec.key])
         return results
 
     def close(self) -> None:
@@ -494,7 +505,7 @@ def run_study(study_path: Path, root: Path, jobs: int, backend: str = "local", a
     else:
         shutil.copyfile(study_path, stored)
     revision = current_revision()
-    tasks, summary, busy = [], {}, []
+    tasks, summary, busy, resumed = [], {}, [], set()
     for spec, action in plan(study, root):
         d = spec.dir(root)
         if only and not any(fnmatch.fnmatchcase(spec.key, p) for p in only):
@@ -517,24 +528,33 @@ def run_study(study_path: Path, root: Path, jobs: int, backend: str = "local", a
             _ledger_add(root, {"run": spec.key, "action": "moved aside", "to": dest.name})
             report(f"config differs or nothing to resume: moved {d.name} aside to {dest.name}")
         resume = action == "resume"
-        _ledger_add(root, {"run": spec.key, "action": "resume" if resume else "start", "revision": revision})
+        if resume:
+            resumed.add(spec.key)
+        _ledger_add(root, {"run": spec.key, "action": "queued (resume)" if resume else "queued (start)",
+                           "revision": revision})
         d.parent.mkdir(parents=True, exist_ok=True)
         tasks.append((spec, train_command(spec, root, resume, cli), d, d.with_name(d.name + ".log")))
     if not tasks:
         return summary
+
+    def on_start(spec: RunSpec) -> None:
+        _ledger_add(root, {"run": spec.key, "action": "resume" if spec.key in resumed else "start",
+                           "revision": revision})
+
+    def on_exit(spec: RunSpec, rc: int) -> None:
+        summary[spec.key] = f"exit {rc}"
+        _ledger_add(root, {"run": spec.key, "action": f"exit {rc}"})
+
     if backend == "ray":
         be = RayBackend(address, jobs)
         try:
-            results = be.run_all(tasks, report)
+            be.run_all(tasks, report, on_start, on_exit)
         finally:
             be.close()
     elif backend == "local":
-        results = LocalBackend(jobs, busy).run_all(tasks, report)
+        LocalBackend(jobs, busy).run_all(tasks, report, on_start, on_exit)
     else:
         raise StudyError(f"backend must be 'local' or 'ray', got {backend!r}")
-    for key, rc in results.items():
-        summary[key] = f"exit {rc}"
-        _ledger_add(root, {"run": key, "action": f"exit {rc}"})
     return summary
 
 
