@@ -565,9 +565,15 @@ def robustness_path(spec: RunSpec, root: Path) -> Path:
 def run_robustness(study: Study, root: Path, report: Callable[[str], None] = print,
                    conditions: list[str] | None = None) -> list[Path]:
     """The robustness suite on the best model of every finished run of the robustness
-    groups (skipping results newer than their model); returns the files written."""
+    groups (skipping results newer than their model); returns the files written. Runs in
+    this process with one torch thread, as every training run does (a second thread only
+    fights the run on the other core)."""
+    import torch
+
     from iiwa_rl_policy.training.models import evaluation_policy
     from iiwa_rl_policy.study.robustness import robustness, select
+
+    torch.set_num_threads(1)
 
     written = []
     for gname in study.robustness_groups:
