@@ -239,6 +239,9 @@ def test_paper_p_values_are_exact_mann_whitney():
     tied = S.mann_whitney_greater([1.0, 1.0, 0.9], [0.5, 1.0])
     assert tied["ties"] and tied["method"].startswith("asymptotic")
     assert tied["p"] == scipy.stats.mannwhitneyu([1.0, 1.0, 0.9], [0.5, 1.0], alternative="greater").pvalue
+    assert not tied["all_tied"]
+    same = S.mann_whitney_greater([1.0] * 5, [1.0] * 2)  # 100 % on every seed of both: nothing to order
+    assert same["all_tied"] and same["p"] == scipy.stats.mannwhitneyu([1.0] * 5, [1.0] * 2, alternative="greater").pvalue
     assert S.mann_whitney_greater([], [1.0]) is None
 
 

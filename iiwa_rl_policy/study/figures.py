@@ -134,8 +134,9 @@ def final_performance(table: dict, stats: dict, path: Path) -> dict:
             continue
         a, b = names.index(c["a"]), names.index(c["b"])
         ax.plot([a, a, b, b], [top, top + 2, top + 2, top], color="k", lw=0.8)
-        ax.text((a + b) / 2, top + 2.3, f"p = {mw['p']:.3f}" + ("" if mw["method"] == "exact" else "*"),
-                ha="center", va="bottom", fontsize=8)
+        label = "all equal: no test" if mw.get("all_tied") else \
+            f"p = {mw['p']:.3f}" + ("" if mw["method"] == "exact" else "*")
+        ax.text((a + b) / 2, top + 2.3, label, ha="center", va="bottom", fontsize=8)
         top += 8
     ax.set_xticks(xs)
     ax.set_xticklabels([f"{_wrap(g['name'])}\n(n = {len(g['used_seeds'])} of {len(g['seeds'])})" for g in rows],

@@ -677,6 +677,8 @@ def stats_markdown(stats: dict) -> str:
         else:
             u_s, n_s = f"{mw['U']:g}", f"{mw['n1']} vs {mw['n2']}"
             p_s = _p(mw["p"]) + ("" if mw["method"] == "exact" else " (asymptotic)")
+            if mw.get("all_tied"):
+                p_s += ", every value equal: no test"
         lines.append(
             f"| {c['a']} > {c['b']} | {u_s} | {p_s} | {n_s} | {_p(paper.get('p'))} | {vc} | "
             f"{paper.get('variance_compression_pct', '—')} | {red_s} | {pr_s} |"

@@ -132,7 +132,9 @@ def mann_whitney_greater(a: Sequence[float], b: Sequence[float]) -> dict | None:
     ``scipy.stats.mannwhitneyu(a, b, alternative="greater")`` with scipy's automatic
     method, which is named in the result: exact when a sample has ≤ 8 values and no value
     ties, else the normal approximation (tie-corrected, with continuity correction).
-    None if either sample is empty.
+    None if either sample is empty. ``all_tied``: every value of both samples is the same
+    (e.g. 100 % on every seed of both groups): no test can order them, and scipy's
+    normal approximation then returns p = 1.
     """
     from scipy.stats import mannwhitneyu
 
@@ -140,7 +142,8 @@ def mann_whitney_greater(a: Sequence[float], b: Sequence[float]) -> dict | None:
     if xa.size == 0 or xb.size == 0:
         return None
     res = mannwhitneyu(xa, xb, alternative="greater")
-    ties = np.unique(np.concatenate([xa, xb])).size < xa.size + xb.size
+    distinct = np.unique(np.concatenate([xa, xb])).size
+    ties = distinct < xa.size + xb.size
     exact = (xa.size <= 8 or xb.size <= 8) and not ties
     return {
         "U": float(res.statistic),
@@ -150,6 +153,7 @@ def mann_whitney_greater(a: Sequence[float], b: Sequence[float]) -> dict | None:
         "alternative": "greater",
         "method": "exact" if exact else "asymptotic (normal approximation, tie-corrected, continuity-corrected)",
         "ties": bool(ties),
+        "all_tied": bool(distinct == 1),
     }
 
 
