@@ -21,7 +21,7 @@ from matplotlib import patches as mpatches  # noqa: E402
 from matplotlib import ticker as mticker  # noqa: E402
 import numpy as np  # noqa: E402
 
-from iiwa_rl_policy.study.report import PAPER_MASS_PLATEAU_PCT, RunRecord, paper_fig6  # noqa: E402
+from iiwa_rl_policy.study.report import PAPER_MASS_PLATEAU_PCT, RunRecord, groups_with_results, paper_fig6  # noqa: E402
 
 #: One colour and line style per group, in the study's order (the paper: blue, grey, red).
 COLORS = ["tab:blue", "dimgrey", "tab:red", "tab:orange", "tab:purple", "tab:green", "tab:brown", "tab:cyan"]
@@ -160,9 +160,9 @@ def final_performance(table: dict, stats: dict, path: Path) -> dict:
 
 
 # ---------------------------------------------------------------------- Fig. 6 and the mass sweep
-def _models(rob: dict, group: str | None = None) -> tuple[list[str], list[str]]:
-    """The models behind a figure: the primary robustness group's (``group``: another's)."""
-    group = group or rob.get("primary")
+def _models(rob: dict) -> tuple[list[str], list[str]]:
+    """The models behind a figure: the primary robustness group's."""
+    group = rob.get("primary")
     mine = [m for m in rob["models"] if m.get("group", group) == group]
     used = [m["label"] for m in mine if m["status"] == "used"]
     return used, [f"{m['label']}: {m['note']}" for m in mine if m["status"] != "used"]
@@ -242,7 +242,7 @@ def robustness_by_group(rob: dict, path: Path) -> dict:
     one-step action delay — first-touch success (top) and hold fraction (bottom), bars =
     mean ± std over each group's best models, dots = models. Written only when two or more
     groups have results."""
-    groups = [g for g, v in (rob.get("by_group") or {}).items() if v["conditions"]]
+    groups = groups_with_results(rob)
     used = [lb for g in groups for lb in rob["by_group"][g]["models"]]
     not_used = [f"{m['label']}: {m['note']}" for m in rob["models"] if m["status"] != "used"]
     if len(groups) < 2:

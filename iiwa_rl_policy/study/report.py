@@ -712,7 +712,7 @@ def robustness_markdown(rob: dict) -> str:
             paper = _pct(c["paper"]["first_touch_success_pct"]) if c["paper"] else "—"
             lines.append(f"| {c['name']} | {c['family']} | {_pct(_as_pct(ft))} | {paper} | "
                          f"{_fraction(c['metrics']['hold_fraction'])} | {ft['n']} |")
-    groups = [g for g, v in (rob.get("by_group") or {}).items() if v["conditions"]]
+    groups = groups_with_results(rob)
     if len(groups) > 1:
         lines += ["", "### Every robustness group (first-touch success % / hold fraction, mean ± std over its models)",
                   "", "| Condition | " + " | ".join(f"{g} (n = {len(rob['by_group'][g]['models'])})" for g in groups) + " |",
@@ -726,6 +726,12 @@ def robustness_markdown(rob: dict) -> str:
                                                    f"{_fraction(c['metrics']['hold_fraction'])}")
             lines.append(f"| {name} | " + " | ".join(cells) + " |")
     return "\n".join(lines) + "\n"
+
+
+def groups_with_results(rob: dict) -> list[str]:
+    """The robustness groups of ``robustness.json`` with at least one condition summarized,
+    in the study's order."""
+    return [g for g, v in (rob.get("by_group") or {}).items() if v["conditions"]]
 
 
 def _as_pct(m: dict) -> dict:
@@ -744,6 +750,7 @@ __all__ = [
     "PAPER_TABLE3",
     "RunRecord",
     "condition_key",
+    "groups_with_results",
     "load_run",
     "load_runs",
     "mass_scale",
