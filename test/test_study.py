@@ -199,8 +199,21 @@ def test_study_robustness_cli_on_the_runs_finished_so_far(tmp_path):
     out = subprocess.run(cli, capture_output=True, text=True)
     assert out.returncode == 2 and "not a study directory" in out.stderr and len(out.stderr.strip().splitlines()) == 1
     assert run_study(path, root, jobs=1, report=lambda m: None) == {"default/curriculum-sac-her/seed1": "exit 0"}
+    # a model another live process is scoring is skipped; once that process is gone its lock is taken over
+    lock = root / "robustness" / "default" / "curriculum-sac-her" / "seed1.json.lock"
+    lock.parent.mkdir(parents=True)
+    other = subprocess.Popen(["sleep", "60"])
+    try:
+        lock.write_text(json.dumps({"pid": other.pid}))
+        out = subprocess.run(cli, capture_output=True, text=True)
+        assert out.returncode == 0 and f"in flight in pid {other.pid}" in out.stdout, out.stdout + out.stderr
+        assert "0 new result" in out.stdout and not lock.with_name("seed1.json").exists()
+    finally:
+        other.kill()
+        other.wait()
     out = subprocess.run(cli, capture_output=True, text=True)
     assert out.returncode == 0 and "1 new result" in out.stdout, out.stdout + out.stderr
+    assert sorted(p.name for p in lock.parent.iterdir()) == ["seed1.json"]  # no lock, no temporary left
     res = json.loads((root / "robustness" / "default" / "curriculum-sac-her" / "seed1.json").read_text())
     assert res["run"] == "default/curriculum-sac-her/seed1" and len(res["conditions"]) > 10
     again = subprocess.run(cli, capture_output=True, text=True)

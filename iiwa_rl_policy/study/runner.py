@@ -586,16 +586,46 @@ def run_robustness(study: Study, root: Path, report: Callable[[str], None] = pri
                 continue
             if out.is_file() and out.stat().st_mtime >= model.stat().st_mtime:
                 continue
-            policy, cfg = evaluation_policy(model)
-            t0 = time.perf_counter()
-            res = robustness(policy, cfg, select(conditions), study.robustness_episodes, study.robustness_seed)
-            res = {"model": str(model), "run": spec.key, "group": gname, **res,
-                   "wall_time_s": round(time.perf_counter() - t0, 1)}
             out.parent.mkdir(parents=True, exist_ok=True)
-            out.write_text(json.dumps(res, indent=2))
+            owner = _claim(out.with_name(out.name + ".lock"))
+            if owner is not None:
+                report(f"robustness: {spec.key} in flight in pid {owner}, skipped")
+                continue
+            try:
+                policy, cfg = evaluation_policy(model)
+                t0 = time.perf_counter()
+                res = robustness(policy, cfg, select(conditions), study.robustness_episodes, study.robustness_seed)
+                res = {"model": str(model), "run": spec.key, "group": gname, **res,
+                       "wall_time_s": round(time.perf_counter() - t0, 1)}
+                tmp = out.with_name(out.name + ".tmp")
+                tmp.write_text(json.dumps(res, indent=2))
+                os.replace(tmp, out)  # a reader never sees half a result
+            finally:
+                out.with_name(out.name + ".lock").unlink(missing_ok=True)
             written.append(out)
             report(f"robustness: {spec.key} -> {out}")
     return written
+
+
+def _claim(lock: Path) -> int | None:
+    """Take ``lock`` for this process (a hard link, atomic): None when taken, else the PID of the live
+    process that holds it (two robustness processes on one study never score one model
+    twice). A lock whose process is gone is taken over."""
+    mine = lock.with_name(f"{lock.name}.{os.getpid()}")
+    mine.write_text(json.dumps({"pid": os.getpid(), "host": os.uname().nodename}))
+    try:
+        for _ in range(2):
+            try:
+                os.link(mine, lock)  # atomic, fails if it exists: a lock is never seen empty
+                return None
+            except FileExistsError:
+                pid = int((_read_json(lock) or {}).get("pid", -1))
+                if pid > 0 and pid != os.getpid() and _pid_alive(pid):
+                    return pid
+                lock.unlink(missing_ok=True)  # stale: its process ended without removing it
+        raise StudyError(f"cannot take {lock}: another process keeps replacing it")
+    finally:
+        mine.unlink(missing_ok=True)
 
 
 __all__ = ["Group", "LocalBackend", "RayBackend", "RunSpec", "RunStatus", "Study", "StudyError", "plan",
