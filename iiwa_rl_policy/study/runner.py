@@ -228,12 +228,13 @@ def lock_owner(run_dir: Path) -> int | None:
     """PID of the live process training this run, or None: the study's lock file, else
     any process on this host whose command line trains into this directory (a run
     started by hand or by ``scripts/train_queue.sh`` is never started twice)."""
-    data = _read_json(run_dir / LOCK)
-    if data:
-        pid = int(data.get("pid", -1))
-        if pid > 0 and _pid_alive(pid):
-            return pid
-    return _training_pid(Path(run_dir))
+    return _lock_pid(run_dir / LOCK) or _training_pid(Path(run_dir))
+
+
+def _lock_pid(lock: Path) -> int | None:
+    """PID of the live process a lock file (JSON with ``pid``) names, or None."""
+    pid = int((_read_json(lock) or {}).get("pid", -1))
+    return pid if pid > 0 and _pid_alive(pid) else None
 
 
 def _training_pid(run_dir: Path) -> int | None:
@@ -571,6 +572,7 @@ def run_robustness(study: Study, root: Path, report: Callable[[str], None] = pri
     import torch
 
     from iiwa_rl_policy.training.models import evaluation_policy
+    from iiwa_rl_policy.training.trainer import atomic_write_text
     from iiwa_rl_policy.study.robustness import robustness, select
 
     torch.set_num_threads(1)
@@ -587,7 +589,8 @@ def run_robustness(study: Study, root: Path, report: Callable[[str], None] = pri
             if out.is_file() and out.stat().st_mtime >= model.stat().st_mtime:
                 continue
             out.parent.mkdir(parents=True, exist_ok=True)
-            owner = _claim(out.with_name(out.name + ".lock"))
+            lock = out.with_name(out.name + ".lock")
+            owner = _claim(lock)
             if owner is not None:
                 report(f"robustness: {spec.key} in flight in pid {owner}, skipped")
                 continue
@@ -597,11 +600,9 @@ def run_robustness(study: Study, root: Path, report: Callable[[str], None] = pri
                 res = robustness(policy, cfg, select(conditions), study.robustness_episodes, study.robustness_seed)
                 res = {"model": str(model), "run": spec.key, "group": gname, **res,
                        "wall_time_s": round(time.perf_counter() - t0, 1)}
-                tmp = out.with_name(out.name + ".tmp")
-                tmp.write_text(json.dumps(res, indent=2))
-                os.replace(tmp, out)  # a reader never sees half a result
+                atomic_write_text(out, json.dumps(res, indent=2))  # a reader never sees half a result
             finally:
-                out.with_name(out.name + ".lock").unlink(missing_ok=True)
+                lock.unlink(missing_ok=True)
             written.append(out)
             report(f"robustness: {spec.key} -> {out}")
     return written
@@ -619,8 +620,8 @@ def _claim(lock: Path) -> int | None:
                 os.link(mine, lock)  # atomic, fails if it exists: a lock is never seen empty
                 return None
             except FileExistsError:
-                pid = int((_read_json(lock) or {}).get("pid", -1))
-                if pid > 0 and pid != os.getpid() and _pid_alive(pid):
+                pid = _lock_pid(lock)
+                if pid is not None and pid != os.getpid():
                     return pid
                 lock.unlink(missing_ok=True)  # stale: its process ended without removing it
         raise StudyError(f"cannot take {lock}: another process keeps replacing it")
