@@ -31,7 +31,7 @@ import numpy as np
 
 from iiwa_rl_policy.action_grid import ActionGrid, SamplePairer
 from iiwa_rl_policy.actor import ModelFormatError, load_actor, model_sim_config, model_task_config
-from iiwa_rl_sim.observation import action_torque
+from iiwa_rl_sim.actuation import scale_action
 from iiwa_rl_policy.policy_params import BUNDLED_MODEL, POLICY_NODE_PARAMS
 from iiwa_rl_sim.ros.node import declare_parameters, run_node, stamp_seconds
 from iiwa_rl_sim.ros.qos import LATCHED_QOS, SAMPLE_STREAM_QOS
@@ -270,7 +270,7 @@ class PolicyNode(Node):
             self.get_logger().error("policy produced a non-finite action: not commanding", throttle_duration_sec=1.0)
             return
         self._prev_action = np.clip(np.asarray(a, dtype=np.float64), -1.0, 1.0)
-        self._cmd.data = action_torque(self._prev_action, self.max_torque, self.torque_scale).tolist()
+        self._cmd.data = scale_action(self._prev_action, self.max_torque, self.torque_scale).tolist()
         self.cmd_pub.publish(self._cmd)
         t3 = time.perf_counter()
         self.inference.add(t2 - t1)

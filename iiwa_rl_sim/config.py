@@ -82,18 +82,31 @@ class SimConfig:
         actuator_gain_range: per-joint actuator gain drawn at each reset: the motors
             apply gain × the commanded torque (before gravity compensation and the
             clip) (future work: ±20 %); (1, 1) = off.
-        joint_velocity_limits: per-joint speed caps, rad/s, (7,), each enforced by
-            PyBullet like ``max_joint_velocity`` (None: ``max_joint_velocity`` on every
-            joint). The LBR iiwa 14 R820's axis limits are :data:`IIWA14_R820_VELOCITY_LIMITS`.
+        joint_velocity_limits: per-joint speed limits, rad/s, (7,) (None: ``max_joint_velocity``
+            on every joint): what the effort limiter holds and the safety monitor watches.
+            Nothing clamps a joint's speed to them (a real arm in torque mode has no
+            governor); PyBullet's own cap stays ``max_joint_velocity``. The LBR iiwa 14
+            R820's axis limits are :data:`IIWA14_R820_VELOCITY_LIMITS`.
         joint_torque_limits: per-joint torque limits, N·m, (7,): the torque the motors
             apply on joint i (command, gravity compensation included) is clipped to
             ±min(max_torque, limit_i) (None: ±max_torque on every joint). The R820's:
             :data:`IIWA14_R820_TORQUE_LIMITS`.
-        ee_speed_limit: the controller's Cartesian speed limit, m/s (None: none): after
-            every physics step (and the per-joint caps), if the end effector's linear
-            speed exceeds it, every joint's speed is scaled down by the same factor, so the
-            EE keeps its direction at the limit (velocity scaling, as a speed-monitored
-            real controller's reduced-speed mode; a hard clamp like the joint caps).
+        ee_speed_limit: the controller's Cartesian speed limit, m/s (None: none): with the
+            effort limiter on, above it a Cartesian damping force −``ee_speed_gain`` ·
+            (‖v‖ − limit) v̂ acts through Jᵀ (a torque); the safety monitor watches it.
+        effort_limiter: ros2_control's soft joint limits on every command
+            (:func:`iiwa_rl_sim.actuation.effort_bounds`): no torque that drives a joint
+            further past its speed limit or soft position limit, ``velocity_gains`` bringing
+            it back. Off: the command is only clipped (the paper).
+        k_position: the limiter's position gain, 1/s (ros2_control ``k_position``).
+        k_velocity: the limiter's velocity gains, N·m·s/rad, (7,) (ros2_control
+            ``k_velocity``; None: :data:`DEFAULT_K_VELOCITY`); also the brake after a stop.
+        soft_limit_margin: the soft position limits lie this far inside the URDF's, rad.
+        ee_speed_gain: k_c of the Cartesian speed term, N·s/m.
+        safety_monitor: watch joint speeds, the EE speed (with ``ee_speed_limit``) and the
+            joints' position limits; a violation beyond ``safety_tolerance`` is a safety
+            stop: the episode fails, the arm is braked, commands are ignored until reset.
+        safety_tolerance: the monitor trips at limit × (1 + tolerance).
         latency_range: control latency, s, drawn at every policy step, (low, high): the
             new command takes effect ``latency`` after the step starts, the previous
             one is held until then (within a physics step, the torque is the
@@ -125,10 +138,17 @@ class SimConfig:
     joint_velocity_limits: tuple[float, ...] | None = None
     joint_torque_limits: tuple[float, ...] | None = None
     ee_speed_limit: float | None = None
+    effort_limiter: bool = False
+    k_position: float = 10.0
+    k_velocity: tuple[float, ...] | None = None
+    soft_limit_margin: float = 0.1
+    ee_speed_gain: float = 200.0
+    safety_monitor: bool = False
+    safety_tolerance: float = 0.1
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "home_pose", tuple(float(x) for x in self.home_pose))
-        for name in ("joint_velocity_limits", "joint_torque_limits"):
+        for name in ("joint_velocity_limits", "joint_torque_limits", "k_velocity"):
             v = getattr(self, name)
             if v is not None:
                 v = tuple(float(x) for x in v)
@@ -162,6 +182,12 @@ class SimConfig:
             f"ee_speed_limit must be a finite speed > 0 m/s or null, got {self.ee_speed_limit}",
         )
         _check(self.joint_friction >= 0, f"joint_friction must be >= 0 N·m, got {self.joint_friction}")
+        for name, unit in (("k_position", "1/s"), ("soft_limit_margin", "rad"), ("ee_speed_gain", "N·s/m"),
+                           ("safety_tolerance", "")):
+            v = getattr(self, name)
+            _check(isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) and v >= 0,
+                   f"{name} must be a finite number >= 0 {unit}, got {v!r}".replace("  ", " "))
+            object.__setattr__(self, name, float(v))
         _check(
             len(self.home_pose) == NUM_JOINTS and all(math.isfinite(x) for x in self.home_pose),
             f"home_pose must be 7 finite angles in rad, got {self.home_pose}",
@@ -197,9 +223,9 @@ class SimConfig:
         return self.joint_velocity_limits or (self.max_joint_velocity,) * NUM_JOINTS
 
     @property
-    def perturbs_actuation(self) -> bool:
-        """Actuator gain or latency differ from the ideal motor (the slower torque path)."""
-        return self.actuator_gain_range != (1.0, 1.0) or self.latency_range != (0.0, 0.0)
+    def velocity_gains(self) -> tuple[float, ...]:
+        """The limiter's (and the brake's) k_velocity per joint, N·m·s/rad, (7,)."""
+        return self.k_velocity or DEFAULT_K_VELOCITY
 
     @property
     def substeps(self) -> int:
@@ -387,6 +413,13 @@ IIWA14_R820_VELOCITY_LIMITS = (1.48, 1.48, 1.75, 1.31, 2.27, 2.36, 2.36)
 #: The LBR iiwa 14 R820's maximum axis torques, N·m.
 IIWA14_R820_TORQUE_LIMITS = (320.0, 320.0, 176.0, 176.0, 110.0, 40.0, 40.0)
 
+#: The effort limiter's default k_velocity, N·m·s/rad: 120 × the smallest effective joint
+#: inertia 1/(M⁻¹)_ii over Stage-3 reaching poses (nominal masses: 0.193, 1.315, 0.089, 0.235,
+#: 0.0141, 0.0099, 0.0006 kg·m²), so k_v·dt / I stays ≤ 1 down to half the link masses at
+#: 240 Hz: the limiter brakes a joint back to its limit in about one physics step without
+#: ringing (docs/FIDELITY.md, "Limits as torque").
+DEFAULT_K_VELOCITY = (23.0, 158.0, 10.6, 28.0, 1.7, 1.2, 0.072)
+
 #: TaskConfig fields that have ROS parameters of the same name on some node.
 TASK_PARAM_FIELDS = ("goal_center", "stage_half_extents", "distance_threshold", "min_start_distance",
                      "max_episode_steps")
@@ -453,6 +486,7 @@ def as_vector(values: Any, size: int, name: str) -> np.ndarray:
 
 __all__ = [
     "ConfigError",
+    "DEFAULT_K_VELOCITY",
     "GOAL_CENTER",
     "HOME_POSE_DEFAULT",
     "HOME_POSE_UPRIGHT",

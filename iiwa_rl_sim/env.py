@@ -49,7 +49,6 @@ class IiwaReachEnv(ReachEnvCore):
         self.sim = IiwaSimulator(self.sim_config, gui=gui)
         self._marker = self.sim.add_goal_marker(self.goal, self.task_config.distance_threshold) if self.sim.gui else None
         self.action_delay = 0  # policy steps, drawn per episode from task.action_delay_range
-        self._pending: list[np.ndarray] = []
 
     def render(self) -> np.ndarray | None:
         """An RGB image (480, 640, 3) uint8 of the arm and goal with ``render_mode="rgb_array"``."""
@@ -71,17 +70,14 @@ class IiwaReachEnv(ReachEnvCore):
             self.sim.move_body(self._marker, goal)
         lo, hi = self.task_config.action_delay_range
         self.action_delay = lo if lo == hi else int(self.np_random.integers(lo, hi + 1))
-        self._pending = [np.zeros(NUM_JOINTS)] * self.action_delay
+        self.sim.set_action_delay(self.action_delay)  # the actuator applies a_{t-d}
         dynamics = {"mass_scale": self.sim.dynamics.mass_scale.copy(),
                     "lateral_friction": self.sim.dynamics.lateral_friction}
         return goal, dynamics, self._state()
 
     def _physics_step(self, action: np.ndarray):
-        applied = action
-        if self.action_delay:  # the policy's action reaches the motors d steps later
-            self._pending.append(action)
-            applied = self._pending.pop(0)
-        self.sim.step_normalized(applied, self.judge.torque_scale)
+        self.sim.step_normalized(action, self.judge.torque_scale)
+        self.safety_stop = self.sim.safety_stop
         return self._state()
 
     def _state(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

@@ -219,6 +219,9 @@ class ReachEnvCore(gym.Env):
         self.home_ee = home_ee_position(self.sim_config.home_pose)
         self.goal = self.task.sample_goal(self.stage, np.random.default_rng(0), self.home_ee)
         self.judge = EpisodeJudge(self.task_config, self.sim_config.policy_hz)
+        #: the episode's safety stop (an :class:`~iiwa_rl_sim.actuation.SafetyStop`), set by
+        #: the transport after each step; None while the monitor has seen no violation
+        self.safety_stop = None
 
     # ------------------------------------------------------------------ API
     def set_stage(self, stage: int) -> None:
@@ -241,6 +244,7 @@ class ReachEnvCore(gym.Env):
             self.set_stage(options["stage"])
         goal = check_goal_option(options["goal"]) if "goal" in options else None
         self.goal, dynamics, (q, qd, ee) = self._physics_reset(seed, goal)
+        self.safety_stop = None
         self.judge.reset()
         self.obs_builder.reset()
         obs = self._observe(q, qd, ee)  # reads the judge's a_{t-1}: after its reset
@@ -258,6 +262,10 @@ class ReachEnvCore(gym.Env):
         prev = self.judge.take(a)
         obs = self._observe(q, qd, ee)
         reward, terminated, truncated, info = self.judge.judge(obs, a, prev, self.terminate_on_success, self.stage)
+        if self.safety_stop is not None:  # the robot's safety controller stopped the arm: a failure
+            info["is_success"] = False
+            info["safety_stop"] = self.safety_stop.describe()
+            terminated, truncated = True, False
         self._episode_end(terminated or truncated, info)
         return obs, reward, terminated, truncated, info
 
@@ -282,7 +290,8 @@ class ReachEnvCore(gym.Env):
         raise NotImplementedError
 
     def _physics_step(self, action: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Apply one checked, clipped action for one policy step; returns ``(q, qd, ee)``."""
+        """Apply one checked, clipped action for one policy step; returns ``(q, qd, ee)``
+        and sets :attr:`safety_stop` to the episode's stop, if the monitor made one."""
         raise NotImplementedError
 
     def _check_seed(self, seed: int | None) -> None:

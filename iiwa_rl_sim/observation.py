@@ -1,5 +1,5 @@
-"""The observation builder and the action-to-torque map, shared by the training env and
-the ROS policy node.
+"""The observation builder, shared by the training env and the ROS policy node (the
+action-to-torque map is :func:`iiwa_rl_sim.actuation.scale_action`).
 
 One function turns the robot state into the policy's input, so a policy trained in the
 env sees exactly the same numbers when it runs on ``/joint_states`` in the ROS stack.
@@ -98,15 +98,3 @@ class ObservationBuilder:
             "achieved_goal": np.array(ee, dtype=np.float32),
             "desired_goal": np.array(goal, dtype=np.float32),
         }
-
-
-def action_torque(action: np.ndarray, max_torque: float | np.ndarray, torque_scale: np.ndarray | None = None) -> np.ndarray:
-    """Torque (N·m, (7,)) of a normalized action ``a`` already in [-1, 1] (the env core's
-    ``check_action`` and the policy node clip it, once, where it enters): a · scale,
-    clipped to ±max_torque; the scale is ``max_torque`` unless ``torque_scale`` is given.
-    ``max_torque`` is a float or, with per-joint limits, (7,) (``SimConfig.torque_limit``:
-    then a = ±1 is each joint's own limit)."""
-    a = action
-    if torque_scale is None:
-        return a * max_torque
-    return np.minimum(np.maximum(a * torque_scale, -max_torque), max_torque)

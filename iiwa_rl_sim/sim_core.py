@@ -7,8 +7,9 @@ is decided here and unit-tested without rclpy (``test/test_sim_core.py``).
   read-only; see :mod:`iiwa_rl_sim.params`), used to declare and to check them.
 * :func:`sim_config_from_params` / :func:`params_from_sim_config`: the node's ROS
   parameters <-> :class:`~iiwa_rl_sim.config.SimConfig` (one name per field).
-* :class:`CommandGate`: validates effort commands (7 finite values, N·m), clips them to
-  ±max_torque, and replaces a command older than ``command_timeout`` by zero torque.
+* :class:`CommandGate`: validates effort commands (7 finite values, N·m), counts those over
+  the torque limit (the actuator clips them, once), and replaces a command older than
+  ``command_timeout`` by zero torque.
 * :class:`LogThrottle`: at most one log line per period, counting the ones held back (far
   cheaper than rclpy's ``throttle_duration_sec``, which inspects the caller's frame and
   source file on every call, ~0.1-0.4 ms here).
@@ -173,15 +174,15 @@ class CommandError(ValueError):
 
 
 def validate_command(values: Sequence[float], max_torque: float | np.ndarray) -> tuple[np.ndarray, bool]:
-    """Check an effort command and clip it.
+    """Check an effort command (the actuator clips it, once: :mod:`iiwa_rl_sim.actuation`).
 
     Args:
         values: the command, N·m; must be 7 finite numbers.
-        max_torque: the clip limit, N·m: one for every joint, or (7,) per joint
+        max_torque: the torque limit, N·m: one for every joint, or (7,) per joint
             (``SimConfig.torque_limit``).
 
     Returns:
-        The clipped torque (7,) float64, and whether clipping changed it.
+        The command (7,) float64, and whether it exceeds the limit (and will be clipped).
 
     Raises:
         CommandError: wrong length or a NaN/inf value (nothing reaches the physics).
@@ -191,14 +192,13 @@ def validate_command(values: Sequence[float], max_torque: float | np.ndarray) ->
         raise CommandError(f"effort command must have {NUM_JOINTS} values (N·m), got {tau.size}")
     if not np.all(np.isfinite(tau)):
         raise CommandError(f"effort command must be finite, got {tau.tolist()}")
-    clipped = np.minimum(np.maximum(tau, -max_torque), max_torque)
-    return clipped, bool(np.any(clipped != tau))
+    return tau, bool(np.any(np.abs(tau) > max_torque))
 
 
 class CommandGate:
     """The torque the free-running simulator applies, from the commands it was sent.
 
-    * a valid command is clipped to ±``max_torque`` and held;
+    * a valid command is held (the actuator clips it to ±``max_torque``);
     * an invalid one (wrong length, NaN/inf) is rejected: the previous command stays in
       force (and still ages);
     * a command older than ``timeout`` s is replaced by zero torque (the arm then falls
@@ -212,6 +212,8 @@ class CommandGate:
         self.max_torque = max_torque if isinstance(max_torque, np.ndarray) else float(max_torque)
         self.timeout = timeout
         self._tau = np.zeros(NUM_JOINTS)
+        self._zero = np.zeros(NUM_JOINTS)  # one object: the caller can tell a new command by identity
+        self._zero.setflags(write=False)
         self._stamp: float | None = None
         self.accepted = 0
         self.rejected = 0
@@ -228,7 +230,7 @@ class CommandGate:
         self._timeout = float(value)
 
     def submit(self, values: Sequence[float], now: float) -> bool:
-        """Offer a command received at ``now``; returns True if it was clipped.
+        """Offer a command received at ``now``; returns True if it exceeds the torque limit.
 
         Raises CommandError if it is rejected (the caller logs it)."""
         try:
@@ -242,9 +244,10 @@ class CommandGate:
         return clipped
 
     def torque(self, now: float) -> np.ndarray:
-        """The torque to apply at ``now``, N·m (7,): the last command, or zero if stale."""
+        """The torque to command at ``now``, N·m (7,): the last command, or zero if stale
+        (the same array object until the command changes)."""
         if self.is_stale(now):
-            return np.zeros(NUM_JOINTS)
+            return self._zero
         return self._tau
 
     def is_stale(self, now: float) -> bool:
@@ -512,16 +515,17 @@ class LockstepSim:
         """One policy step with the command ``values`` (N·m); STATUS_REJECTED (and no
         motion) for an invalid command. ``on_substep`` is called after each physics step
         (the sim node publishes every 240 Hz sample there, as in free run); the physics is
-        the same as one :meth:`IiwaSimulator.step`."""
+        the same as one :meth:`IiwaSimulator.step` either way."""
         try:
             tau, _ = validate_command(values, self.sim.config.torque_limit)
         except CommandError:
             return self.state(STATUS_REJECTED)
+        self.sim.command(tau)
         if on_substep is None:
-            self.sim.step(tau)
+            self.sim.advance(self.sim.config.substeps)
         else:
             for _ in range(self.sim.config.substeps):
-                self.sim.substep(tau)
+                self.sim.advance(1)
                 on_substep()
         self.step_count += 1
         self.episode_step += 1

@@ -88,6 +88,7 @@ class SimNode(Node):
         self.mode = values["mode"]
         timeout = values["command_timeout"]
         self.gate = CommandGate(self.config.torque_limit, timeout)
+        self._commanded = None  # the gate's array last handed to the simulator's controller
         self.frame_id = self.get_parameter("frame_id").value
         self.add_on_set_parameters_callback(self.parameters_callback)
 
@@ -188,8 +189,11 @@ class SimNode(Node):
                     "applying zero torque"
                 )
         tau = self.gate.torque(horizon)
+        if tau is not self._commanded:  # a new command (or the stale stop) reaches the controller
+            self.sim.command(tau)
+            self._commanded = tau
         for _ in range(n):
-            self.sim.substep(tau)
+            self.sim.advance(1)
             self.publish_state()
 
     def report_lag(self, now: float) -> None:

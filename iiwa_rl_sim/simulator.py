@@ -7,10 +7,15 @@ of SPEC §3 are handled once, here:
   goes to the global default connection;
 * the URDF's velocity motors are disabled (VELOCITY_CONTROL with force 0) before torque
   control — otherwise they hold every joint;
-* a PyBullet torque lasts one physics step only, so :meth:`IiwaSimulator.substep`
-  re-applies it on every substep; torques are clipped to ±``max_torque`` there, the only
-  place a torque can reach the physics;
-* damping, speed cap, joint-limit force and joint friction are set from
+* a PyBullet torque lasts one physics step only, so every physics step asks the
+  :class:`~iiwa_rl_sim.actuation.Actuator` for the torque to apply (the one chain from a
+  command to the motors: delay, latency, limits as torque, gain, gravity compensation,
+  clip) and applies exactly that;
+* the arm's state is written only in :meth:`IiwaSimulator.reset` (and the rebuild that
+  calls it): nothing after it clamps a speed or an angle — the
+  :class:`~iiwa_rl_sim.actuation.SafetyMonitor` watches the true state and a violation is
+  a safety stop;
+* damping, PyBullet's speed cap, joint-limit force and joint friction are set from
   :class:`~iiwa_rl_sim.config.SimConfig`, never left to the URDF by accident.
 
 Units: rad, rad/s, N·m, m, s.
@@ -54,7 +59,7 @@ with _quiet_c_output():
     import pybullet as p
 import pybullet_data  # noqa: E402
 
-from iiwa_rl_sim.observation import action_torque
+from iiwa_rl_sim.actuation import Actuator, SafetyMonitor, SafetyStop, scale_action
 from iiwa_rl_sim.config import JOINT_NAMES, NUM_JOINTS, SimConfig, as_vector
 
 URDF_PATH = "kuka_iiwa/model.urdf"
@@ -141,24 +146,40 @@ class IiwaSimulator:
         self.nominal_inertia = np.array([d[2] for d in dyn])
         self._home = np.asarray(self.config.home_pose, dtype=np.float64)
         self._torque = np.zeros(NUM_JOINTS)
-        self._zero_forces = [0.0] * NUM_JOINTS
         self.dynamics = DynamicsSample(np.ones(NUM_JOINTS), 0.5)
         self.physics_steps = 0
-        self.speed_clamps = 0  # joint-steps a per-joint speed cap clamped (see _step_physics)
-        self.ee_speed_clamps = 0  # physics steps the EE speed limit scaled (see _ee_limited)
+        #: joint-steps on which PyBullet's own speed cap (``max_joint_velocity``) held a joint:
+        #: counted with the safety monitor on, where the limits must leave it idle (0)
+        self.solver_cap_hits = 0
+        self.actuator = Actuator(self.config, self.lower_limits, self.upper_limits)
+        cfg = self.config
+        self.monitor = SafetyMonitor(cfg.velocity_limits, self.lower_limits, self.upper_limits, cfg.ee_speed_limit,
+                                     cfg.safety_tolerance) if cfg.safety_monitor else None
+        self.safety_stop: SafetyStop | None = None  # the episode's first stop (None: none)
+        self.safety_stops = 0  # since construction
         self._markers: list[tuple[int, list[float], float]] = []
-        self._model_cid = self._connect_nominal_model() if self.config.gravity_compensation else -1
+        self._model_cid = -1
+        self._gravity = None
+        if cfg.gravity_compensation:
+            self._connect_nominal_model()
+            self._gravity = self.gravity_torque
+        self._jacobian = self.ee_jacobian if cfg.effort_limiter and cfg.ee_speed_limit is not None else None
+        self._reads_state = cfg.gravity_compensation or cfg.effort_limiter or cfg.safety_monitor
         self.reset()
 
     def _connect_nominal_model(self) -> int:
         """A second, headless client holding the arm with its URDF (nominal) masses: the
-        model the gravity compensation computes with, unaffected by the randomization."""
+        model the gravity compensation and the forward kinematics compute with, unaffected
+        by the randomization (connected once, on first use)."""
+        if self._model_cid >= 0:
+            return self._model_cid
         with _quiet_c_output():
             cid = p.connect(p.DIRECT)
         if cid < 0:
-            raise RuntimeError("could not connect to PyBullet (gravity-compensation model)")
+            raise RuntimeError("could not connect to PyBullet (the nominal model)")
         p.setGravity(0.0, 0.0, self.config.gravity, physicsClientId=cid)
         self._model_robot = p.loadURDF(URDF_PATH, useFixedBase=True, physicsClientId=cid)
+        self._model_cid = cid
         return cid
 
     def gravity_torque(self, q: np.ndarray) -> np.ndarray:
@@ -166,8 +187,7 @@ class IiwaSimulator:
 
         Available with ``config.gravity_compensation`` on (the nominal model is loaded then).
         """
-        if self._model_cid < 0:
-            raise RuntimeError("gravity_torque needs SimConfig(gravity_compensation=True)")
+        self._connect_nominal_model()
         zeros = [0.0] * NUM_JOINTS
         tau = p.calculateInverseDynamics(
             self._model_robot, [float(x) for x in q], zeros, zeros, physicsClientId=self._model_cid
@@ -211,14 +231,11 @@ class IiwaSimulator:
         ]
         if cfg.joint_limit_force is not None:
             settings.append({"jointLimitForce": cfg.joint_limit_force})
-        # CRUCIAL: PyBullet's maxJointVelocity is one cap for the whole multibody (the last
-        # call wins, measured): it is set to the highest per-joint cap, and joints with a
-        # lower one are clamped after every physics step (:meth:`_step_physics`), the angle
-        # integrated again at the clamped speed (left as PyBullet integrated it, a joint moved
-        # up to 1.8x its cap under a bang-bang command while its reported speed stayed at it).
-        caps = np.array(cfg.velocity_limits, dtype=np.float64)
-        settings.append({"maxJointVelocity": float(caps.max())})
-        self._speed_caps = caps if np.any(caps < caps.max()) else None
+        # PyBullet's maxJointVelocity is a solver-side clamp, one for the whole multibody (the
+        # last call wins, measured): ``max_joint_velocity`` (the paper's 100 rad/s, the URDF's
+        # 10 by default). Per-joint limits are not clamps: the effort limiter holds them with
+        # torque and the safety monitor watches them (see iiwa_rl_sim.actuation).
+        settings.append({"maxJointVelocity": float(cfg.max_joint_velocity)})
         for j in self.joint_indices:
             # CRUCIAL: one property per changeDynamics call. Passed together with
             # maxJointVelocity, jointDamping is silently ignored (measured, FIDELITY.md).
@@ -258,14 +275,21 @@ class IiwaSimulator:
         qd = np.zeros(NUM_JOINTS) if qd is None else as_vector(qd, NUM_JOINTS, "qd")
         d = draw_dynamics(self.config, rng)
         self.set_dynamics(d.mass_scale, d.lateral_friction, d.damping_scale, d.actuator_gain)
-        self._rng = rng if self.config.randomize else None  # the per-step latency draws
-        self._command = np.zeros(NUM_JOINTS)
+        # the per-command latency draws come from the episode's generator (none: no draws)
+        self.actuator.reset(0, rng if self.config.randomize else None)
+        self.safety_stop = None
+        # CRUCIAL: the only place the arm's state is written (test_actuation checks it)
         for j in self.joint_indices:
             p.resetJointState(
                 self.robot_id, j, float(q[j]), float(qd[j]), physicsClientId=self._cid
             )
         self._torque = np.zeros(NUM_JOINTS)
         return self.dynamics
+
+    def set_action_delay(self, delay: int) -> None:
+        """Apply each command ``delay`` commands (policy steps) after it was sent, zero
+        torque before (the episode's action delay; reset clears it)."""
+        self.actuator.set_delay(delay)
 
     def set_dynamics(self, mass_scale: np.ndarray | float, lateral_friction: float,
                      damping_scale: np.ndarray | float = 1.0, actuator_gain: np.ndarray | float = 1.0) -> None:
@@ -300,115 +324,79 @@ class IiwaSimulator:
             )
         p.changeDynamics(self.robot_id, -1, lateralFriction=float(lateral_friction), physicsClientId=self._cid)
         self.dynamics = DynamicsSample(scale, float(lateral_friction), damping, gain)
+        self.actuator.set_gain(gain)
 
-    def clip_torque(self, torque: np.ndarray) -> np.ndarray:
-        """Validate a torque command (shape (7,), finite) and clip it to ±max_torque N·m."""
-        tau = as_vector(torque, NUM_JOINTS, "torque")
-        limit = self.config.torque_limit
-        return np.minimum(np.maximum(tau, -limit), limit)
+    def command(self, torque: np.ndarray) -> None:
+        """A new torque command (N·m, shape (7,), finite) for the controller: it acts from the
+        next physics step on, through the actuation chain (delay, latency, limits, gain,
+        gravity compensation, the clip), until the next command."""
+        self.actuator.command(as_vector(torque, NUM_JOINTS, "torque"))
+
+    def advance(self, physics_steps: int = 1) -> None:
+        """Run ``physics_steps`` physics steps under the command in force."""
+        for _ in range(physics_steps):
+            self._step_physics()
 
     def substep(self, torque: np.ndarray) -> None:
-        """Apply ``torque`` (N·m, shape (7,), clipped) for one physics step."""
-        self._hold(self.clip_torque(torque), 1)
+        """Command ``torque`` (N·m, shape (7,)) and run one physics step."""
+        self.command(torque)
+        self._step_physics()
 
     def step(self, torque: np.ndarray) -> None:
-        """Hold ``torque`` (N·m, shape (7,), clipped) for one policy step: the torque is
-        re-applied on each of ``config.substeps`` physics steps."""
-        self._hold(self.clip_torque(torque), self.config.substeps)
+        """Command ``torque`` (N·m, shape (7,)) for one policy step: ``config.substeps``
+        physics steps, the torque computed anew on each."""
+        self.command(torque)
+        self.advance(self.config.substeps)
 
     def step_normalized(self, action: np.ndarray, torque_scale: np.ndarray | None = None) -> None:
-        """Hold ``scale · action`` for one policy step; ``action`` must already be a
-        checked finite (7,) float array in [-1, 1] (the env core validates and clips it).
-        ``torque_scale``: N·m per unit action, (7,) (None: ``max_torque`` on every joint);
-        the torque is clipped to ±max_torque (:func:`action_torque`, which the ROS env uses
-        too, so both send the same torques bit for bit)."""
-        self._hold(action_torque(action, self.config.torque_limit, torque_scale), self.config.substeps)
-
-    def _hold(self, tau: np.ndarray, substeps: int) -> None:
-        if self.config.perturbs_actuation:
-            self._hold_perturbed(tau, substeps)
-            return
-        # CRUCIAL: a PyBullet torque lasts one stepSimulation only; re-apply it each time.
-        rid, joints, cid = self.robot_id, self.joint_indices, self._cid
-        if self._model_cid >= 0:  # gravity compensation: command + nominal g(q), every physics step
-            limit = self.config.torque_limit
-            for _ in range(substeps):
-                total = np.clip(tau + self.gravity_torque(self.joint_state()[0]), -limit, limit)
-                p.setJointMotorControlArray(rid, joints, p.TORQUE_CONTROL, forces=total.tolist(), physicsClientId=cid)
-                self._step_physics()
-            self._torque = total
-        else:
-            self._torque = tau
-            forces = tau.tolist()
-            for _ in range(substeps):
-                p.setJointMotorControlArray(rid, joints, p.TORQUE_CONTROL, forces=forces, physicsClientId=cid)
-                self._step_physics()
-        self.physics_steps += substeps
-
-    def _hold_perturbed(self, tau: np.ndarray, substeps: int) -> None:
-        """:meth:`_hold` with actuator gain and control latency: the new command ``tau``
-        takes effect ``latency`` s into the step (drawn per call from ``latency_range``),
-        the previous command holds until then; on the physics step the switch falls in,
-        the torque is the time-weighted mix. The motors apply gain × command (+ the
-        nominal gravity torque), clipped to ±max_torque."""
-        rid, joints, cid = self.robot_id, self.joint_indices, self._cid
-        dt, limit = self.config.dt, self.config.torque_limit
-        latency = draw_range(self._rng, self.config.latency_range)
-        prev = self._command
-        gain = self.dynamics.actuator_gain
-        for i in range(substeps):
-            new_share = min(1.0, max(0.0, ((i + 1) * dt - latency) / dt))
-            command = tau if new_share == 1.0 else new_share * tau + (1.0 - new_share) * prev
-            total = gain * command
-            if self._model_cid >= 0:
-                total = total + self.gravity_torque(self.joint_state()[0])
-            total = np.clip(total, -limit, limit)
-            p.setJointMotorControlArray(rid, joints, p.TORQUE_CONTROL, forces=total.tolist(), physicsClientId=cid)
-            self._step_physics()
-        self._torque = total
-        self._command = tau
-        self.physics_steps += substeps
+        """One policy step of a normalized ``action`` (a checked finite (7,) array in
+        [-1, 1]: the env core validates and clips it): the command
+        :func:`~iiwa_rl_sim.actuation.scale_action` (the same arithmetic the ROS env and the
+        policy node use, so all send the same torques bit for bit)."""
+        self.actuator.command(scale_action(action, self.config.torque_limit, torque_scale))
+        self.advance(self.config.substeps)
 
     def _step_physics(self) -> None:
-        """One ``stepSimulation``, then the per-joint speed caps PyBullet cannot hold and the
-        EE speed limit."""
-        clamping = self._speed_caps is not None or self.config.ee_speed_limit is not None
-        q_before = self.joint_state()[0] if clamping else None
-        p.stepSimulation(physicsClientId=self._cid)
-        if not clamping:
-            return
-        q, qd = self.joint_state()
-        limited = qd
-        if self._speed_caps is not None:
-            fast = np.abs(qd) > self._speed_caps
-            if fast.any():
-                self.speed_clamps += int(fast.sum())
-                limited = np.clip(qd, -self._speed_caps, self._speed_caps)
-        limit = self.config.ee_speed_limit
-        if limit is not None:
-            limited = self._ee_limited(q, limited, limit)
-        if limited is not qd:
-            q_new = q_before + limited * self.config.dt
-            if limit is not None:  # at the corrected angles the Jacobian moved a little
-                speed = float(np.linalg.norm(self.ee_jacobian(q_new) @ limited))
-                if speed > limit:
-                    limited = limited * (limit / speed)
-            self._set_state(q_new, limited)
+        """One physics step: the actuator's torque from the state now, ``stepSimulation``,
+        then the safety monitor on the state it left (a stop brakes the arm from the next
+        step on). Nothing here writes the arm's state."""
+        rid, cid = self.robot_id, self._cid
+        q = qd = None
+        if self._reads_state:
+            q, qd = self.joint_state()
+        tau = self.actuator.torque(q, qd, self._gravity, self._jacobian)
+        # CRUCIAL: a PyBullet torque lasts one stepSimulation only; it is set on every step.
+        p.setJointMotorControlArray(rid, self.joint_indices, p.TORQUE_CONTROL, forces=tau.tolist(),
+                                    physicsClientId=cid)
+        p.stepSimulation(physicsClientId=cid)
+        self._torque = tau
+        self.physics_steps += 1
+        if self.monitor is not None:
+            self._watch()
 
-    def _ee_limited(self, q: np.ndarray, limited: np.ndarray, limit: float) -> np.ndarray:
-        """``limited`` scaled by limit / ‖v_EE‖ where the EE would move faster than ``limit``
-        with those joint speeds at angles ``q`` (v_EE = J(q) q̇ is linear in q̇: the EE then
-        moves at the limit, in the same direction); the same array where it would not."""
-        speed = float(np.linalg.norm(self.ee_jacobian(q) @ limited))
-        if speed <= limit:
-            return limited
-        self.ee_speed_clamps += 1
-        return limited * (limit / speed)
+    def _watch(self) -> None:
+        q, qd = self.joint_state()
+        self.solver_cap_hits += int(np.sum(np.abs(qd) >= self.config.max_joint_velocity * (1.0 - 1e-9)))
+        if self.safety_stop is not None:
+            return
+        ee_speed = None
+        if self.config.ee_speed_limit is not None:
+            ee_speed = float(np.linalg.norm(self.ee_jacobian(q) @ qd))
+        stop = self.monitor.check(q, qd, ee_speed, self.physics_steps)
+        if stop is not None:
+            self.safety_stop = stop
+            self.safety_stops += 1
+            self.actuator.stop()
+
+    @property
+    def limited_steps(self) -> int:
+        """Joint-steps (since construction) on which the effort limiter bounded the torque."""
+        return self.actuator.limited_steps
 
     def ee_jacobian(self, q: np.ndarray) -> np.ndarray:
         """Linear Jacobian of the EE point (the origin of ``lbr_iiwa_link_7``) at angles ``q``,
-        (3, 7): v_EE = J q̇. Computed from ``q`` alone (PyBullet's ``calculateJacobian``), so
-        the speed limit reads no joint state it has to write first.
+        (3, 7): v_EE = J q̇. Computed from ``q`` alone (PyBullet's ``calculateJacobian``),
+        reading and writing no joint state.
 
         CRUCIAL: ``localPosition`` is in the *link* frame, not around the centre of mass as
         PyBullet's guide says (measured: [0, 0, 0] gives :meth:`ee_velocity`; the link's
@@ -417,10 +405,6 @@ class IiwaSimulator:
         lin, _ = p.calculateJacobian(self.robot_id, EE_LINK_INDEX, [0.0, 0.0, 0.0], [float(x) for x in q], zeros, zeros,
                                      physicsClientId=self._cid)
         return np.asarray(lin, dtype=np.float64)
-
-    def _set_state(self, q: np.ndarray, qd: np.ndarray) -> None:
-        for j in range(NUM_JOINTS):
-            p.resetJointState(self.robot_id, self.joint_indices[j], float(q[j]), float(qd[j]), physicsClientId=self._cid)
 
     def ee_velocity(self) -> np.ndarray:
         """Linear velocity of the EE point (the origin of ``lbr_iiwa_link_7``), m/s, (3,):
@@ -446,8 +430,8 @@ class IiwaSimulator:
 
     @property
     def applied_torque(self) -> np.ndarray:
-        """The clipped torque applied on the last physics step, N·m, shape (7,) (with
-        gravity compensation: the command plus the compensation, as the motors apply it)."""
+        """The torque that acted on the last physics step, N·m, shape (7,): the actuator's
+        output (limits, gain and gravity compensation included, clipped)."""
         return self._torque.copy()
 
     @property
@@ -460,14 +444,13 @@ class IiwaSimulator:
         return self._home.copy()
 
     def forward_kinematics(self, q: np.ndarray) -> np.ndarray:
-        """EE position (m, (3,)) at joint angles ``q``; the arm's state is restored after."""
-        q_now, qd_now = self.joint_state()
+        """EE position (m, (3,)) at joint angles ``q``, from the nominal model (the simulated
+        arm's state is neither read nor written)."""
+        cid = self._connect_nominal_model()
         for j in self.joint_indices:
-            p.resetJointState(self.robot_id, j, float(q[j]), 0.0, physicsClientId=self._cid)
-        ee = self.ee_position()
-        for j in self.joint_indices:
-            p.resetJointState(self.robot_id, j, float(q_now[j]), float(qd_now[j]), physicsClientId=self._cid)
-        return ee
+            p.resetJointState(self._model_robot, j, float(q[j]), 0.0, physicsClientId=cid)
+        state = p.getLinkState(self._model_robot, EE_LINK_INDEX, computeForwardKinematics=True, physicsClientId=cid)
+        return np.array(state[4], dtype=np.float64)
 
     def inverse_kinematics(self, target: np.ndarray, rest: np.ndarray | None = None) -> np.ndarray:
         """Joint angles (rad, (7,)) that put the EE at ``target`` (m), near ``rest``."""

@@ -230,7 +230,7 @@ def test_penalty_scale_multiplies_the_shaping_penalty():
 
 
 def test_torque_scale_maps_actions_per_joint_and_the_clip_still_holds():
-    from iiwa_rl_sim.observation import action_torque
+    from iiwa_rl_sim.actuation import scale_action
 
     scale = (300.0, 300.0, 300.0, 300.0, 10.0, 6.5, 0.36)
     env = IiwaReachEnv(task_config=TaskConfig(torque_scale=scale))
@@ -238,8 +238,8 @@ def test_torque_scale_maps_actions_per_joint_and_the_clip_still_holds():
     a = np.array([0.5, -0.2, 1.0, -1.0, 0.5, -0.5, 1.0])
     env.step(a)
     np.testing.assert_allclose(env.sim.applied_torque, a * np.array(scale))
-    np.testing.assert_array_equal(action_torque(np.full(7, 1.0), 300.0, np.full(7, 500.0)), np.full(7, 300.0))
-    np.testing.assert_array_equal(action_torque(a, 300.0), a * 300.0)
+    np.testing.assert_array_equal(scale_action(np.full(7, 1.0), 300.0, np.full(7, 500.0)), np.full(7, 300.0))
+    np.testing.assert_array_equal(scale_action(a, 300.0), a * 300.0)
     # out-of-range actions are clipped once, where they enter the env
     env.step(np.full(7, 2.0))
     np.testing.assert_array_equal(env.sim.applied_torque, np.array(scale))

@@ -86,7 +86,7 @@ def test_summarize_peaks_against_the_real_arms_limits():
     a.tau, b.tau = np.zeros((10, 7)), np.zeros((10, 7))
     b.tau[3] = -np.array(T) * 0.25
     b.tau[7, 5] = 30.0
-    a.speed_clamps, b.speed_clamps = 3, 0
+    a.limited, a.physics_steps, b.limited, b.physics_steps = 14, 40, 0, 40
     res = summarize([a, b], 0.05, 60.0, np.array(V))
     want = np.array(V) * 0.5
     want[3], want[6] = 1.31 * 1.2, 2.0
@@ -96,37 +96,46 @@ def test_summarize_peaks_against_the_real_arms_limits():
     want_tau[5] = 30.0
     np.testing.assert_allclose(res.peak_joint_torque, want_tau, atol=1e-3)
     assert res.torque_limit_ratio == pytest.approx(0.75)  # joint 6: 30 of 40 N·m
-    assert res.speed_clamps_per_episode == 1.5
+    assert res.limiter_share == pytest.approx(14 / (7 * 80)) and res.safety_stops == 0
     # per-joint caps: joint 4 past its own cap counts (1 of a's 70 joint-steps), joint 7 at
     # 2.0 of its 2.36 rad/s does not (one 2.0 rad/s cap for all: the reverse)
     assert res.frac_at_velocity_cap == pytest.approx(np.mean([1 / 70, 0.0]))
     assert summarize([a, b], 0.05, 60.0, 2.0).frac_at_velocity_cap == pytest.approx(np.mean([0.0, 1 / 70]))
+    # a safety stop fails the episode, whatever the distances said
+    a.distances[2] = b.distances[2] = 0.01  # both touch the goal
+    b.safety_stop = "joint_speed of lbr_iiwa_joint_7: +2.700 rad/s beyond 2.596 rad/s"
+    stopped = summarize([a, b], 0.05, 60.0, np.array(V))
+    assert stopped.successes == [True, False] and stopped.success_rate == 0.5
+    assert stopped.safety_stops == 1 and stopped.safety_stop_reasons == [b.safety_stop]
 
 
-def test_evaluate_reports_the_arm_within_the_r820_limits_under_the_deploy_settings():
-    """Real PyBullet: a bang-bang policy on the deploy candidate's physics (R820 caps and
-    torque limits, compensation) stays within the real limits, and the clamps it needed are
-    counted; the same policy on the default physics goes far past them."""
+def test_evaluate_reports_safety_stops_and_the_limiter_under_the_deploy_settings():
+    """Real PyBullet: a bang-bang policy on the deploy profile's physics (R820 limits as
+    torque, the safety monitor on) is stopped by the monitor — the episode ends there, a
+    failure, the reason names the joint — and the limiter's share is counted; with the
+    monitor off the same policy runs on, far past the real limits (nothing clamps a speed)."""
     from iiwa_rl_policy.training.config import TrainConfig, profile_path
     from iiwa_rl_policy.training.evaluation import evaluate
     from iiwa_rl_sim.env import IiwaReachEnv
 
-    cfg = TrainConfig.load(profile_path("screening/deploy_a"))
+    cfg = TrainConfig.load(profile_path("deploy"))
     k = {"n": 0}
 
     def bang(obs):
         k["n"] += 1
         return np.full(7, 1.0 if (k["n"] // 20) % 2 == 0 else -1.0)
 
-    def run(sim_cfg, task_cfg):
-        env = IiwaReachEnv(sim_config=sim_cfg, task_config=task_cfg, stage=3)
+    def run(sim_cfg):
+        env = IiwaReachEnv(sim_config=sim_cfg, task_config=cfg.task_config(), stage=3)
         try:
-            return evaluate(env, bang, episodes=1, seed=3)
+            return evaluate(env, bang, episodes=2, seed=3)
         finally:
             env.close()
 
-    deploy = run(cfg.sim_config(), cfg.task_config())
-    assert deploy.speed_limit_ratio <= 1.0 + 1e-9 and deploy.torque_limit_ratio <= 1.0 + 1e-9
-    assert deploy.speed_clamps_per_episode > 0 and deploy.frac_at_velocity_cap > 0
-    free = run(TrainConfig.load(profile_path("default")).sim_config(), cfg.task_config())
-    assert free.speed_limit_ratio > 2 and free.speed_clamps_per_episode == 0
+    honest = run(cfg.sim_config())
+    assert honest.safety_stops == 2 and honest.success_rate == 0.0
+    assert all("lbr_iiwa_joint_" in r or "end effector" in r for r in honest.safety_stop_reasons)
+    assert honest.mean_length < cfg.task_config().max_episode_steps  # stopped early
+    assert 0.0 < honest.limiter_share <= 1.0
+    unmonitored = run(cfg.sim_config().replace(safety_monitor=False))
+    assert unmonitored.safety_stops == 0 and unmonitored.speed_limit_ratio > 1.5

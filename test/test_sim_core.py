@@ -46,9 +46,10 @@ def test_bad_sim_params_rejected_with_name(bad):
         sim_config_from_params(params)
 
 
-def test_validate_command_clips_and_rejects():
-    tau, clipped = validate_command([1e6, -1e6, 5, 0, 0, 0, 0], 300.0)
-    assert clipped and tau.tolist() == [300.0, -300.0, 5.0, 0.0, 0.0, 0.0, 0.0]
+def test_validate_command_flags_and_rejects():
+    # the command passes unchanged (the actuator clips it, once); over the limit is flagged
+    tau, over = validate_command([1e6, -1e6, 5, 0, 0, 0, 0], 300.0)
+    assert over and tau.tolist() == [1e6, -1e6, 5.0, 0.0, 0.0, 0.0, 0.0]
     assert validate_command([1.0] * 7, 300.0)[1] is False
     for bad in ([0.0] * 6, [0.0] * 8, [math.nan] + [0.0] * 6, [math.inf] * 7, []):
         with pytest.raises(CommandError):
@@ -80,8 +81,8 @@ def test_command_gate_and_lockstep_clip_each_joint_to_its_own_limit():
 
     cfg = SimConfig(max_torque=320.0, joint_torque_limits=T, randomize=False)
     gate = CommandGate(cfg.torque_limit, timeout=0.05)
-    assert gate.submit([1000.0] * 7, now=1.0) is True  # clipped
-    assert gate.torque(1.01).tolist() == list(T)
+    assert gate.submit([1000.0] * 7, now=1.0) is True  # over the limit (the actuator clips it)
+    assert gate.torque(1.01).tolist() == [1000.0] * 7
     assert gate.submit([-39.0] * 7, now=1.02) is False  # within every joint's limit (40 N·m on 6-7)
     assert gate.torque(1.03).tolist() == [-39.0] * 7
     with IiwaSimulator(cfg) as sim:

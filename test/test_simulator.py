@@ -263,8 +263,8 @@ def test_gravity_compensation_holds_the_nominal_arm_and_not_a_heavier_one():
         for _ in range(60):
             sim.step(np.zeros(7))
         assert np.linalg.norm(sim.ee_position() - e0) > 0.1  # falls without it
-        with pytest.raises(RuntimeError, match="gravity_compensation"):
-            sim.gravity_torque(sim.home_pose)
+        # the nominal model answers on demand (forward kinematics uses it too); nothing applies it
+        assert abs(sim.gravity_torque(sim.home_pose)[1]) > 10.0 and np.all(sim.applied_torque == 0.0)
     with IiwaSimulator(SimConfig(gravity_compensation=True, mass_scale_range=(1.1, 1.1))) as sim:
         sim.reset(np.random.default_rng(0))
         e0 = sim.ee_position()

@@ -1,7 +1,7 @@
 # The deploy profile (#11), chosen by measurement: screening/deploy_j at the budget and backend
 # its seeds 601-603 were run with (`--steps 150000 --backend sbx`; results/deploy/deploy_j).
-# The LBR iiwa 14 R820's joint speed and torque limits, enforced in the simulator (angles
-# too) and by a per-joint action scale; gravity compensation as in the real torque mode; the
+# The LBR iiwa 14 R820's joint speed and torque limits, as torque (the effort limiter) and
+# watched by the safety monitor, and a per-joint action scale; gravity compensation as in the real torque mode; the
 # controller's Cartesian speed limit 0.45 m/s; the paper's future-work randomization in every
 # stage plus per-link payload x0.5-x1.5 and a 0-1 step action delay; a two-step history of
 # (q, qd, a) and the previous action in the observation; torque-rate and joint-speed
@@ -19,6 +19,8 @@ sim:
   joint_torque_limits: [320.0, 320.0, 176.0, 176.0, 110.0, 40.0, 40.0]
   gravity_compensation: true
   ee_speed_limit: 0.45
+  effort_limiter: true     # the R820's limits as torque (ros2_control joint_limits), never a state clamp
+  safety_monitor: true     # a speed over limit x 1.1 (or an angle past its limit) stops the arm: a failure
   mass_scale_range: [0.5, 1.5]
   mass_scale_per_link: true
   damping_scale_range: [0.3, 1.5]

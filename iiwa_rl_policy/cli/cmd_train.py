@@ -127,7 +127,9 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
     print(f"  peak joint speed         {res.peak_joint_speed} rad/s ({res.speed_limit_ratio:.2f} x the R820's limit at most)")
     if res.peak_joint_torque is not None:
         print(f"  peak joint torque        {res.peak_joint_torque} N·m ({res.torque_limit_ratio:.2f} x the R820's limit at most)")
-    print(f"  speed clamps             {res.speed_clamps_per_episode:.1f} per episode (per-joint caps only)")
+    print(f"  limiter share            {res.limiter_share:.3f} of joint-steps (the effort limits bounded the torque)")
+    print(f"  safety stops             {res.safety_stops} of {res.episodes} episodes"
+          + (f" (first: {res.safety_stop_reasons[0]})" if res.safety_stops else ""))
     return 0
 
 

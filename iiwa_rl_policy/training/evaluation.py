@@ -15,9 +15,12 @@ paper's episode (which would stop there), so both sets of figures come from one 
   task's ``success_dwell_steps`` — with N = 1 the paper's success);
 * the real arm's limits — each joint's peak |q̇| and peak applied |τ| over every policy
   step (with gravity compensation the motors' total), their largest ratio to the LBR iiwa
-  14 R820's axis limits (docs/FIDELITY.md "Joint limits"; ≤ 1: within them), and how often
-  the simulator had to clamp a joint to its own speed cap (per-joint caps only; a real
-  controller would have limited or stopped the arm there).
+  14 R820's axis limits (docs/FIDELITY.md "Joint limits"; ≤ 1: within them), the share of
+  joint-steps on which the effort limiter bounded the torque, and the safety stops (an
+  episode the robot's safety controller stopped ends there and counts as a failure).
+
+Every figure is read from the simulator's true state (joint state, EE position, the torque
+that acted), never from the policy's noisy observation.
 
 Pure core: no rclpy. The policy is any ``obs -> action`` callable.
 """
@@ -48,7 +51,9 @@ class EpisodeRecord:
     qd: np.ndarray  # (T + 1, 7) rad/s
     actions: np.ndarray  # (T, 7)
     tau: np.ndarray | None = None  # (T, 7) N·m, applied on the last physics step of each step
-    speed_clamps: int = 0  # joint speed clamps on the episode's physics steps
+    limited: int = 0  # joint-steps (physics) on which the effort limiter bounded the torque
+    physics_steps: int = 0  # physics steps of the episode
+    safety_stop: str | None = None  # what stopped the arm (SafetyStop.describe), or None
 
 
 @dataclass
@@ -75,7 +80,11 @@ class EvalResult:
     peak_joint_torque: list[float] | None = None  # (7,) N·m, max |τ| applied
     speed_limit_ratio: float | None = None  # max_i peak |q̇_i| / R820 limit_i
     torque_limit_ratio: float | None = None  # max_i peak |τ_i| / R820 limit_i
-    speed_clamps_per_episode: float = 0.0
+    limiter_share: float = 0.0  # joint-steps on which the effort limiter bounded the torque
+    safety_stops: int = 0  # episodes the safety monitor stopped (each a failure)
+    safety_stop_reasons: list[str] = field(default_factory=list)
+    final_distance_median: float | None = None  # m, run-on episodes' last distance
+    final_distance_p95: float | None = None
     # mean EE speed, m/s, from 1 s after the first reach to the episode's end (successful
     # episodes that run on that long): does the arm come to rest at the goal, or keep moving
     # inside the ball? (a hold fraction cannot tell)
@@ -91,22 +100,22 @@ def run_episode(env: IiwaReachEnv, policy: Policy, seed: int | None = None) -> E
     keep, env.terminate_on_success = env.terminate_on_success, False
     try:
         obs, _ = env.reset(seed=seed)
-        clamps0 = env.sim.speed_clamps
+        limited0, steps0 = env.sim.limited_steps, env.sim.physics_steps
         ee, qd, dist, acts, tau = [env.sim.ee_position()], [env.sim.joint_state()[1]], [], [], []
         while True:
             a = np.asarray(policy(obs), dtype=np.float64)
-            obs, _, _, truncated, info = env.step(a)
+            obs, _, terminated, truncated, info = env.step(a)
             acts.append(np.clip(a, -1, 1))
             dist.append(info["distance"])
             ee.append(env.sim.ee_position())
             qd.append(env.sim.joint_state()[1])
             tau.append(env.sim.applied_torque)
-            if truncated:
+            if truncated or terminated:  # run on: only a safety stop terminates here
                 break
     finally:
         env.terminate_on_success = keep
     return EpisodeRecord(np.array(dist), np.array(ee), np.array(qd), np.array(acts), np.array(tau),
-                         env.sim.speed_clamps - clamps0)
+                         env.sim.limited_steps - limited0, env.sim.physics_steps - steps0, info.get("safety_stop"))
 
 
 def chatter(qd: np.ndarray, speed: float = CHATTER_SPEED) -> np.ndarray:
@@ -150,7 +159,7 @@ def summarize(records: list[EpisodeRecord], threshold: float, policy_hz: float, 
     settle = int(round(policy_hz))  # 1 s of policy steps
     for r in records:
         inside = r.distances <= threshold
-        first = int(np.argmax(inside)) if inside.any() else None
+        first = int(np.argmax(inside)) if inside.any() and r.safety_stop is None else None  # a stop fails
         T = len(r.distances)
         succ.append(first is not None)
         if first is None:
@@ -201,7 +210,11 @@ def summarize(records: list[EpisodeRecord], threshold: float, policy_hz: float, 
         peak_joint_torque=None if peak_tau is None else [round(float(x), 3) for x in peak_tau],
         speed_limit_ratio=speed_limit_ratio(peak_qd),
         torque_limit_ratio=None if peak_tau is None else torque_limit_ratio(peak_tau),
-        speed_clamps_per_episode=float(np.mean([r.speed_clamps for r in records])),
+        limiter_share=float(sum(r.limited for r in records) / max(1, NUM_JOINTS * sum(r.physics_steps for r in records))),
+        safety_stops=sum(r.safety_stop is not None for r in records),
+        safety_stop_reasons=[r.safety_stop for r in records if r.safety_stop is not None],
+        final_distance_median=float(np.median(final_d_runon)),
+        final_distance_p95=float(np.percentile(final_d_runon, 95)),
         ee_speed_settled=mean(settled),
         successes=[bool(s) for s in succ],
     )

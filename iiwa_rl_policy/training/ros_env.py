@@ -59,7 +59,7 @@ import numpy as np
 
 from iiwa_rl_sim.config import SimConfig, TaskConfig, params_from_task_config
 from iiwa_rl_sim.env_core import ReachEnvCore
-from iiwa_rl_sim.observation import action_torque
+from iiwa_rl_sim.actuation import scale_action
 from iiwa_rl_sim.ros import dds, launcher
 from iiwa_rl_sim.sim_core import (
     MAX_SEED,
@@ -506,7 +506,7 @@ class RosReachEnv(ReachEnvCore):
 
     def _physics_step(self, action: np.ndarray):
         # the same arithmetic as IiwaSimulator.step_normalized, so the torques are equal bit for bit
-        tau = action_torque(action, self.sim_config.torque_limit, self.judge.torque_scale)
+        tau = scale_action(action, self.sim_config.torque_limit, self.judge.torque_scale)
         expected = self._step_count + 1
         state = self._request(
             self._cmd_pub, tau.tolist(),
