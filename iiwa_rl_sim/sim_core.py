@@ -33,6 +33,7 @@ from typing import Any, Callable, Mapping, Sequence
 import numpy as np
 from gymnasium.utils import seeding
 
+from iiwa_rl_sim.actuation import SafetyStop
 from iiwa_rl_sim.config import NUM_JOINTS, ConfigError, SimConfig
 from iiwa_rl_sim.kinematics import home_ee_position
 from iiwa_rl_sim.params import EXECUTOR, GOAL_PARAMS, HOME_POSE_PARAM, ROS_BUILTIN_PARAMS, SEED, ParamSpec
@@ -60,12 +61,22 @@ SIM_PARAM_FIELDS: tuple[str, ...] = (
     "joint_velocity_limits",
     "joint_torque_limits",
     "ee_speed_limit",
+    "damping_scale_range",
+    "actuator_gain_range",
+    "latency_range",
+    "effort_limiter",
+    "k_position",
+    "k_velocity",
+    "soft_limit_margin",
+    "ee_speed_gain",
+    "safety_monitor",
+    "safety_tolerance",
 )
 
 MODES = ("free_run", "lockstep")
 
 #: The per-joint limits: a ROS double array of 7, all zeros for "none" (SimConfig's None).
-PER_JOINT_LIMITS = ("joint_velocity_limits", "joint_torque_limits")
+PER_JOINT_LIMITS = ("joint_velocity_limits", "joint_torque_limits", "k_velocity")
 
 #: The optional scalars: a ROS double, 0 (or less) for "none" (SimConfig's None).
 OPTIONAL_SCALARS = ("joint_limit_force", "ee_speed_limit")
@@ -108,7 +119,8 @@ def sim_config_from_params(params: Mapping[str, Any]) -> SimConfig:
             v = None if v is None or float(v) <= 0 else float(v)
         elif name in PER_JOINT_LIMITS:
             v = None if v is None or all(float(x) == 0.0 for x in v) else tuple(float(x) for x in v)
-        elif name in ("home_pose", "mass_scale_range", "lateral_friction_range"):
+        elif name in ("home_pose", "mass_scale_range", "lateral_friction_range", "damping_scale_range",
+                      "actuator_gain_range", "latency_range"):
             v = tuple(float(x) for x in v)
         kwargs[name] = v
     try:
@@ -145,7 +157,26 @@ def _sim_node_params() -> tuple[ParamSpec, ...]:
         ParamSpec("joint_torque_limits", "floats", d["joint_torque_limits"], "[0, 1000]", "N·m",
                   length=NUM_JOINTS, doc="per-joint torque clip (with max_torque); all 0 = max_torque only"),
         ParamSpec("ee_speed_limit", "float", d["ee_speed_limit"], "[0, 100]", "m/s",
-                  doc="Cartesian EE speed limit (joint speeds scaled down together); 0 = none"),
+                  doc="Cartesian EE speed limit (held by a Jᵀ damping term, watched by the monitor); 0 = none"),
+        ParamSpec("damping_scale_range", "floats", d["damping_scale_range"], "[0, 10]", length=2,
+                  doc="per-joint factor on joint_damping, U[low, high] per reset"),
+        ParamSpec("actuator_gain_range", "floats", d["actuator_gain_range"], "(0, 10]", length=2,
+                  doc="per-joint motor gain, U[low, high] per reset"),
+        ParamSpec("latency_range", "floats", d["latency_range"], "[0, 1]", "s", length=2,
+                  doc="control latency per command, U[low, high]"),
+        ParamSpec("effort_limiter", "bool", d["effort_limiter"],
+                  doc="ros2_control soft joint limits on every command (limits as torque)"),
+        ParamSpec("k_position", "float", d["k_position"], "[0, 1000]", "1/s", doc="the limiter's position gain"),
+        ParamSpec("k_velocity", "floats", d["k_velocity"], "[0, 100000]", "N·m·s/rad", length=NUM_JOINTS,
+                  doc="the limiter's (and the brake's) velocity gains; all 0 = the measured defaults"),
+        ParamSpec("soft_limit_margin", "float", d["soft_limit_margin"], "[0, 1]", "rad",
+                  doc="soft position limits this far inside the URDF's"),
+        ParamSpec("ee_speed_gain", "float", d["ee_speed_gain"], "[0, 100000]", "N·s/m",
+                  doc="gain of the Cartesian speed term"),
+        ParamSpec("safety_monitor", "bool", d["safety_monitor"],
+                  doc="stop the arm on a speed (or position) violation beyond the tolerance"),
+        ParamSpec("safety_tolerance", "float", d["safety_tolerance"], "[0, 10]",
+                  doc="the monitor trips at limit x (1 + tolerance)"),
     )
     assert tuple(s.name for s in physics) == SIM_PARAM_FIELDS
     return physics + (
@@ -349,7 +380,11 @@ STATE_FIELDS: tuple[tuple[str, int], ...] = (
     ("effort", NUM_JOINTS),    # N·m, applied (clipped)
     ("goal", 3),               # m, the episode's goal (drawn at reset, or given)
     ("stage", 1),              # curriculum stage the goal was drawn from
+    ("safety_stop", 4),        # the episode's stop: kind (0 none, see STOP_KINDS), joint (-1: the EE), value, limit
+    ("limited_steps", 1),      # joint-steps the effort limiter bounded, since the node started
 )
+#: ``safety_stop[0]`` on the wire: index + 1 of the stop's kind (0: no stop).
+STOP_KINDS = ("joint_speed", "ee_speed", "position")
 STATUS_STEPPED, STATUS_RESET, STATUS_REJECTED = 0.0, 1.0, -1.0
 
 
@@ -385,6 +420,8 @@ class LockstepState:
     effort: np.ndarray
     goal: np.ndarray
     stage: int
+    safety_stop: SafetyStop | None = None
+    limited_steps: int = 0
 
     @classmethod
     def decode(cls, data: Sequence[float]) -> "LockstepState":
@@ -406,7 +443,25 @@ class LockstepState:
             effort=arr[s["effort"]].copy(),
             goal=arr[s["goal"]].copy(),
             stage=int(arr[s["stage"]][0]),
+            safety_stop=decode_stop(arr[s["safety_stop"]], int(arr[s["step"]][0])),
+            limited_steps=int(arr[s["limited_steps"]][0]),
         )
+
+
+def encode_stop(stop: SafetyStop | None) -> list[float]:
+    """A stop as the four ``safety_stop`` values of a lock-step state."""
+    if stop is None:
+        return [0.0, -1.0, 0.0, 0.0]
+    return [float(STOP_KINDS.index(stop.kind) + 1), -1.0 if stop.joint is None else float(stop.joint),
+            stop.value, stop.limit]
+
+
+def decode_stop(values: Sequence[float], step: int = 0) -> SafetyStop | None:
+    """The inverse of :func:`encode_stop` (the physics step is not carried: ``step``)."""
+    kind, joint, value, limit = (float(v) for v in values)
+    if kind == 0.0:
+        return None
+    return SafetyStop(STOP_KINDS[int(kind) - 1], None if joint < 0 else int(joint), value, limit, step)
 
 
 #: Layout of a lock-step reset request (std_msgs/Float64MultiArray on
@@ -551,6 +606,8 @@ class LockstepSim:
         out[s["effort"]] = sim.applied_torque
         out[s["goal"]] = self.goal
         out[s["stage"]] = self.stage
+        out[s["safety_stop"]] = encode_stop(sim.safety_stop)
+        out[s["limited_steps"]] = sim.limited_steps
         return out
 
 
@@ -577,6 +634,9 @@ __all__ = [
     "STATUS_REJECTED",
     "STATUS_RESET",
     "STATUS_STEPPED",
+    "STOP_KINDS",
+    "decode_stop",
+    "encode_stop",
     "params_from_sim_config",
     "parse_reset_request",
     "sim_config_from_params",

@@ -295,6 +295,40 @@ def test_same_rewards_with_penalties_and_previous_action(domain_id):
         local.close(), remote.close()
 
 
+def test_deploy_physics_over_ros_same_torques_and_safety_stops(domain_id):
+    """The deploy profile's physics through the sim node's parameters — R820 limits as
+    torque, the safety monitor, gravity compensation, per-link payload, damping, motor gain
+    and latency all drawn by the node: the torque that acted, the observations and the
+    safety stops equal the in-process env's, across resets (bang-bang stretches trip the
+    monitor)."""
+    from iiwa_rl_policy.training.config import TrainConfig, profile_path
+    from iiwa_rl_policy.training.ros_env import RosReachEnv
+
+    cfg = TrainConfig.load(profile_path("deploy"))
+    sim = cfg.sim_config()
+    task = cfg.task_config().replace(obs_noise_std=(0.0, 0.0), action_delay_range=(0, 0), max_episode_steps=80)
+    local = IiwaReachEnv(sim, task, stage=3, terminate_on_success=False)
+    remote = RosReachEnv(sim, task, stage=3, terminate_on_success=False, domain_id=domain_id)
+    rng = np.random.default_rng(12)
+    stops, worst_tau = 0, 0.0
+    try:
+        a, _ = local.reset(seed=4)
+        b, _ = remote.reset(seed=4)
+        for t in range(400):
+            act = np.sign(rng.uniform(-1, 1, 7)) if (t // 40) % 2 else rng.uniform(-0.3, 0.3, 7)
+            a, ra, ta, tra, ia = local.step(act)
+            b, rb, tb, trb, ib = remote.step(act)
+            assert np.abs(_flat(a) - _flat(b)).max() <= 1e-9
+            worst_tau = max(worst_tau, float(np.abs(local.sim.applied_torque - remote.last_state.effort).max()))
+            assert (ra, ta, tra, ia.get("safety_stop")) == (rb, tb, trb, ib.get("safety_stop"))
+            if ta or tra:
+                stops += "safety_stop" in ia
+                local.reset(), remote.reset()
+    finally:
+        local.close(), remote.close()
+    assert worst_tau == 0.0 and stops >= 1
+
+
 def test_training_over_ros_recorded_and_replayed_like_a_deployment(tmp_path, subprocess_env):
     """``iiwa-rl train --transport ros --record DIR --max-bag-size N``: every topic of the
     run in a split MCAP bag — the sim's 240 Hz samples, the commands, each episode's goal —

@@ -79,39 +79,6 @@ def test_speed_cap_holds():
         assert peak <= SimConfig().max_joint_velocity + 1e-6
 
 
-def test_per_joint_limits_hold_on_every_joint():
-    """The R820's axis limits: a bang-bang 1000 N·m command (every joint, reversing every
-    30 policy steps, gravity compensation on) never drives a joint past its own speed cap
-    or applies more than its own torque limit; the unlimited arm goes far past both.
-    PyBullet alone would cap every joint at one speed (its cap is per multibody)."""
-    from iiwa_rl_sim.config import IIWA14_R820_TORQUE_LIMITS as T, IIWA14_R820_VELOCITY_LIMITS as V
-
-    def peaks(cfg):
-        with IiwaSimulator(cfg) as sim:
-            speed, torque, moved = np.zeros(7), np.zeros(7), np.zeros(7)
-            prev = sim.joint_state()[0]
-            for k in range(120):
-                sim.step((1 if (k // 30) % 2 == 0 else -1) * np.full(7, 1000.0))
-                q, qd = sim.joint_state()
-                speed = np.maximum(speed, np.abs(qd))
-                moved = np.maximum(moved, np.abs(q - prev) * cfg.policy_hz)  # the speed the angles show
-                prev = q
-                torque = np.maximum(torque, np.abs(sim.applied_torque))
-            return speed, torque, sim.speed_clamps, moved
-
-    base = dict(randomize=False, gravity_compensation=True, max_torque=320.0)
-    speed, torque, clamps, moved = peaks(SimConfig(**base, joint_velocity_limits=V, joint_torque_limits=T))
-    assert np.all(speed <= np.array(V) + 1e-9), speed
-    # the angles move no faster than the caps either (they were integrated at the unclamped
-    # speed before 2026-12-20: up to 1.8x the cap on joint 4 while the speed read 1.0x)
-    assert np.all(moved <= np.array(V) * (1 + 1e-6)), moved / np.array(V)
-    assert np.all(speed >= np.array(V) * 0.99), speed  # each joint reached its own cap
-    np.testing.assert_array_equal(torque, np.array(T))
-    assert clamps > 0
-    free_speed, free_torque, free_clamps, _ = peaks(SimConfig(**base))
-    assert np.all(free_speed > np.array(V) * 2) and np.all(free_torque == 320.0) and free_clamps == 0
-
-
 def test_per_joint_limits_reach_the_ros_parameters():
     from iiwa_rl_sim.config import IIWA14_R820_TORQUE_LIMITS as T, IIWA14_R820_VELOCITY_LIMITS as V
     from iiwa_rl_sim.sim_core import params_from_sim_config, sim_config_from_params
@@ -127,59 +94,31 @@ def test_per_joint_limits_reach_the_ros_parameters():
         sim_config_from_params({**none, "joint_torque_limits": [0.0] * 6 + [40.0]})
 
 
-def test_ee_speed_limit_holds_and_keeps_the_direction():
-    """``ee_speed_limit``: under a bang-bang command at the R820's limits the EE's speed after
-    every physics step is at most the limit (the unlimited arm goes far past it), the joint
-    speeds are scaled together (the EE keeps its direction), and over a policy step the EE
-    moves at most ~ the limit; the ROS parameter carries it (0 = none)."""
+def test_ee_speed_term_acts_through_the_jacobian_and_reaches_ros():
+    """``ee_speed_limit`` with the effort limiter: above the limit a Cartesian damping force
+    acts through Jᵀ (a torque, the state untouched): under a full command the EE's peak speed
+    is lower with it than without it (``ee_speed_gain`` 0). The Jacobian it uses is PyBullet's
+    own EE velocity at any state and mass; the ROS parameter carries the limit (0 = none)."""
     from iiwa_rl_sim.config import IIWA14_R820_TORQUE_LIMITS as T, IIWA14_R820_VELOCITY_LIMITS as V
     from iiwa_rl_sim.sim_core import params_from_sim_config, sim_config_from_params
 
     base = dict(randomize=False, gravity_compensation=True, max_torque=320.0, joint_velocity_limits=V,
-                joint_torque_limits=T)
+                joint_torque_limits=T, effort_limiter=True, ee_speed_limit=0.4)
 
-    def run(limit):
-        with IiwaSimulator(SimConfig(**base, ee_speed_limit=limit)) as sim:
-            physics, per_step, dirs = [], [], []
-            original_step = sim._step_physics
+    def peak(gain):
+        with IiwaSimulator(SimConfig(**base, ee_speed_gain=gain)) as sim:
+            top = 0.0
+            for _ in range(45):
+                sim.step(np.array(T) * 0.3)
+                top = max(top, float(np.linalg.norm(sim.ee_velocity())))
+            return top
 
-            def step_and_look():
-                original_step()
-                physics.append(float(np.linalg.norm(sim.ee_velocity())))
-
-            sim._step_physics = step_and_look
-            prev = sim.ee_position()
-            for k in range(90):
-                sim.step((1 if (k // 30) % 2 == 0 else -1) * np.array(T))
-                ee = sim.ee_position()
-                per_step.append(float(np.linalg.norm(ee - prev)) * sim.config.policy_hz)
-                prev = ee
-            return np.array(physics), np.array(per_step), sim.ee_speed_clamps
-
-    physics, per_step, clamps = run(0.4)
-    # (PyBullet's link velocity and J(q) q̇ differ by ~1e-7 relative: the limit is exact to 1e-6)
-    assert physics.max() <= 0.4 * (1 + 1e-6) and clamps > 0, physics.max()
-    # the EE moved no faster than allowed, within 2 %: each step is scaled with the Jacobian of
-    # the angles PyBullet integrated, not of the corrected ones (measured 1.1 % over at most)
-    assert per_step.max() <= 0.4 * 1.02, per_step.max()
-    free_physics, free_step, free_clamps = run(None)
-    assert free_physics.max() > 1.0 and free_step.max() > 1.0 and free_clamps == 0
-    # velocity scaling: one factor on every joint, so the EE velocity's direction is kept
-    with IiwaSimulator(SimConfig(**base)) as sim:
-        sim.step(np.array(T))
-        q, qd = sim.joint_state()
-        v = sim.ee_velocity()
-        scaled = sim._ee_limited(q, qd, 0.5 * float(np.linalg.norm(sim.ee_jacobian(q) @ qd)))
-        np.testing.assert_allclose(scaled, 0.5 * qd, rtol=1e-9, atol=1e-12)
-        sim._set_state(q, scaled)
-        np.testing.assert_allclose(sim.ee_velocity(), 0.5 * v, rtol=1e-6, atol=1e-9)
-    # the Jacobian the limit uses is PyBullet's own EE velocity, at any state, any mass
+    assert peak(200.0) < 0.9 * peak(0.0)
     with IiwaSimulator(SimConfig(randomize=True, mass_scale_range=(0.5, 1.5), mass_scale_per_link=True)) as sim:
         rng = np.random.default_rng(3)
-        sim.reset(rng)
         for _ in range(5):
             q, qd = rng.uniform(-2.0, 2.0, 7), rng.uniform(-1.5, 1.5, 7)
-            sim._set_state(q, qd)
+            sim.reset(rng, q=q, qd=qd)
             np.testing.assert_allclose(sim.ee_jacobian(q) @ qd, sim.ee_velocity(), rtol=1e-6, atol=1e-7)
     params = params_from_sim_config(SimConfig(ee_speed_limit=0.5))
     assert params["ee_speed_limit"] == 0.5 and sim_config_from_params(params).ee_speed_limit == 0.5

@@ -513,6 +513,8 @@ class RosReachEnv(ReachEnvCore):
             lambda r: (r.status == STATUS_STEPPED and r.step == expected) or _raise_rejected(r, "command"),
         )
         self._step_count = state.step
+        self.safety_stop = state.safety_stop
+        self.last_state = state  # the lock-step reply (its effort: the torque that acted)
         return self._public_state(state)
 
     def _publish_goal(self, state: LockstepState) -> None:
@@ -578,11 +580,11 @@ class RosReachEnv(ReachEnvCore):
             pass
 
 
-#: Settings the lock-step transport does not carry yet (the sim node has no parameters
-#: for them): an env with any of them away from its default is refused, never silently
-#: run without it.
-UNTRANSPORTED = (("sim", "damping_scale_range"), ("sim", "actuator_gain_range"), ("sim", "latency_range"),
-                 ("task", "obs_noise_std"), ("task", "action_delay_range"))
+#: Settings the lock-step transport does not carry yet (the sim node does not draw them from
+#: its generator in the in-process env's order): an env with any of them away from its
+#: default is refused, never silently run without it. (Damping, gain and latency are sim
+#: node parameters, drawn by the node as the in-process simulator draws them.)
+UNTRANSPORTED = (("task", "obs_noise_std"), ("task", "action_delay_range"))
 
 
 def _refuse_untransported(sim: SimConfig, task: TaskConfig) -> None:
