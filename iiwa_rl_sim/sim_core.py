@@ -611,6 +611,19 @@ class LockstepSim:
         return out
 
 
+def safety_status(sim: IiwaSimulator) -> tuple[bool, str, dict[str, str]]:
+    """What ``/diagnostics`` says of the arm's safety: (stopped, message, key values) —
+    the stop in force (or "ok"), the stops since the start, the joint-steps the effort limiter
+    bounded and the joint-steps PyBullet's own speed cap held (0 where the limits work)."""
+    stop = sim.safety_stop
+    message = "ok" if stop is None else f"safety stop: {stop.describe()}; commands ignored until /sim/reset"
+    values = {"safety_stops": str(sim.safety_stops), "limited_steps": str(sim.limited_steps),
+              "solver_cap_hits": str(sim.solver_cap_hits), "physics_steps": str(sim.physics_steps),
+              "monitor": "on" if sim.monitor is not None else "off",
+              "effort_limiter": "on" if sim.config.effort_limiter else "off"}
+    return stop is not None, message, values
+
+
 def split_stamp(t: float) -> tuple[int, int]:
     """Seconds -> (sec, nanosec) for a ROS time stamp."""
     ns = int(round(t * 1e9))
@@ -639,6 +652,7 @@ __all__ = [
     "encode_stop",
     "params_from_sim_config",
     "parse_reset_request",
+    "safety_status",
     "sim_config_from_params",
     "split_stamp",
     "validate_command",

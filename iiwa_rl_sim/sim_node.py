@@ -30,9 +30,17 @@ Modes (parameter ``mode``):
     goal draw included (parameters ``goal_center``, ``stage_half_extents``,
     ``min_start_distance``), and answers with the state, goal included.
 
+Safety (parameters ``effort_limiter``, ``safety_monitor``; :mod:`iiwa_rl_sim.actuation`): the
+limits act as torque; a violation the monitor sees is a **safety stop**: the arm is braked,
+commands are ignored until ``/sim/reset``, ``/sim/safety_stop`` (std_msgs/String, latched;
+"" while none) names it and ``/diagnostics`` (diagnostic_msgs/DiagnosticArray, status
+``sim: safety``, ERROR while stopped) reports it at once and then once a second with the
+stop count, the limiter's joint-steps and PyBullet's speed-cap hits.
+
 Services: ``/sim/reset`` (std_srvs/Trigger; home pose at rest, next domain-randomization
-draw) and ``/sim/pause`` (std_srvs/SetBool), both ``iiwa_rl_sim.ros.qos.SERVICE_QOS`` (keep-last
-1000: a burst of concurrent calls is answered in full).
+draw, clears a safety stop) and ``/sim/pause`` (std_srvs/SetBool), both
+``iiwa_rl_sim.ros.qos.SERVICE_QOS`` (keep-last 1000: a burst of concurrent calls is answered
+in full).
 """
 
 from __future__ import annotations
@@ -43,7 +51,7 @@ import time
 import numpy as np
 
 from iiwa_rl_sim.ros.node import LatestSample, declare_parameters, run_node
-from iiwa_rl_sim.ros.qos import SAMPLE_STREAM_QOS, SERVICE_QOS
+from iiwa_rl_sim.ros.qos import LATCHED_QOS, SAMPLE_STREAM_QOS, SERVICE_QOS
 from iiwa_rl_sim.config import JOINT_NAMES, ConfigError, SimConfig, TaskConfig, task_config_from_params
 from iiwa_rl_sim.params import check_update, limits_text
 from iiwa_rl_sim.sim_core import (
@@ -56,6 +64,7 @@ from iiwa_rl_sim.sim_core import (
     LogThrottle,
     RealTimePacer,
     parse_reset_request,
+    safety_status,
     sim_config_from_params,
     split_stamp,
 )
@@ -69,7 +78,8 @@ from rclpy.node import Node
 from rclpy.qos import QoSProfile
 from rosgraph_msgs.msg import Clock as ClockMsg
 from sensor_msgs.msg import JointState
-from std_msgs.msg import Float64MultiArray, MultiArrayDimension
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from std_msgs.msg import Float64MultiArray, MultiArrayDimension, String
 from std_srvs.srv import SetBool, Trigger
 
 #: Parameters that may change while the node runs; all others are read-only.
@@ -99,6 +109,11 @@ class SimNode(Node):
         self.joint_pub = self.create_publisher(JointState, "joint_states", SAMPLE_STREAM_QOS)
         self.ee_pub = self.create_publisher(PointStamped, "ee_position", SAMPLE_STREAM_QOS)
         self.clock_pub = self.create_publisher(ClockMsg, "/clock", 10)
+        self.stop_pub = self.create_publisher(String, "~/safety_stop", LATCHED_QOS)
+        self.diag_pub = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
+        self._stopped = None  # the stop last reported (None: none)
+        self.refused_log = LogThrottle(1.0)
+        self.create_timer(1.0, self.publish_diagnostics, clock=Clock(clock_type=ClockType.STEADY_TIME))
         self.create_service(Trigger, "~/reset", self.reset_callback, qos_profile=SERVICE_QOS)
         self.create_service(SetBool, "~/pause", self.pause_callback, qos_profile=SERVICE_QOS)
         self._joint_msg = JointState()
@@ -132,8 +147,11 @@ class SimNode(Node):
             f"per policy step, torque clip ±{limits_text(self.config.torque_limit)} N·m, command_timeout {timeout:g} s, "
             f"speed cap {limits_text(self.config.velocity_limits)} rad/s, "
             f"EE speed limit {'none' if self.config.ee_speed_limit is None else f'{self.config.ee_speed_limit:g} m/s'}, "
-            f"gravity compensation {'on' if self.config.gravity_compensation else 'off'}"
+            f"gravity compensation {'on' if self.config.gravity_compensation else 'off'}, "
+            f"effort limiter {'on' if self.config.effort_limiter else 'off'}, "
+            f"safety monitor {'on (tolerance ' + format(self.config.safety_tolerance, 'g') + ')' if self.config.safety_monitor else 'off'}"
         )
+        self.report_safety()
 
     def _task_config(self) -> TaskConfig:
         names = ("goal_center", "stage_half_extents", "min_start_distance")
@@ -160,6 +178,9 @@ class SimNode(Node):
         if taken is None:
             return
         msg, age = taken
+        if self.sim.safety_stop is not None and (held := self.refused_log.due(now)) is not None:
+            self.get_logger().error(f"command ignored: {self.sim.safety_stop.describe()} stopped the arm; "
+                                    f"call /sim/reset{_held(held)}")
         try:
             clipped = self.gate.submit(msg.data, now - age)
         except CommandError as exc:
@@ -195,6 +216,8 @@ class SimNode(Node):
         for _ in range(n):
             self.sim.advance(1)
             self.publish_state()
+        if self.sim.safety_stop is not self._stopped:
+            self.report_safety()
 
     def report_lag(self, now: float) -> None:
         """At most once a second, warn of the physics steps the pacer dropped (the node was
@@ -216,6 +239,8 @@ class SimNode(Node):
         else:
             # with lockstep_topics every physics sample is published, as in free run
             state = self.lockstep.step(msg.data, self.publish_state if self.lockstep_topics else None)
+            if self.sim.safety_stop is not self._stopped:
+                self.report_safety()
             if state[0] < 0:
                 self.get_logger().error(
                     f"lock-step command rejected (need {len(JOINT_NAMES)} finite values in N·m, got "
@@ -232,6 +257,8 @@ class SimNode(Node):
             return
         if self.lockstep_topics:
             self.publish_state()
+        if self.sim.safety_stop is not self._stopped:
+            self.report_safety()
         self.publish_lockstep(state)
 
     def publish_lockstep(self, state: np.ndarray) -> None:
@@ -249,6 +276,8 @@ class SimNode(Node):
             self.sim.reset(self.rng)
             self.gate.clear()
             episode = None
+        if self.sim.safety_stop is not self._stopped:
+            self.report_safety()
         d = self.sim.dynamics
         response.success = True
         response.message = (
@@ -270,6 +299,24 @@ class SimNode(Node):
         return response
 
     # ------------------------------------------------------------------ output
+    def report_safety(self) -> None:
+        """The stop in force changed (or the node started): latch it, log it, diagnose it."""
+        stop = self._stopped = self.sim.safety_stop
+        self.stop_pub.publish(String(data="" if stop is None else stop.describe()))
+        if stop is not None:
+            self.get_logger().error(f"safety stop at sim time {self.sim.sim_time:.4f} s: {stop.describe()}; "
+                                    "the arm is braked, commands are ignored until /sim/reset")
+        self.publish_diagnostics()
+
+    def publish_diagnostics(self) -> None:
+        stopped, message, values = safety_status(self.sim)
+        status = DiagnosticStatus(level=DiagnosticStatus.ERROR if stopped else DiagnosticStatus.OK,
+                                  name="sim: safety", message=message, hardware_id="iiwa_rl_sim",
+                                  values=[KeyValue(key=k, value=v) for k, v in values.items()])
+        msg = DiagnosticArray(status=[status])
+        msg.header.stamp.sec, msg.header.stamp.nanosec = split_stamp(self.sim.sim_time)
+        self.diag_pub.publish(msg)
+
     def publish_state(self) -> None:
         sim = self.sim
         q, qd = sim.joint_state()

@@ -114,6 +114,44 @@ def test_bad_commands_leave_the_sim_alive_and_torque_clipped(stack, probe):
     probe.wait_for(lambda: "applying zero torque" in stack.log("sim"), 10, "the sim node's stale-command warning")
 
 
+def test_a_safety_stop_brakes_the_arm_is_reported_and_waits_for_reset(stack, probe):
+    """The R820's limits watched by the monitor (the limiter off, so a full command passes
+    them): the sim node stops the arm, latches /sim/safety_stop naming the joint, reports
+    ERROR on /diagnostics, ignores commands (the arm slows to rest under the brake), and a
+    /sim/reset clears the stop (OK again, "" latched)."""
+    from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+    from std_msgs.msg import Float64MultiArray, String
+    from std_srvs.srv import Trigger
+
+    from iiwa_rl_sim.config import IIWA14_R820_TORQUE_LIMITS as T, IIWA14_R820_VELOCITY_LIMITS as V
+    from iiwa_rl_sim.ros.qos import LATCHED_QOS
+
+    js = _joint_states(probe)
+    stops, diags = [], []
+    probe.node.create_subscription(String, "/sim/safety_stop", lambda m: stops.append(m.data), LATCHED_QOS)
+    probe.node.create_subscription(DiagnosticArray, "/diagnostics", lambda m: diags.append(m.status[0]), 50)
+    stack.start("sim", {"max_torque": 320.0, "joint_velocity_limits": list(V), "joint_torque_limits": list(T),
+                        "gravity_compensation": True, "safety_monitor": True, "randomize": False})
+    pub = probe.node.create_publisher(Float64MultiArray, "effort_controller/commands", 10)
+    probe.wait_for(lambda: js.msgs and pub.get_subscription_count() > 0 and stops == [""], 60, "sim up, no stop")
+    end = time.monotonic() + 1.5
+    while time.monotonic() < end and not stops[-1]:
+        pub.publish(Float64MultiArray(data=list(T)))
+        probe.spin_for(1 / 60)
+    assert stops[-1].startswith("joint_speed of lbr_iiwa_joint_"), stops
+    probe.wait_for(lambda: any(d.level == DiagnosticStatus.ERROR for d in diags), 5, "ERROR on /diagnostics")
+    error = next(d for d in diags if d.level == DiagnosticStatus.ERROR)
+    assert "safety stop" in error.message and {kv.key for kv in error.values} >= {"safety_stops", "limited_steps"}
+    for _ in range(90):  # 1.5 s more of full commands: ignored, the brake wins
+        pub.publish(Float64MultiArray(data=list(T)))
+        probe.spin_for(1 / 60)
+    assert np.abs(np.array(js.msgs[-1].velocity)).max() < 0.05
+    assert "command ignored" in stack.log("sim") and "safety stop at sim time" in stack.log("sim")
+    assert probe.call(Trigger, "/sim/reset", Trigger.Request()).success
+    probe.wait_for(lambda: stops[-1] == "", 5, "the stop cleared")
+    probe.wait_for(lambda: diags[-1].level == DiagnosticStatus.OK, 5, "OK on /diagnostics")
+
+
 def test_reset_and_pause_services(stack, probe):
     from std_msgs.msg import Float64MultiArray
     from std_srvs.srv import SetBool, Trigger
