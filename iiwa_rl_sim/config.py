@@ -423,6 +423,9 @@ DEFAULT_K_VELOCITY = (23.0, 158.0, 10.6, 28.0, 1.7, 1.2, 0.072)
 #: TaskConfig fields that have ROS parameters of the same name on some node.
 TASK_PARAM_FIELDS = ("goal_center", "stage_half_extents", "distance_threshold", "min_start_distance",
                      "max_episode_steps")
+#: TaskConfig fields that are the robot's, not the task's: the sim node draws them (lock-step)
+#: as the in-process env does — the action delay per episode, the encoders' noise per step.
+ROBOT_TASK_FIELDS = ("action_delay_range", "obs_noise_std")
 
 
 def params_from_task_config(task: TaskConfig, names: Sequence[str] = TASK_PARAM_FIELDS) -> dict[str, Any]:
@@ -431,7 +434,7 @@ def params_from_task_config(task: TaskConfig, names: Sequence[str] = TASK_PARAM_
     :func:`task_config_from_params`."""
     out: dict[str, Any] = {}
     for name in names:
-        if name not in TASK_PARAM_FIELDS:
+        if name not in TASK_PARAM_FIELDS + ROBOT_TASK_FIELDS:
             raise KeyError(f"TaskConfig.{name} has no ROS parameter")
         v = getattr(task, name)
         if name == "stage_half_extents":
@@ -448,7 +451,7 @@ def task_config_from_params(params: Mapping[str, Any], base: TaskConfig | None =
     :data:`TASK_PARAM_FIELDS`; the rest from ``base``, default ``TaskConfig()``); raises
     :class:`ConfigError` naming the parameter."""
     changes: dict[str, Any] = {}
-    for name in TASK_PARAM_FIELDS:
+    for name in TASK_PARAM_FIELDS + ROBOT_TASK_FIELDS:
         if name not in params:
             continue
         v = params[name]
@@ -457,8 +460,10 @@ def task_config_from_params(params: Mapping[str, Any], base: TaskConfig | None =
             if len(flat) == 0 or len(flat) % 3:
                 raise ConfigError(f"stage_half_extents must hold 3 values (m) per stage, got {len(flat)}")
             v = tuple(tuple(flat[i : i + 3]) for i in range(0, len(flat), 3))
-        elif name == "goal_center":
+        elif name in ("goal_center", "obs_noise_std"):
             v = tuple(float(x) for x in v)
+        elif name == "action_delay_range":  # whole policy steps, carried as doubles
+            v = tuple(int(x) if float(x) == int(x) else float(x) for x in v)
         changes[name] = v
     try:
         return dataclasses.replace(base or TaskConfig(), **changes)
@@ -496,6 +501,7 @@ __all__ = [
     "NUM_JOINTS",
     "STAGE_HALF_EXTENTS",
     "SimConfig",
+    "ROBOT_TASK_FIELDS",
     "TASK_PARAM_FIELDS",
     "TaskConfig",
     "as_vector",

@@ -16,9 +16,9 @@ is decided here and unit-tested without rclpy (``test/test_sim_core.py``).
 * :class:`RealTimePacer`: how many 240 Hz physics steps are due at a given steady time,
   so a late timer tick catches up instead of slowing the simulation down.
 * :class:`LockstepSim`: the lock-step protocol. Each command advances exactly one policy
-  step; a reset takes an optional seed, stage and goal and draws domain randomization
-  and the goal from one generator in the order :class:`~iiwa_rl_sim.env.IiwaReachEnv`
-  does, so a trainer driving the node sees the env's numbers bit for bit. Requests and
+  step; a reset takes an optional seed, stage and goal and draws domain randomization,
+  the goal, the action delay, the control latency and the encoder noise from one generator
+  in the order :class:`~iiwa_rl_sim.env.IiwaReachEnv` does, so a trainer driving the node sees the env's numbers bit for bit. Requests and
   replies are flat float64 vectors laid out as :data:`RESET_FIELDS` / :data:`STATE_FIELDS`.
 
 Units: rad, rad/s, N·m, m, s.
@@ -190,6 +190,10 @@ def _sim_node_params() -> tuple[ParamSpec, ...]:
         ParamSpec("executor", **EXECUTOR),
         ParamSpec("lockstep_topics", "bool", True, doc="lock-step: also publish /joint_states, /ee_position, /clock"),
         *GOAL_PARAMS,
+        ParamSpec("action_delay_range", "floats", [0.0, 0.0], "[0, 50]", "policy steps", length=2,
+                  doc="lock-step: the action delay d, whole policy steps drawn per episode from [low, high]"),
+        ParamSpec("obs_noise_std", "floats", [0.0, 0.0], "[0, 10]", length=2,
+                  doc="lock-step: encoder noise σ (rad, rad/s) in the reply's observed joint state"),
         *ROS_BUILTIN_PARAMS,
     )
 
@@ -382,6 +386,8 @@ STATE_FIELDS: tuple[tuple[str, int], ...] = (
     ("stage", 1),              # curriculum stage the goal was drawn from
     ("safety_stop", 4),        # the episode's stop: kind (0 none, see STOP_KINDS), joint (-1: the EE), value, limit
     ("limited_steps", 1),      # joint-steps the effort limiter bounded, since the node started
+    ("observed_position", NUM_JOINTS),  # rad, as the encoders report it (obs_noise_std), for the policy
+    ("observed_velocity", NUM_JOINTS),  # rad/s, likewise
 )
 #: ``safety_stop[0]`` on the wire: index + 1 of the stop's kind (0: no stop).
 STOP_KINDS = ("joint_speed", "ee_speed", "position")
@@ -422,6 +428,8 @@ class LockstepState:
     stage: int
     safety_stop: SafetyStop | None = None
     limited_steps: int = 0
+    observed_position: np.ndarray | None = None
+    observed_velocity: np.ndarray | None = None
 
     @classmethod
     def decode(cls, data: Sequence[float]) -> "LockstepState":
@@ -445,6 +453,8 @@ class LockstepState:
             stage=int(arr[s["stage"]][0]),
             safety_stop=decode_stop(arr[s["safety_stop"]], int(arr[s["step"]][0])),
             limited_steps=int(arr[s["limited_steps"]][0]),
+            observed_position=arr[s["observed_position"]].copy(),
+            observed_velocity=arr[s["observed_velocity"]].copy(),
         )
 
 
@@ -527,7 +537,8 @@ class LockstepSim:
     (Gymnasium's ``np_random(seed)``) and rebuilds the world; without a seed the
     generator continues (one is made from OS entropy if there is none yet); then the
     domain randomization is drawn, then the goal (unless one is given) with the same
-    :class:`~iiwa_rl_sim.task.ReachTask`. So for the same seeds, stages and actions the
+    :class:`~iiwa_rl_sim.task.ReachTask`, then the action delay; each command draws its
+    latency, each reply the encoder noise of its observed joint state. So for the same seeds, stages and actions the
     states equal the in-process env's bit for bit.
 
     Args:
@@ -545,6 +556,7 @@ class LockstepSim:
         self.step_count = 0
         self.episode = 0
         self.episode_step = 0
+        self.observed = sim.joint_state()
 
     def reset(self, request: ResetRequest | None = None) -> np.ndarray:
         """Reset; returns the state vector with STATUS_RESET. Raises ValueError for a
@@ -562,9 +574,22 @@ class LockstepSim:
             self.goal = np.asarray(request.goal, dtype=np.float64)
         else:
             self.goal = self.task.sample_goal(stage, self.rng, self.home_ee)
+        lo, hi = self.task.config.action_delay_range  # as IiwaReachEnv._physics_reset, after the goal
+        self.sim.set_action_delay(lo if lo == hi else int(self.rng.integers(lo, hi + 1)))
         self.episode += 1
         self.episode_step = 0
+        self._observe()
         return self.state(STATUS_RESET)
+
+    def _observe(self) -> None:
+        """The encoders' reading of the state now (IiwaReachEnv._observation_noise's draws)."""
+        q, qd = self.sim.joint_state()
+        sq, sqd = self.task.config.obs_noise_std
+        if sq:
+            q = q + self.rng.normal(0.0, sq, NUM_JOINTS)
+        if sqd:
+            qd = qd + self.rng.normal(0.0, sqd, NUM_JOINTS)
+        self.observed = (q, qd)
 
     def step(self, values: Sequence[float], on_substep: Callable[[], None] | None = None) -> np.ndarray:
         """One policy step with the command ``values`` (N·m); STATUS_REJECTED (and no
@@ -584,6 +609,7 @@ class LockstepSim:
                 on_substep()
         self.step_count += 1
         self.episode_step += 1
+        self._observe()
         return self.state(STATUS_STEPPED)
 
     def state(self, status: float) -> np.ndarray:
@@ -608,6 +634,7 @@ class LockstepSim:
         out[s["stage"]] = self.stage
         out[s["safety_stop"]] = encode_stop(sim.safety_stop)
         out[s["limited_steps"]] = sim.limited_steps
+        out[s["observed_position"]], out[s["observed_velocity"]] = self.observed
         return out
 
 

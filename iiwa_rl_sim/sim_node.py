@@ -154,7 +154,7 @@ class SimNode(Node):
         self.report_safety()
 
     def _task_config(self) -> TaskConfig:
-        names = ("goal_center", "stage_half_extents", "min_start_distance")
+        names = ("goal_center", "stage_half_extents", "min_start_distance", "action_delay_range", "obs_noise_std")
         return task_config_from_params({n: self.get_parameter(n).value for n in names})
 
     # ------------------------------------------------------------------ parameters

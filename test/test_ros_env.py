@@ -296,17 +296,17 @@ def test_same_rewards_with_penalties_and_previous_action(domain_id):
 
 
 def test_deploy_physics_over_ros_same_torques_and_safety_stops(domain_id):
-    """The deploy profile's physics through the sim node's parameters — R820 limits as
-    torque, the safety monitor, gravity compensation, per-link payload, damping, motor gain
-    and latency all drawn by the node: the torque that acted, the observations and the
-    safety stops equal the in-process env's, across resets (bang-bang stretches trip the
-    monitor)."""
+    """The deploy profile through the sim node's parameters — R820 limits as torque, the
+    safety monitor, gravity compensation, per-link payload, damping, motor gain, latency,
+    an action delay of 0-2 steps and the encoder noise all drawn by the node: the torque that
+    acted, the (noisy) observations and the safety stops equal the in-process env's, across
+    resets (bang-bang stretches trip the monitor)."""
     from iiwa_rl_policy.training.config import TrainConfig, profile_path
     from iiwa_rl_policy.training.ros_env import RosReachEnv
 
     cfg = TrainConfig.load(profile_path("deploy"))
     sim = cfg.sim_config()
-    task = cfg.task_config().replace(obs_noise_std=(0.0, 0.0), action_delay_range=(0, 0), max_episode_steps=80)
+    task = cfg.task_config().replace(max_episode_steps=80, action_delay_range=(0, 2))
     local = IiwaReachEnv(sim, task, stage=3, terminate_on_success=False)
     remote = RosReachEnv(sim, task, stage=3, terminate_on_success=False, domain_id=domain_id)
     rng = np.random.default_rng(12)

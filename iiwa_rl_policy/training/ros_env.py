@@ -375,9 +375,13 @@ class RosReachEnv(ReachEnvCore):
     def _public_state(self, state: LockstepState) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(q, q̇, EE) from the ``/joint_states`` and ``/ee_position`` samples stamped at the
         reply's sim time — the same doubles the reply carries, read as a deployed policy
-        reads them. Without ``publish_topics``, the reply's own."""
+        reads them. Without ``publish_topics``, the reply's own; with ``obs_noise_std`` the
+        reply's observed joint state (the node draws the encoder noise, /joint_states stays
+        the truth)."""
         import time
 
+        if any(self.task_config.obs_noise_std):
+            return state.observed_position, state.observed_velocity, state.ee_position
         if self._js_sub is None:
             return state.position, state.velocity, state.ee_position
         from iiwa_rl_sim.sim_core import split_stamp
@@ -584,7 +588,7 @@ class RosReachEnv(ReachEnvCore):
 #: its generator in the in-process env's order): an env with any of them away from its
 #: default is refused, never silently run without it. (Damping, gain and latency are sim
 #: node parameters, drawn by the node as the in-process simulator draws them.)
-UNTRANSPORTED = (("task", "obs_noise_std"), ("task", "action_delay_range"))
+UNTRANSPORTED: tuple[tuple[str, str], ...] = ()
 
 
 def _refuse_untransported(sim: SimConfig, task: TaskConfig) -> None:
@@ -609,7 +613,8 @@ def yaml_params(cfg: SimConfig, task: TaskConfig) -> dict:
     """The sim node parameters that make it this env's lock-step server."""
     params = params_from_sim_config(cfg)
     params["mode"] = "lockstep"
-    params.update(params_from_task_config(task, ("goal_center", "stage_half_extents", "min_start_distance")))
+    params.update(params_from_task_config(task, ("goal_center", "stage_half_extents", "min_start_distance",
+                                                 "action_delay_range", "obs_noise_std")))
     return params
 
 
