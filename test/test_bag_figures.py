@@ -55,6 +55,15 @@ def test_episodes_are_cut_by_goal_and_result_and_read_on_the_policy_grid():
     assert f.action_rate is None  # the bag holds torques, not actions
     with pytest.raises(ValueError, match="no complete episode"):
         recorded.figures(stray, goals[2:], [], 0.05, 240.0, 60.0, 10.0)
+    # a safety stop recorded inside episode 1 fails it (the node had said success); the sim's
+    # counters give the limiter's share of the run
+    stop = recorded.Stop(120 * MS, "joint_speed of lbr_iiwa_joint_2: +1.700 rad/s beyond 1.628 rad/s")
+    stopped = recorded.figures(ep1 + ep2 + stray, goals, results, 0.05, 240.0, 60.0, np.array(IIWA14_R820_VELOCITY_LIMITS),
+                               3, [stop, recorded.Stop(550 * MS, "after every episode")],
+                               {"limited_steps": "70", "physics_steps": "100"})
+    assert stopped.figures.safety_stops == 1 and stopped.figures.safety_stop_reasons == [stop.description]
+    assert stopped.figures.success_rate == 0.0 and stopped.limiter_share_run == pytest.approx(0.1)
+    assert out.limiter_share_run is None and out.figures.safety_stops == 0
 
 
 def test_samples_pair_by_sim_stamp():

@@ -282,24 +282,27 @@ def test_local_backend_counts_runs_of_another_process(tmp_path):
 
 def test_deploy_targets_check_on_known_figures():
     """Each target met or missed exactly at its bound; a missing figure misses; every
-    perturbed condition is judged by its hold alone."""
+    perturbed condition is judged by its hold and its safety stops."""
     from types import SimpleNamespace
 
     from iiwa_rl_policy.study.targets import NOMINAL_TARGETS, ROBUST_HOLD, check
 
     good = dict(success_rate=0.98, dwell_success_rate=0.95, hold_fraction=0.95, chatter_max=0.05,
-                mean_ee_speed_at_reach=0.5, speed_limit_ratio=1.0, torque_limit_ratio=1.0)
-    verdicts = check({"nominal": SimpleNamespace(**good), "mass_at_0.5": SimpleNamespace(hold_fraction=ROBUST_HOLD)})
-    assert [v.target for v in verdicts] == [t.name for t in NOMINAL_TARGETS] + ["hold"]
+                mean_ee_speed_at_reach=0.5, speed_limit_ratio=1.0, torque_limit_ratio=1.0, safety_stops=0)
+    verdicts = check({"nominal": SimpleNamespace(**good),
+                      "mass_at_0.5": SimpleNamespace(hold_fraction=ROBUST_HOLD, safety_stops=0)})
+    assert [v.target for v in verdicts] == [t.name for t in NOMINAL_TARGETS] + ["hold", "safety_stops"]
     assert all(v.met for v in verdicts), [v for v in verdicts if not v.met]
     for field, worse in [("success_rate", 0.97), ("dwell_success_rate", 0.94), ("hold_fraction", None),
                          ("chatter_max", 0.051), ("mean_ee_speed_at_reach", 0.51), ("speed_limit_ratio", 1.01),
-                         ("torque_limit_ratio", float("nan"))]:
+                         ("torque_limit_ratio", float("nan")), ("safety_stops", 1)]:
         missed = [v for v in check({"nominal": SimpleNamespace(**{**good, field: worse})}) if not v.met]
         assert len(missed) == 1 and missed[0].value != missed[0].bound, (field, missed)
-    [delay] = [v for v in check({"nominal": SimpleNamespace(**good), "action_delay_1": SimpleNamespace(hold_fraction=0.18)})
-               if v.condition == "action_delay_1"]
-    assert not delay.met and delay.bound == ROBUST_HOLD and delay.value == 0.18
+    delay = [v for v in check({"nominal": SimpleNamespace(**good),
+                               "action_delay_1": SimpleNamespace(hold_fraction=0.18, safety_stops=2)})
+             if v.condition == "action_delay_1"]
+    assert [(v.target, v.met, v.value) for v in delay] == [("hold", False, 0.18), ("safety_stops", False, 2.0)]
+    assert delay[0].bound == ROBUST_HOLD
     with pytest.raises(ValueError, match="nominal"):
         check({"mass_at_0.5": SimpleNamespace(hold_fraction=1.0)})
 

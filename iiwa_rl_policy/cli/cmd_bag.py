@@ -98,11 +98,13 @@ def cmd_replay(args: argparse.Namespace) -> int:
     return replayer.run(args)
 
 
-FIGURE_TOPICS = ("/ee_position", "/joint_states", "/curriculum/goal", "/curriculum/episode")
+FIGURE_TOPICS = ("/ee_position", "/joint_states", "/curriculum/goal", "/curriculum/episode", "/sim/safety_stop",
+                 "/diagnostics")
 
 
 def _decoded(path: str):
-    """The recorded samples, goals and episode results of a stack bag (rclpy decodes)."""
+    """The recorded samples, goals, episode results, safety stops and the sim's last safety
+    counters (``/diagnostics`` "sim: safety") of a stack bag (rclpy decodes)."""
     import numpy as np
     from rclpy.serialization import deserialize_message
 
@@ -112,7 +114,7 @@ def _decoded(path: str):
     from iiwa_rl_curriculum.episodes import EpisodeResult
 
     stamp = lambda h: h.stamp.sec + h.stamp.nanosec * 1e-9  # noqa: E731
-    ee, js, goals, results, classes = [], [], [], [], {}
+    ee, js, goals, results, classes, stops, counters = [], [], [], [], {}, [], {}
     for m in bag.read_messages(path, FIGURE_TOPICS):
         cls = classes.get(m.type) or classes.setdefault(m.type, message_class(m.type))
         msg = deserialize_message(m.data, cls)
@@ -123,10 +125,17 @@ def _decoded(path: str):
                 js.append((m.log_time_ns, stamp(msg.header), np.array(msg.velocity), np.array(msg.effort)))
         elif m.topic == "/curriculum/goal":
             goals.append(recorded.Goal(m.log_time_ns, np.array([msg.point.x, msg.point.y, msg.point.z])))
+        elif m.topic == "/sim/safety_stop":
+            if msg.data:
+                stops.append(recorded.Stop(m.log_time_ns, msg.data))
+        elif m.topic == "/diagnostics":
+            for status in msg.status:
+                if status.name == "sim: safety":
+                    counters = {kv.key: kv.value for kv in status.values}
         else:
             r = EpisodeResult.from_vector(msg.data)
             results.append(recorded.Result(m.log_time_ns, r.success, r.hold_fraction))
-    return recorded.pair_samples(ee, js), goals, results
+    return recorded.pair_samples(ee, js), goals, results, stops, counters
 
 
 def cmd_bag_figures(args: argparse.Namespace) -> int:
@@ -150,9 +159,9 @@ def cmd_bag_figures(args: argparse.Namespace) -> int:
     if dwell < 1:
         raise UserError(f"--dwell-steps must be >= 1, got {dwell}")
     try:
-        samples, goals, results = _decoded(args.bag)
+        samples, goals, results, stops, counters = _decoded(args.bag)
         out = recorded.figures(samples, goals, results, task.distance_threshold, sim.physics_hz, sim.policy_hz,
-                               np.array(sim.velocity_limits), dwell)
+                               np.array(sim.velocity_limits), dwell, stops, counters)
     except bag.BagError as exc:
         raise UserError(str(exc)) from exc
     except ValueError as exc:
@@ -172,6 +181,10 @@ def cmd_bag_figures(args: argparse.Namespace) -> int:
           f"({out.speed_limit_ratio_all_samples:.2f} x the R820's limit at most)")
     print(f"  peak joint torque        {out.peak_joint_torque_all_samples} N·m over every sample "
           f"({out.torque_limit_ratio_all_samples:.2f} x the R820's limit at most)")
+    print(f"  safety stops             {f.safety_stops} of {f.episodes} episodes"
+          + (f" (first: {f.safety_stop_reasons[0]})" if f.safety_stops else ""))
+    print(f"  limiter share            " + ("n/a (no sim safety counters in the bag)" if out.limiter_share_run is None
+                                          else f"{out.limiter_share_run:.3f} of joint-steps over the run (the sim's counters)"))
     print(f"  policy step              every {out.samples_per_step} samples ({sim.physics_hz:g} / {sim.policy_hz:g} Hz)")
     return 0
 

@@ -128,7 +128,7 @@ def cmd_robustness(args: argparse.Namespace) -> int:
                 speed = "n/a" if row["ee_speed_at_reach"] is None else f"{row['ee_speed_at_reach']:.2f}"
                 print(f"  {row['name']:<26} first-touch {row['first_touch_success']:.3f}  dwell {row['dwell_success']:.3f}"
                       f"  hold {hold}  inside@end {row['inside_at_limit']:.3f}  chatter {row['chatter_max']:.3f}"
-                      f"  EE {speed} m/s", flush=True)
+                      f"  EE {speed} m/s  stops {row['safety_stops']}  limiter {row['limiter_share']:.3f}", flush=True)
 
         if not args.json:
             print(f"{model}: {args.episodes} deterministic Stage-3 episodes per condition, seed {args.seed}")
@@ -165,7 +165,8 @@ def cmd_deploy_check(args: argparse.Namespace) -> int:
             print(f"  {c.name:<16} first-touch {res.success_rate:.3f}  dwell {res.dwell_success_rate:.3f}"
                   f"  hold {_opt(res.hold_fraction, '.3f')}  chatter {res.chatter_max:.3f}"
                   f"  EE {_opt(res.mean_ee_speed_at_reach, '.2f')} m/s  at cap {res.frac_at_velocity_cap:.3f}"
-                  f"  EE settled {_opt(res.ee_speed_settled, '.3f')} m/s", flush=True)
+                  f"  EE settled {_opt(res.ee_speed_settled, '.3f')} m/s  stops {res.safety_stops}"
+                  f"  limiter {res.limiter_share:.3f}", flush=True)
     verdicts = targets.check(results)
     missed = [v for v in verdicts if not v.met]
     if args.json:

@@ -140,12 +140,12 @@ def _monitor(domain: int, args, procs: dict, stop) -> dict:
     from diagnostic_msgs.msg import DiagnosticArray
     from rclpy.signals import SignalHandlerOptions
     from sensor_msgs.msg import JointState
-    from std_msgs.msg import Float64MultiArray
+    from std_msgs.msg import Float64MultiArray, String
 
     from iiwa_rl_curriculum.episodes import EpisodeResult
     from iiwa_rl_sim.ros import dds
     from iiwa_rl_sim.ros.node import make_executor
-    from iiwa_rl_sim.ros.qos import EPISODE_QOS
+    from iiwa_rl_sim.ros.qos import EPISODE_QOS, LATCHED_QOS
     from iiwa_rl_policy.cli.run_stats import ArrivalStats, EpisodeTally
 
     dds.apply_ros_environment(domain)
@@ -175,16 +175,28 @@ def _monitor(domain: int, args, procs: dict, stop) -> dict:
 
     reports = [0]
 
+    safety: dict[str, str] = {}
+    stops: list[str] = []
+
     def diagnostics_callback(msg):
         for s in msg.status:
             if s.name.startswith("policy_node"):
                 diag.update({kv.key: kv.value for kv in s.values})
                 reports[0] += 1
+            elif s.name == "sim: safety":
+                safety.update({kv.key: kv.value for kv in s.values})
+
+    def stop_callback(msg):
+        if msg.data:
+            stops.append(msg.data)
+            print(f"SAFETY STOP in episode {tally.episodes + 1}: {msg.data} (the arm is braked until the next reset)",
+                  flush=True)
 
     node.create_subscription(Float64MultiArray, "curriculum/episode", episode_callback, EPISODE_QOS)
     # raw: only the arrival time matters, so the message is never deserialized
     node.create_subscription(JointState, "joint_states", lambda m: arrivals.add(time.monotonic()), 1000, raw=True)
     node.create_subscription(DiagnosticArray, "/diagnostics", diagnostics_callback, 10)
+    node.create_subscription(String, "/sim/safety_stop", stop_callback, LATCHED_QOS)
     executor = make_executor("events", context)
     executor.add_node(node)
     start = time.monotonic()
@@ -224,6 +236,8 @@ def _monitor(domain: int, args, procs: dict, stop) -> dict:
         "rate_warmup_s": arrivals.warmup,
         "interarrival_ms": arrivals.percentiles((50, 99)),
         "diag": diag,
+        "safety": safety,
+        "stops": stops,
         "failed": failed,
     }
 
@@ -246,6 +260,13 @@ def _print_report(r: dict) -> None:
             if r["rate_whole_run"] else "")
     print(f"sim rate          {r['sim_rate_hz']:.1f} Hz (/joint_states as received here; target 240{span})")
     print(f"  inter-arrival   p50 {r['interarrival_ms'][0]:.2f} ms, p99 {r['interarrival_ms'][1]:.2f} ms")
+    sf = r.get("safety") or {}
+    if sf:
+        steps = max(1, int(sf.get("physics_steps", "0")))
+        print(f"safety stops      {len(r.get('stops', []))} seen here, {sf.get('safety_stops', '?')} in the sim "
+              f"(monitor {sf.get('monitor', '?')}); effort limiter {sf.get('effort_limiter', '?')}: bounded "
+              f"{int(sf.get('limited_steps', '0')) / (7 * steps):.3f} of joint-steps; PyBullet's speed cap "
+              f"held {sf.get('solver_cap_hits', '?')}")
     d = r["diag"]
     if d:
         print(f"control loop      p50 {d.get('loop_p50_ms', '?')} ms, p99 {d.get('loop_p99_ms', '?')} ms "

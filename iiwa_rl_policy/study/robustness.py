@@ -197,6 +197,10 @@ def run_condition(policy, train_cfg, condition: Condition, episodes: int, seed: 
         "mean_return": res.mean_return,
         "mean_final_distance_runon": res.mean_final_distance_runon,
         "action_rate": res.action_rate,
+        "safety_stops": res.safety_stops,
+        "limiter_share": res.limiter_share,
+        "ee_speed_settled": res.ee_speed_settled,
+        "final_distance_median": res.final_distance_median,
     }
 
 

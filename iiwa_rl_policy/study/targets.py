@@ -6,7 +6,8 @@ its own (randomized) physics:
 * reach — first-touch success ≥ 0.98, dwell success (30 policy steps = 0.5 s in δ) ≥ 0.95;
 * hold — the share of the steps after the first reach spent within δ ≥ 0.95;
 * move smoothly — worst-joint chatter ≤ 0.05, EE speed at the first reach ≤ 0.5 m/s;
-* stay within the R820's limits — every joint's peak speed and torque ≤ 1 × its limit;
+* stay within the R820's limits — every joint's peak speed and torque ≤ 1 × its limit, and
+  no safety stop (the robot's monitor stopping the arm) in any episode of any condition;
 * keep holding (≥ 0.90) with each of :data:`~iiwa_rl_policy.study.robustness.DEPLOY_CONDITIONS`
   but the nominal one: every link's mass ×0.5 and ×1.5, a one-step action delay, latency
   U[0, 3] ms, observation noise, actuator gain ×0.8 and ×1.2.
@@ -48,6 +49,12 @@ NOMINAL_TARGETS: tuple[Target, ...] = (
     Target("ee_speed", "EE speed at first reach, m/s", "mean_ee_speed_at_reach", "<=", 0.5),
     Target("peak_speed", "peak joint speed / R820 limit", "speed_limit_ratio", "<=", 1.0),
     Target("peak_torque", "peak joint torque / R820 limit", "torque_limit_ratio", "<=", 1.0),
+    Target("safety_stops", "safety stops (episodes)", "safety_stops", "<=", 0),
+)
+#: What every perturbed condition must keep.
+ROBUST_TARGETS: tuple[Target, ...] = (
+    Target("hold", "hold fraction", "hold_fraction", ">=", ROBUST_HOLD),
+    Target("safety_stops", "safety stops (episodes)", "safety_stops", "<=", 0),
 )
 
 
@@ -79,9 +86,9 @@ def check(results: dict[str, Any]) -> list[Verdict]:
     if "nominal" not in results:
         raise ValueError("the deploy targets need the nominal condition's figures")
     out = [_verdict("nominal", t, getattr(results["nominal"], t.field)) for t in NOMINAL_TARGETS]
-    hold = Target("hold", "hold fraction", "hold_fraction", ">=", ROBUST_HOLD)
-    out += [_verdict(name, hold, res.hold_fraction) for name, res in results.items() if name != "nominal"]
+    out += [_verdict(name, t, getattr(res, t.field)) for name, res in results.items() if name != "nominal"
+            for t in ROBUST_TARGETS]
     return out
 
 
-__all__ = ["DWELL_STEPS", "NOMINAL_TARGETS", "ROBUST_HOLD", "Target", "Verdict", "check"]
+__all__ = ["DWELL_STEPS", "NOMINAL_TARGETS", "ROBUST_HOLD", "ROBUST_TARGETS", "Target", "Verdict", "check"]

@@ -51,6 +51,12 @@ class Goal:
 
 
 @dataclass(frozen=True)
+class Stop:
+    log_ns: int
+    description: str  # /sim/safety_stop's text (SafetyStop.describe)
+
+
+@dataclass(frozen=True)
 class Result:
     log_ns: int
     success: bool  # the curriculum node's verdict
@@ -70,6 +76,7 @@ class RecordedFigures:
     torque_limit_ratio_all_samples: float
     samples_per_step: int
     incomplete_episodes: int  # goals the bag holds no result for
+    limiter_share_run: float | None = None  # the sim's own count over the whole run (/diagnostics)
 
     def to_dict(self) -> dict:
         d = asdict(self)
@@ -116,8 +123,9 @@ def segment(samples: list[Sample], goals: list[Goal], results: list[Result]) -> 
     return episodes, missing
 
 
-def record_of(goal: Goal, samples: list[Sample], step: int) -> EpisodeRecord:
-    """The episode at the policy rate: every ``step``-th sample from the first."""
+def record_of(goal: Goal, samples: list[Sample], step: int, stop: str | None = None) -> EpisodeRecord:
+    """The episode at the policy rate: every ``step``-th sample from the first (``stop``: the
+    safety stop recorded in it, which fails it)."""
     s = samples[::step]
     ee = np.array([x.ee for x in s])
     return EpisodeRecord(
@@ -126,18 +134,24 @@ def record_of(goal: Goal, samples: list[Sample], step: int) -> EpisodeRecord:
         qd=np.array([x.qd for x in s]),
         actions=np.zeros((len(s) - 1, len(s[0].qd))),  # the bag has torques, not actions
         tau=np.array([x.tau for x in s[1:]]),
+        safety_stop=stop,
     )
 
 
 def figures(samples: list[Sample], goals: list[Goal], results: list[Result], threshold: float,
-            sim_hz: float, policy_hz: float, speed_cap: float | np.ndarray, dwell_steps: int = 1) -> RecordedFigures:
-    """The figures of every complete episode with at least two policy steps of samples."""
+            sim_hz: float, policy_hz: float, speed_cap: float | np.ndarray, dwell_steps: int = 1,
+            stops: Iterable[Stop] = (), counters: dict[str, str] | None = None) -> RecordedFigures:
+    """The figures of every complete episode with at least two policy steps of samples; a
+    safety stop received between an episode's goal and its result fails that episode;
+    ``counters``: the sim's last "sim: safety" diagnostic values (the limiter's share)."""
     step = max(1, int(round(sim_hz / policy_hz)))
     episodes, missing = segment(samples, goals, results)
     episodes = [e for e in episodes if len(e[2]) > step]
     if not episodes:
         raise ValueError("the bag holds no complete episode (a /curriculum/goal, its samples and its /curriculum/episode)")
-    recs = [record_of(g, s, step) for g, _, s in episodes]
+    stops = sorted(stops, key=lambda x: x.log_ns)
+    stop_in = lambda g, r: next((x.description for x in stops if g.log_ns <= x.log_ns < r.log_ns), None)  # noqa: E731
+    recs = [record_of(g, s, step, stop_in(g, r)) for g, r, s in episodes]
     res = summarize(recs, threshold, policy_hz, speed_cap, dwell_steps)
     res.action_rate = None  # the bag holds torques, not the policy's actions
     every = [x for _, _, s in episodes for x in s]
@@ -154,4 +168,12 @@ def figures(samples: list[Sample], goals: list[Goal], results: list[Result], thr
         torque_limit_ratio_all_samples=torque_limit_ratio(peak_tau),
         samples_per_step=step,
         incomplete_episodes=missing,
+        limiter_share_run=_limiter_share(counters),
     )
+
+
+def _limiter_share(counters: dict[str, str] | None) -> float | None:
+    try:
+        return int(counters["limited_steps"]) / (7 * max(1, int(counters["physics_steps"])))
+    except (TypeError, KeyError, ValueError):
+        return None

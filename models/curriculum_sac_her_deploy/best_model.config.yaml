@@ -22,6 +22,10 @@ sim:
   - 40.0
   gravity_compensation: true
   ee_speed_limit: 0.45
+  # added 2026-12-22: trained when the simulator held these limits by rewriting the joint
+  # state; they now act as torque (effort limiter) and a safety monitor stops the arm
+  effort_limiter: true
+  safety_monitor: true
   mass_scale_range:
   - 0.5
   - 1.5
