@@ -182,10 +182,21 @@ def test_bad_ranges_are_refused(kw):
         SimConfig(**kw)
 
 
-def test_ros_transport_refuses_what_it_does_not_carry():
-    from iiwa_rl_policy.training.ros_env import RosReachEnv
+def test_the_sim_nodes_parameters_carry_every_physics_and_robot_setting():
+    """Every SimConfig field is a sim node parameter, and the robot's TaskConfig fields (the
+    action delay, the encoder noise) too: the lock-step node a RosReachEnv starts gets the
+    deploy profile whole (nothing is refused or silently dropped)."""
+    import dataclasses
 
-    with pytest.raises(ConfigError, match="latency_range"):
-        RosReachEnv(SimConfig(latency_range=(0.0, 0.003)))
-    with pytest.raises(ConfigError, match="obs_noise_std"):
-        RosReachEnv(task_config=TaskConfig(obs_noise_std=(0.01, 0.0)))
+    from iiwa_rl_policy.training.config import TrainConfig, profile_path
+    from iiwa_rl_policy.training.ros_env import UNTRANSPORTED, yaml_params
+    from iiwa_rl_sim.config import ROBOT_TASK_FIELDS, task_config_from_params
+    from iiwa_rl_sim.sim_core import SIM_NODE_PARAMS, SIM_PARAM_FIELDS, sim_config_from_params
+
+    assert set(SIM_PARAM_FIELDS) == {f.name for f in dataclasses.fields(SimConfig)} and UNTRANSPORTED == ()
+    assert set(ROBOT_TASK_FIELDS) <= {p.name for p in SIM_NODE_PARAMS}
+    cfg = TrainConfig.load(profile_path("deploy"))
+    params = yaml_params(cfg.sim_config(), cfg.task_config())
+    assert sim_config_from_params(params) == cfg.sim_config()
+    robot = task_config_from_params({n: params[n] for n in ROBOT_TASK_FIELDS})
+    assert [getattr(robot, n) for n in ROBOT_TASK_FIELDS] == [getattr(cfg.task_config(), n) for n in ROBOT_TASK_FIELDS]
