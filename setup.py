@@ -51,7 +51,7 @@ setup(
         "scipy==1.17.1",
     ],
     extras_require={
-        "test": ["pytest==9.2.0", "rosbags==0.11.9", "import-linter==2.17"],  # import-linter: test_architecture
+        "test": ["pytest==9.2.0", "rosbags==0.11.9", "import-linter==2.17", "psutil==7.2.2"],  # import-linter: test_architecture; psutil: the Ray sockets test
         "ray": ["ray==2.61.0"],  # iiwa-rl study run --backend ray
         # iiwa-rl train --backend sbx (SBX's JAX SAC, iiwa_rl_policy/training/sbx_backend.py)
         "sbx": ["sbx-rl==0.28.0", "jax==0.10.2", "jaxlib==0.10.2", "flax==0.12.8", "optax==0.2.9",

@@ -136,8 +136,10 @@ def test_policy_stops_commanding_when_inputs_go_stale(stack, probe, tiny_model):
 def test_policy_diagnostics(stack, probe):
     from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 
-    diags = []
-    probe.node.create_subscription(DiagnosticArray, "/diagnostics", diags.append, 10)
+    diags = []  # the policy node's reports (the sim node reports its safety on /diagnostics too)
+    probe.node.create_subscription(
+        DiagnosticArray, "/diagnostics",
+        lambda m: diags.append(m) if any(s.name.startswith("policy_node") for s in m.status) else None, 10)
     _latched_goal_pub(probe, (0.6, 0.0, 0.35))
     stack.start("sim")
     stack.start("policy", {"policy": "scripted"})

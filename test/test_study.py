@@ -152,7 +152,71 @@ def test_ray_backend_finishes_a_two_run_study(tmp_path):
     assert summary == {"default/curriculum-sac-her/seed1": "exit 0", "default/ddpg/seed2": "exit 0"}
     assert all(status(s, root).state == "done" for s in Study.load(path).runs())
     ledger = json.loads((root / "ledger.json").read_text())["entries"]
-    assert sorted(e["action"] for e in ledger) == sorted(["queued (start)", "start", "exit 0"] * 2)
+    assert sorted(e["action"] for e in ledger) == sorted(["queued (start)", "start", "running", "exit 0"] * 2)
+    assert all(e["where"].startswith("ray node ") for e in ledger if e["action"] == "running")
+
+
+def test_ray_two_nodes_a_lost_worker_and_its_run_resumes_on_the_head(tmp_path):
+    """A Ray cluster of two nodes on 127.0.0.1 (a head and a worker, one CPU each; every
+    socket its processes listen on is on loopback): each node takes a run; the worker is
+    killed (its raylet and workers) once its run has a checkpoint. The run's trainer dies
+    with it (no orphan trains on), the task is retried on the head, which resumes the run
+    from its checkpoint: both runs finish, every evaluation once, and the ledger names the
+    nodes and the resume."""
+    pytest.importorskip("ray", reason="Ray is the optional extra .[ray] (scripts/setup.sh installs it)")
+    import threading
+
+    import psutil
+    from ray.cluster_utils import Cluster
+
+    from iiwa_rl_policy.study.runner import LOCK
+
+    groups = [{"name": "A", "algo": "sac-her", "profile": "default", "seeds": [1]},
+              {"name": "B", "algo": "sac-her", "profile": "default", "seeds": [2]}]
+    path = _study(tmp_path, steps=1500, groups=groups)
+    root = tmp_path / "study"
+    node = dict(num_cpus=1, node_ip_address="127.0.0.1")
+    cluster = Cluster(initialize_head=True, head_node_args=dict(**node, include_dashboard=False,
+                                                                 ray_client_server_port=None))
+    try:
+        worker = cluster.add_node(**node)
+        cluster.wait_for_nodes()
+        listening = [c.laddr.ip for p in psutil.process_iter() if p.name() in ("raylet", "gcs_server")
+                     for c in p.net_connections("tcp") if c.status == psutil.CONN_LISTEN]
+        assert listening and all(ip in ("127.0.0.1", "::ffff:127.0.0.1") for ip in listening), listening
+        out: dict = {}
+        runner = threading.Thread(target=lambda: out.update(
+            run_study(path, root, jobs=2, backend="ray", address=cluster.address, report=lambda m: None)))
+        runner.start()
+        specs = Study.load(path).runs()
+        deadline = time.monotonic() + 300
+        on_worker = None
+        while on_worker is None:
+            assert time.monotonic() < deadline, "the worker node never checkpointed a run"
+            for spec in specs:
+                lock = json.loads((spec.dir(root) / LOCK).read_text()) if (spec.dir(root) / LOCK).is_file() else {}
+                if worker.node_id.startswith(lock.get("where", "-").removeprefix("ray node ")) and \
+                        (spec.dir(root) / "checkpoint" / "state.json").is_file():
+                    on_worker, trainer = spec, lock["pid"]
+            time.sleep(0.2)
+        cluster.remove_node(worker, allow_graceful=False)
+        deadline = time.monotonic() + 30
+        while psutil.pid_exists(trainer) and psutil.Process(trainer).status() != psutil.STATUS_ZOMBIE:
+            assert time.monotonic() < deadline, "the lost node's trainer trains on"
+            time.sleep(0.2)
+        runner.join(timeout=600)
+        assert not runner.is_alive()
+    finally:
+        cluster.shutdown()
+    assert out == {s.key: "exit 0" for s in specs}
+    for spec in specs:
+        ev = json.loads((spec.dir(root) / "evaluations.json").read_text())
+        assert [e["step"] for e in ev["evaluations"]] == list(range(100, 1501, 100))  # nothing lost, nothing twice
+    ledger = json.loads((root / "ledger.json").read_text())["entries"]
+    mine = [e for e in ledger if e["run"] == on_worker.key]
+    assert [e["action"] for e in mine] == ["queued (start)", "start", "running",
+                                           "resume (the earlier attempt was lost)", "exit 0"], mine
+    assert mine[2]["where"] != mine[3]["where"]  # another node resumed it
 
 
 def test_study_status_cli(tmp_path):
@@ -338,7 +402,7 @@ def test_deploy_check_cli(tiny_model, tmp_path):
     data = json.loads(out.stdout)
     assert [c["name"] for c in data["conditions"]][:3] == ["nominal", "mass_at_0.5", "mass_at_1.5"]
     assert data["conditions"][1]["sim"] == {"mass_scale_range": [0.5, 0.5]}
-    assert len(data["targets"]) == 7 + 7 and data["met"] is False
+    assert len(data["targets"]) == 8 + 7 * 2 and data["met"] is False  # nominal 8; hold and stops per condition
     assert not data["targets"][0]["met"]  # first-touch success of a 200-step model
     text = subprocess.run(cli, capture_output=True, text=True)
     assert text.returncode == 1 and text.stdout.strip().splitlines()[-1].endswith("deploy targets"), text.stdout

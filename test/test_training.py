@@ -210,10 +210,11 @@ def test_evaluate_json_on_the_bundled_model():
     assert len(res["chatter_per_joint"]) == 7 and res["mean_ee_speed_at_reach"] > 0
 
 
-def test_the_bundled_model_is_the_deploy_model_within_the_r820_limits():
+def test_the_bundled_model_is_the_deploy_model_on_the_honest_simulator():
     """``iiwa-rl up``'s default is the deploy model (issue #11): its physics is the deploy
-    profile's (R820 limits, Cartesian limit, compensation), and held out it reaches, holds
-    and keeps every joint within the R820's speed and torque limits."""
+    profile's (R820 limits as torque and a safety monitor, Cartesian limit, compensation).
+    Trained when the simulator clamped the joint speeds, it is stopped by the monitor on the
+    honest one — the documented baseline (docs/FIDELITY.md): every held-out episode here."""
     from iiwa_rl_policy.cli.common import default_model
     from iiwa_rl_policy.model_config import model_sim_params
     from iiwa_rl_sim.config import IIWA14_R820_TORQUE_LIMITS, IIWA14_R820_VELOCITY_LIMITS
@@ -224,13 +225,13 @@ def test_the_bundled_model_is_the_deploy_model_within_the_r820_limits():
     assert physics["joint_velocity_limits"] == list(IIWA14_R820_VELOCITY_LIMITS)
     assert physics["joint_torque_limits"] == list(IIWA14_R820_TORQUE_LIMITS)
     assert physics["ee_speed_limit"] == 0.45 and physics["gravity_compensation"] is True
+    assert physics["effort_limiter"] is True and physics["safety_monitor"] is True
     p = _cli("evaluate", str(model), "--episodes", "10", "--stage", "3", "--seed", "24680", "--json")
     out, err = p.communicate(timeout=300)
     assert p.returncode == 0, err
     res = json.loads(out)
-    assert res["success_rate"] >= 0.9 and res["hold_fraction"] >= 0.9, res
-    assert res["speed_limit_ratio"] <= 1.0 + 1e-6 and res["torque_limit_ratio"] <= 1.0, res
-    assert res["mean_ee_speed_at_reach"] <= 0.5, res
+    assert res["safety_stops"] == 10 and res["success_rate"] == 0.0, res
+    assert len(res["safety_stop_reasons"]) == 10 and 0.0 < res["limiter_share"] < 1.0, res
 
 
 def test_run_on_from_stage_switches_termination():
@@ -280,8 +281,10 @@ def test_screening_candidates_load_by_their_folder_and_by_their_recorded_name():
         TrainConfig.load(profile_path("smooth")).to_dict()  # smooth is smooth_f, chosen
     assert TrainConfig.load(profile_path("screening/fast_j")).to_dict() == \
         TrainConfig.load(profile_path("fast")).to_dict()  # fast is fast_j, chosen
-    deploy_j = TrainConfig.load(profile_path("screening/deploy_j"))  # deploy is deploy_j at its seeds' budget
-    assert dataclasses.replace(deploy_j, steps=150_000, backend="sbx").to_dict() == TrainConfig.load(profile_path("deploy")).to_dict()
+    deploy_j = TrainConfig.load(profile_path("screening/deploy_j"))  # deploy is deploy_j at its seeds' budget,
+    honest = {**deploy_j.sim, "effort_limiter": True, "safety_monitor": True}  # its limits now torque + a monitor
+    assert dataclasses.replace(deploy_j, steps=150_000, backend="sbx", sim=honest).to_dict() == \
+        TrainConfig.load(profile_path("deploy")).to_dict()
 
 
 def test_cli_unknown_profile_is_a_clear_error(tmp_path):

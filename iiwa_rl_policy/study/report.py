@@ -32,7 +32,7 @@ import yaml
 
 from iiwa_rl_policy.training.metrics import convergence_step, final_success
 from iiwa_rl_policy.study import stats as S
-from iiwa_rl_policy.study.runner import Group, RunSpec, Study, robustness_path
+from iiwa_rl_policy.study.runner import Group, RunSpec, Study, robustness_path, spec_of
 from iiwa_rl_policy.training.config import EvalConfig
 
 #: Evaluations averaged for final success and final return (the paper's last five).
@@ -168,7 +168,7 @@ def _eval_freq(run_dir: Path) -> tuple[int, str]:
 
 
 def _spec(group: Group, seed: int, steps: int) -> RunSpec:
-    return RunSpec(group.name, group.algo, group.profile, seed, steps)
+    return spec_of(group, seed, steps)
 
 
 def load_run(group: Group, seed: int, study_dir: Path, steps: int) -> RunRecord:

@@ -27,9 +27,11 @@ Every run is the SB3 path of ``iiwa-rl train`` in its own process with one torch
 
 from __future__ import annotations
 
+import copy
 import fnmatch
 import json
 import os
+import re
 import shutil
 import signal
 import subprocess
@@ -57,10 +59,16 @@ class StudyError(ValueError):
 # ---------------------------------------------------------------------- the study file
 @dataclass(frozen=True)
 class Group:
+    """One arm of a study. ``variant`` (a short name) and ``overrides`` (TrainConfig keys, over
+    the study's) make arms of one algorithm and profile that differ in a setting — a
+    curriculum threshold, say; their runs live under ``<profile>/<algo>-<variant>/``."""
+
     name: str
     algo: str
     profile: str
     seeds: tuple[int, ...]
+    variant: str = ""
+    overrides: dict[str, Any] = field(default_factory=dict, hash=False)
 
 
 @dataclass(frozen=True)
@@ -102,20 +110,28 @@ class Study:
         for i, g in enumerate(data.get("groups") or []):
             if not isinstance(g, dict) or not {"name", "algo", "profile", "seeds"} <= set(g):
                 raise StudyError(f"{where}: groups[{i}] needs name, algo, profile and seeds")
+            extra = sorted(set(g) - {"name", "algo", "profile", "seeds", "variant", "overrides"})
+            if extra:
+                raise StudyError(f"{where}: groups[{i}]: unknown key(s) {extra}")
+            variant, g_over = str(g.get("variant") or ""), g.get("overrides") or {}
+            if variant and not re.fullmatch(r"[A-Za-z0-9_.]+", variant):
+                raise StudyError(f"{where}: groups[{i}].variant must be letters, digits, '_' or '.', got {variant!r}")
+            if not isinstance(g_over, dict) or (g_over and not variant):
+                raise StudyError(f"{where}: groups[{i}].overrides must be a mapping, and needs a variant name")
             if g["algo"] not in ALGOS:
                 raise StudyError(f"{where}: groups[{i}].algo must be one of {ALGOS}, got {g['algo']!r}")
             seeds = g["seeds"]
             if not isinstance(seeds, list) or not seeds or not all(isinstance(s, int) and s >= 0 for s in seeds):
                 raise StudyError(f"{where}: groups[{i}].seeds must be a list of whole numbers >= 0")
-            groups.append(Group(str(g["name"]), g["algo"], str(g["profile"]), tuple(seeds)))
+            groups.append(Group(str(g["name"]), g["algo"], str(g["profile"]), tuple(seeds), variant, dict(g_over)))
         if not groups:
             raise StudyError(f"{where}: no groups")
         names = [g.name for g in groups]
         if len(set(names)) != len(names):
             raise StudyError(f"{where}: group names must be unique")
-        runs = [(g.profile, g.algo, s) for g in groups for s in g.seeds]
+        runs = [(g.profile, g.algo, g.variant, s) for g in groups for s in g.seeds]
         if len(set(runs)) != len(runs):
-            raise StudyError(f"{where}: a (profile, algo, seed) run appears twice")
+            raise StudyError(f"{where}: a (profile, algo, variant, seed) run appears twice")
         comps = []
         for c in data.get("comparisons") or []:
             if not (isinstance(c, list) and len(c) == 2 and all(x in names for x in c)):
@@ -145,7 +161,7 @@ class Study:
                                                                           other.overrides)
 
     def runs(self) -> list["RunSpec"]:
-        return [RunSpec(g.name, g.algo, g.profile, s, self.steps, self.overrides) for g in self.groups for s in g.seeds]
+        return [spec_of(g, s, self.steps, self.overrides) for g in self.groups for s in g.seeds]
 
     def group(self, name: str) -> Group:
         return next(g for g in self.groups if g.name == name)
@@ -159,13 +175,19 @@ class RunSpec:
     seed: int
     steps: int
     overrides: dict[str, Any] = field(default_factory=dict, hash=False, compare=False)
+    variant: str = ""
+
+    @property
+    def slug(self) -> str:
+        """The run's folder under its profile: the algorithm, and ``-<variant>`` if any."""
+        return f"{self.algo}-{self.variant}" if self.variant else self.algo
 
     @property
     def key(self) -> str:
-        return f"{self.profile}/{self.algo}/seed{self.seed}"
+        return f"{self.profile}/{self.slug}/seed{self.seed}"
 
     def dir(self, root: Path) -> Path:
-        return Path(root) / self.profile / self.algo / f"seed{self.seed}"
+        return Path(root) / self.profile / self.slug / f"seed{self.seed}"
 
     def config(self) -> TrainConfig:
         """The TrainConfig this run must have: the profile's file, this algo, seed and budget."""
@@ -179,6 +201,13 @@ class RunSpec:
         except ConfigError as exc:
             raise StudyError(f"run {self.key}: {exc}") from exc
         return cfg
+
+
+def spec_of(group: Group, seed: int, steps: int, overrides: dict[str, Any] | None = None) -> RunSpec:
+    """The run of ``group`` for ``seed``: the study's ``overrides`` with the group's over them."""
+    merged = copy.deepcopy(overrides or {})
+    _deep_update(merged, copy.deepcopy(group.overrides))
+    return RunSpec(group.name, group.algo, group.profile, seed, steps, merged, group.variant)
 
 
 def _deep_update(base: dict, changes: dict) -> None:
@@ -346,22 +375,51 @@ def train_command(spec: RunSpec, root: Path, resume: bool, cli: list[str] | None
     if resume:
         return [*base, "train", "--resume", "--out", out, "--no-progress"]
     # the exact config the study asks for (profile + algo + seed + budget + overrides)
-    cfg_file = Path(root) / "configs" / f"{spec.profile}-{spec.algo}-seed{spec.seed}.yaml"
+    cfg_file = Path(root) / "configs" / f"{spec.profile}-{spec.slug}-seed{spec.seed}.yaml"
     cfg_file.parent.mkdir(parents=True, exist_ok=True)
     spec.config().save(cfg_file)
     return [*base, "train", "--config", str(cfg_file), "--out", out, "--no-progress"]
 
 
-def run_training(argv: list[str], run_dir: str, log: str) -> int:
+def _die_with_parent() -> None:  # pragma: no cover - runs in the child between fork and exec
+    """The trainer gets SIGKILL when the process that started it dies (Linux prctl
+    PR_SET_PDEATHSIG): a Ray worker lost with its node takes its run down with it, so the
+    retry elsewhere never trains beside an orphan; the run resumes from its checkpoint."""
+    try:
+        import ctypes
+
+        ctypes.CDLL("libc.so.6", use_errno=True).prctl(1, signal.SIGKILL)
+    except (OSError, AttributeError):
+        pass
+
+
+def run_training(argv: list[str], run_dir: str, log: str, root: str | None = None, key: str | None = None,
+                 where: str | None = None) -> int:
     """Run one training process with one thread, holding the run's lock file; returns
-    its exit status. Used by the local pool and as the Ray task body."""
+    its exit status. Used by the local pool and as the Ray task body.
+
+    Safe to run again for the same run (a Ray task retried after its node was lost): it
+    waits for a live trainer of the run to end, then trains from the run's checkpoint if it
+    has one (``--resume``, whatever ``argv`` said) and, given ``root`` and ``key``, says so in
+    the ledger (with ``where``, the node)."""
     run_dir_p = Path(run_dir)
     run_dir_p.mkdir(parents=True, exist_ok=True)
+    while (pid := _lock_pid(run_dir_p / LOCK)) is not None and pid != os.getpid():
+        time.sleep(1.0)  # another trainer of this run (an earlier attempt) has not ended yet
+    has_checkpoint = any((run_dir_p / d / "state.json").is_file() for d in ("checkpoint", "checkpoint.old"))
+    if has_checkpoint and "--resume" not in argv:
+        argv = [*argv[: argv.index("train") + 1], "--resume", "--out", str(run_dir_p), "--no-progress"]
+        if root is not None and key is not None:
+            _ledger_add(Path(root), {"run": key, "action": "resume (the earlier attempt was lost)",
+                                     **({"where": where} if where else {})})
+    elif root is not None and key is not None and where:
+        _ledger_add(Path(root), {"run": key, "action": "running", "where": where})
     env = {**os.environ, **THREAD_ENV}
     with open(log, "ab") as f:
-        proc = subprocess.Popen(argv, stdout=f, stderr=subprocess.STDOUT, env=env, start_new_session=True)
+        proc = subprocess.Popen(argv, stdout=f, stderr=subprocess.STDOUT, env=env, start_new_session=True,
+                                preexec_fn=_die_with_parent)
         (run_dir_p / LOCK).write_text(json.dumps({"pid": proc.pid, "host": os.uname().nodename,
-                                                  "started": time.time()}))
+                                                  "started": time.time(), **({"where": where} if where else {})}))
         try:
             return proc.wait()
         except BaseException:
@@ -380,12 +438,18 @@ def run_training(argv: list[str], run_dir: str, log: str) -> int:
 
 # ---------------------------------------------------------------------- ledger
 def _ledger_add(root: Path, entry: dict) -> None:
+    """Append one entry; an exclusive lock (``ledger.json.lock``) makes the read-modify-write
+    whole when the runner and its tasks (Ray workers, other processes) write at once."""
+    import fcntl
+
     path = Path(root) / LEDGER
-    data = _read_json(path) or {"entries": []}
-    data["entries"].append({"time": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()), **entry})
-    tmp = path.with_name(path.name + ".tmp")
-    tmp.write_text(json.dumps(data, indent=2))
-    os.replace(tmp, path)
+    with open(path.with_name(path.name + ".lock"), "a") as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)
+        data = _read_json(path) or {"entries": []}
+        data["entries"].append({"time": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()), **entry})
+        tmp = path.with_name(f"{path.name}.{os.getpid()}.tmp")
+        tmp.write_text(json.dumps(data, indent=2))
+        os.replace(tmp, path)
 
 
 def current_revision() -> str | None:
@@ -438,9 +502,31 @@ class LocalBackend:
         return results
 
 
+def is_loopback(address: str | None) -> bool:
+    """A Ray address on this host's loopback (``127.x.y.z:port``, ``localhost:port``), or None."""
+    if not address:
+        return True
+    host = address.rsplit(":", 1)[0].strip("[]")
+    return host == "localhost" or host.startswith("127.") or host == "::1"
+
+
+def _single_host_ray(ray) -> None:
+    """Keep Ray on 127.0.0.1. Ray replaces 127.0.0.1 / localhost — in an address to connect
+    to and as a node's IP — by the machine's outward IP unless it runs in its single-host
+    mode (``RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER=0``, read at import; measured with Ray 2.61: a
+    local ``ray.init`` then binds its raylet to 127.0.0.1, and a driver reaches a cluster whose
+    nodes were started on 127.0.0.1). Set for this process and the workers it starts."""
+    os.environ["RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER"] = "0"
+    from ray._private import ray_constants
+
+    ray_constants.ENABLE_RAY_CLUSTER = False
+
+
 class RayBackend:
     """Each run a Ray task (``num_cpus=1``, one thread); the study directory must be on a
-    path every node shares. ``address=None`` starts a local Ray."""
+    path every node shares. ``address=None`` starts a local Ray on 127.0.0.1; an address on
+    127.0.0.1 joins a cluster of nodes on this host (scripts/ray_local_cluster.py), kept on
+    loopback too; any other address is a cluster across machines (``ray start`` on each)."""
 
     def __init__(self, address: str | None, jobs: int) -> None:
         try:
@@ -450,22 +536,26 @@ class RayBackend:
         self.ray = ray
         if not ray.is_initialized():
             kwargs: dict[str, Any] = {"include_dashboard": False, "log_to_driver": False}
+            if is_loopback(address):
+                _single_host_ray(ray)
             if address:
                 kwargs["address"] = address
             else:
                 tmp = Path("/tmp") / f"iiwa-rl-ray-{os.getpid()}"  # short: Ray's socket paths are length-limited
-                kwargs.update(num_cpus=int(jobs), _temp_dir=str(tmp))
+                kwargs.update(num_cpus=int(jobs), _temp_dir=str(tmp), _node_ip_address="127.0.0.1")
             ray.init(**kwargs, runtime_env={"env_vars": THREAD_ENV})
 
     def run_all(self, tasks, report, on_start=lambda spec: None, on_exit=lambda spec, rc: None) -> dict[str, int]:
         """As :meth:`LocalBackend.run_all`; a run counts as started when it is submitted
         (Ray decides when its task begins)."""
-        remote = self.ray.remote(num_cpus=1)(run_training)
+        # a task whose node is lost is retried on another (max_retries): run_training then
+        # resumes the run from its checkpoint and the ledger says where
+        remote = self.ray.remote(num_cpus=1, max_retries=3)(_ray_training)
         refs = {}
         for spec, argv, run_dir, log in tasks:
             report(f"submitted {spec.key}")
             on_start(spec)
-            refs[remote.remote(argv, str(run_dir), str(log))] = spec
+            refs[remote.remote(argv, str(run_dir), str(log), str(Path(run_dir).parents[2]), spec.key)] = spec
         results = {}
         pending = list(refs)
         while pending:
@@ -479,6 +569,14 @@ class RayBackend:
 
     def close(self) -> None:
         self.ray.shutdown()
+
+
+def _ray_training(argv: list[str], run_dir: str, log: str, root: str, key: str) -> int:
+    """The Ray task: :func:`run_training`, naming the node it runs on in the ledger."""
+    import ray
+
+    node = ray.get_runtime_context().get_node_id()
+    return run_training(argv, run_dir, log, root, key, where=f"ray node {node[:12]}")
 
 
 # ---------------------------------------------------------------------- the study
@@ -560,7 +658,7 @@ def run_study(study_path: Path, root: Path, jobs: int, backend: str = "local", a
 
 
 def robustness_path(spec: RunSpec, root: Path) -> Path:
-    return Path(root) / "robustness" / spec.profile / spec.algo / f"seed{spec.seed}.json"
+    return Path(root) / "robustness" / spec.profile / spec.slug / f"seed{spec.seed}.json"
 
 
 def run_robustness(study: Study, root: Path, report: Callable[[str], None] = print,
