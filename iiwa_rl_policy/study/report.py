@@ -241,13 +241,21 @@ def _mean_std(values: list[float]) -> dict:
     return {"mean": float(np.mean(values)) if values else None, "std": S.sample_std(values), "n": len(values)}
 
 
-def group_row(group: Group, runs: list[RunRecord], seed: int, resamples: int) -> dict:
+def paper_protocol(group: Group, steps: int) -> bool:
+    """The paper's numbers stand beside a group only on its protocol: the ``default`` or
+    ``paper`` profile and no variant (an ablation arm on the fast settings is not the
+    paper's experiment; ``steps`` is the study's budget, which the table states)."""
+    return group.profile in ("default", "paper") and not group.variant
+
+
+def group_row(group: Group, runs: list[RunRecord], seed: int, resamples: int, steps: int = 300_000) -> dict:
     """One row of Table 3 from the group's complete runs (the others listed)."""
     used = [r for r in runs if r.complete]
     finals = [100.0 * r.final_success for r in used]
     conv = [r.convergence_step for r in used if r.convergence_step is not None]
     ci = S.bootstrap_mean_ci(conv, S.rng_for(seed, "convergence", group.name), resamples)
-    paper = PAPER_TABLE3.get(group.algo)
+    protocol = paper_protocol(group, steps)
+    paper = PAPER_TABLE3.get(group.algo) if protocol else None
     return {
         "name": group.name,
         "algo": group.algo,
@@ -269,7 +277,9 @@ def group_row(group: Group, runs: list[RunRecord], seed: int, resamples: int) ->
         "best": {str(r.seed): {"success": r.best_success, "step": r.best_step} for r in used},
         "runs": [r.summary() for r in runs],
         "paper": paper,
-        "paper_note": None if paper else PAPER_NO_ROW.get(group.algo, "no row in the paper"),
+        "paper_protocol": protocol,
+        "paper_note": None if paper else (PAPER_NO_ROW.get(group.algo, "no row in the paper") if protocol else
+                                          "not the paper's protocol (its budget, profile or a variant)"),
     }
 
 
@@ -295,7 +305,7 @@ def table3(study: Study, study_dir: Path, runs: dict[str, list[RunRecord]], seed
         "bootstrap": {"resamples": resamples, "seed": seed, "level": 0.95, "method": "percentile"},
         "episodes_per_evaluation": sorted({int(e["episodes"]) for rs in runs.values() for r in rs if r.complete
                                            for e in r.evaluations if "episodes" in e}),
-        "groups": [group_row(g, runs[g.name], seed, resamples) for g in study.groups],
+        "groups": [group_row(g, runs[g.name], seed, resamples, study.steps) for g in study.groups],
         "compute": compute_summary(runs),
     }
 
@@ -344,7 +354,8 @@ def comparison(a: dict, b: dict, runs_a: list[RunRecord], runs_b: list[RunRecord
         "sample_complexity_note": (
             "convergence steps of converged runs only; groups resampled independently" if red else
             "not computed: a group has no converged complete run"),
-        "paper": PAPER_STATS.get((a["algo"], b["algo"])),
+        "paper": PAPER_STATS.get((a["algo"], b["algo"])) if a.get("paper_protocol", True) and b.get("paper_protocol", True)
+        else None,
     }
 
 
