@@ -159,10 +159,11 @@ def test_ray_backend_finishes_a_two_run_study(tmp_path):
 def test_ray_two_nodes_a_lost_worker_and_its_run_resumes_on_the_head(tmp_path):
     """A Ray cluster of two nodes on 127.0.0.1 (a head and a worker, one CPU each; every
     socket its processes listen on is on loopback): each node takes a run; the worker is
-    killed (its raylet and workers) once its run has a checkpoint. The run's trainer dies
+    killed (its raylet) once its run has a checkpoint. The run's trainer dies
     with it (no orphan trains on), the task is retried on the head, which resumes the run
     from its checkpoint: both runs finish, every evaluation once, and the ledger names the
-    nodes and the resume."""
+    nodes and the resume. Only the raylet is killed: its worker processes live on, orphaned,
+    and must notice it."""
     pytest.importorskip("ray", reason="Ray is the optional extra .[ray] (scripts/setup.sh installs it)")
     import threading
 
@@ -199,7 +200,7 @@ def test_ray_two_nodes_a_lost_worker_and_its_run_resumes_on_the_head(tmp_path):
                         (spec.dir(root) / "checkpoint" / "state.json").is_file():
                     on_worker, trainer = spec, lock["pid"]
             time.sleep(0.2)
-        cluster.remove_node(worker, allow_graceful=False)
+        os.kill(worker.all_processes["raylet"][0].process.pid, signal.SIGKILL)  # the worker's raylet only
         deadline = time.monotonic() + 30
         while psutil.pid_exists(trainer) and psutil.Process(trainer).status() != psutil.STATUS_ZOMBIE:
             assert time.monotonic() < deadline, "the lost node's trainer trains on"

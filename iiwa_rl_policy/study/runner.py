@@ -393,15 +393,21 @@ def _die_with_parent() -> None:  # pragma: no cover - runs in the child between 
         pass
 
 
+class NodeLost(RuntimeError):
+    """The Ray node this task ran on is gone (its raylet died): the run was stopped here."""
+
+
 def run_training(argv: list[str], run_dir: str, log: str, root: str | None = None, key: str | None = None,
-                 where: str | None = None) -> int:
+                 where: str | None = None, lost: Callable[[], bool] | None = None) -> int:
     """Run one training process with one thread, holding the run's lock file; returns
     its exit status. Used by the local pool and as the Ray task body.
 
     Safe to run again for the same run (a Ray task retried after its node was lost): it
     waits for a live trainer of the run to end, then trains from the run's checkpoint if it
     has one (``--resume``, whatever ``argv`` said) and, given ``root`` and ``key``, says so in
-    the ledger (with ``where``, the node)."""
+    the ledger (with ``where``, the node). ``lost()`` (polled every second) says the node is
+    gone: the trainer is killed and :class:`NodeLost` raised, so nothing trains on where the
+    cluster no longer looks."""
     run_dir_p = Path(run_dir)
     run_dir_p.mkdir(parents=True, exist_ok=True)
     while (pid := _lock_pid(run_dir_p / LOCK)) is not None and pid != os.getpid():
@@ -421,7 +427,16 @@ def run_training(argv: list[str], run_dir: str, log: str, root: str | None = Non
         (run_dir_p / LOCK).write_text(json.dumps({"pid": proc.pid, "host": os.uname().nodename,
                                                   "started": time.time(), **({"where": where} if where else {})}))
         try:
-            return proc.wait()
+            while True:
+                try:
+                    return proc.wait(timeout=1.0)
+                except subprocess.TimeoutExpired:
+                    if lost is not None and lost():
+                        os.killpg(proc.pid, signal.SIGKILL)
+                        proc.wait()
+                        raise NodeLost(f"{run_dir}: the node was lost; the run stopped at its last checkpoint")
+        except NodeLost:
+            raise
         except BaseException:
             proc.send_signal(signal.SIGINT)  # the trainer keeps its last checkpoint
             try:
@@ -576,7 +591,12 @@ def _ray_training(argv: list[str], run_dir: str, log: str, root: str, key: str) 
     import ray
 
     node = ray.get_runtime_context().get_node_id()
-    return run_training(argv, run_dir, log, root, key, where=f"ray node {node[:12]}")
+    raylet = os.getppid()  # a Ray worker is its raylet's child: orphaned, the node is gone
+    try:
+        return run_training(argv, run_dir, log, root, key, where=f"ray node {node[:12]}",
+                            lost=lambda: os.getppid() != raylet)
+    except NodeLost:
+        os._exit(1)  # as the node's other processes: the owner retries the task elsewhere
 
 
 # ---------------------------------------------------------------------- the study
