@@ -96,6 +96,49 @@ def learning_curves(groups: list[tuple[str, list[RunRecord]]], steps: int, path:
             "note": "band = ±1 sample std (ddof = 1) across complete runs at each evaluation step"}
 
 
+# ---------------------------------------------------------------------- convergence
+def convergence(table: dict, path: Path) -> dict:
+    """Per group: every complete run's convergence step (dots), the mean over converged runs
+    with its bootstrap 95 % CI (bar), the runs that never converged (× above the budget) and
+    the collapses (red ring: reached the threshold, ended below half of it)."""
+    rows, steps = table["groups"], table["steps"]
+    fig, ax = plt.subplots(figsize=(max(7.0, 1.6 * len(rows) + 3), 4.8))
+    rng = np.random.default_rng(0)  # dot jitter only
+    used = []
+    for i, g in enumerate(rows):
+        color, _ = _style(i)
+        c = g["convergence"]
+        per = [(s, c["per_seed"][str(s)]) for s in g["used_seeds"]]
+        used += [f"{g['name']} seed {s}" for s in g["used_seeds"]]
+        conv = [v for _, v in per if v is not None]
+        if conv:
+            ax.scatter(i + rng.uniform(-0.15, 0.15, len(conv)), conv, s=22, color=color, zorder=3)
+            if c["ci95"]:
+                ax.errorbar(i + 0.3, c["mean_step"], yerr=[[c["mean_step"] - c["ci95"][0]], [c["ci95"][1] - c["mean_step"]]],
+                            fmt="s", color="k", ms=5, capsize=4, lw=1.2, zorder=4)
+        n_not = sum(v is None for _, v in per)
+        if n_not:
+            ax.scatter(i + rng.uniform(-0.15, 0.15, n_not), [steps * 1.05] * n_not, marker="x", s=30, color=color)
+        for s in g.get("collapses", []):
+            v = c["per_seed"][str(s)]
+            ax.scatter(i, steps * 1.05 if v is None else v, s=90, facecolors="none", edgecolors="red", lw=1.2, zorder=5)
+        ax.text(i, steps * 1.11, f"{c['converged']} of {c['of']} conv.\n{len(g.get('collapses', []))} collapsed",
+                ha="center", va="bottom", fontsize=7)
+    ax.axhline(steps, color="k", lw=0.8, ls=":")
+    ax.set_xticks(range(len(rows)))
+    ax.set_xticklabels([_wrap(g["name"]) for g in rows], fontsize=8)
+    ax.set_ylim(0, steps * 1.25)
+    ax.set_ylabel("convergence step (first of 3 evaluations ≥ 80 %)")
+    ax.yaxis.set_major_formatter(mticker.FuncFormatter(lambda v, _: f"{v / 1000:.0f}k"))
+    ax.set_title("Convergence per seed; ■ mean of converged runs with its bootstrap 95 % CI; × never converged", fontsize=9)
+    ax.grid(axis="y", alpha=0.3)
+    fig.tight_layout()
+    fig.savefig(path, dpi=DPI)
+    plt.close(fig)
+    return {"file": str(path), "used": used, "not_used": [],
+            "note": "dots: converged runs; x: complete runs that never converged (drawn above the budget); red ring: collapse"}
+
+
 # ---------------------------------------------------------------------- Fig. 5
 def final_performance(table: dict, stats: dict, path: Path) -> dict:
     """Fig. 5: final success per group (bar = mean, error bar = ±1 std, dots = seeds),

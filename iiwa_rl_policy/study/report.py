@@ -275,6 +275,9 @@ def group_row(group: Group, runs: list[RunRecord], seed: int, resamples: int, st
         "average_return": {**_mean_std([r.final_return for r in used]),
                            "per_seed": {str(r.seed): r.final_return for r in used}},
         "best": {str(r.seed): {"success": r.best_success, "step": r.best_step} for r in used},
+        # a collapse: an evaluation reached the convergence threshold, the final success is below half of it
+        "collapses": [r.seed for r in used if r.best_success is not None and r.best_success >= THRESHOLD
+                      and r.final_success is not None and r.final_success < THRESHOLD / 2],
         "runs": [r.summary() for r in runs],
         "paper": paper,
         "paper_protocol": protocol,

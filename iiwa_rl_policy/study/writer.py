@@ -28,6 +28,7 @@ FILES = {
     "fig6": "fig6_robustness.png",
     "fig6b": "fig6b_robustness_by_group.png",
     "mass": "fig_mass_sweep.png",
+    "convergence": "fig_convergence.png",
     "readme": "README.md",
 }
 
@@ -82,6 +83,7 @@ def write_report(study: Study, study_dir: Path, out: Path, seed: int = 0, resamp
     made["fig4"] = figures.learning_curves([(g.name, runs[g.name]) for g in study.groups], study.steps,
                                            out / FILES["fig4"])
     made["fig5"] = figures.final_performance(table, stats, out / FILES["fig5"])
+    made["convergence"] = figures.convergence(table, out / FILES["convergence"])
     made["fig6"] = figures.robustness(rob, out / FILES["fig6"])
     made["fig6b"] = figures.robustness_by_group(rob, out / FILES["fig6b"])
     made["mass"] = figures.mass_sweep(rob, out / FILES["mass"])
@@ -168,6 +170,7 @@ def readme(study: Study, table: dict, rob: dict, manifest: dict) -> str:
         fig_row("fig3", "Fig. 3: the task at reset, mid-reach and success (TinyRenderer)"),
         fig_row("fig4", "Fig. 4: learning curves, mean ± 1 std"),
         fig_row("fig5", "Fig. 5: final success, per-seed dots, paper markers, p-values"),
+        fig_row("convergence", "Convergence steps per seed, never-converged runs and collapses"),
         fig_row("fig6", "Fig. 6: robustness, first-touch success and hold fraction per condition"),
         fig_row("fig6b", "Fig. 6b: robustness of every robustness group, the paper's conditions and the action delay"),
         fig_row("mass", "Mass sweep: success and hold against the link-mass factor"),
