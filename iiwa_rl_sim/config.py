@@ -312,6 +312,11 @@ class TaskConfig:
         action_delay_range: the action applied at step t is a_{t−d} (zero before the
             episode's d-th step), d policy steps drawn per episode from the whole
             numbers in [low, high]; (0, 0) = off.
+        safety_stop_penalty: P ≥ 0 — the step on which the safety monitor stops the arm
+            (the episode ends there, a failure) earns −P more (goal-independent: HER keeps
+            it, and the stop stays terminal for every relabelled goal). Without it an
+            early stop *saves* the −1 of every step it cuts off; −1/(1 − γ) (= 100 at
+            γ 0.99) prices it as never reaching. 0 = off.
     """
 
     goal_center: tuple[float, float, float] = GOAL_CENTER
@@ -330,6 +335,7 @@ class TaskConfig:
     obs_noise_std: tuple[float, float] = (0.0, 0.0)
     action_delay_range: tuple[int, int] = (0, 0)
     obs_history: int = 0
+    safety_stop_penalty: float = 0.0
 
     def __post_init__(self) -> None:
         _check(isinstance(self.obs_history, (int, np.integer)) and not isinstance(self.obs_history, bool)
@@ -368,6 +374,9 @@ class TaskConfig:
         _check(self.velocity_scale > 0, "velocity_scale must be > 0")
         _check(self.action_rate_penalty >= 0, "action_rate_penalty must be >= 0")
         _check(self.joint_velocity_penalty >= 0, "joint_velocity_penalty must be >= 0")
+        _check(isinstance(self.safety_stop_penalty, (int, float)) and not isinstance(self.safety_stop_penalty, bool)
+               and math.isfinite(self.safety_stop_penalty) and self.safety_stop_penalty >= 0,
+               f"safety_stop_penalty must be a finite number >= 0, got {self.safety_stop_penalty!r}")
         _check(math.isfinite(self.goal_speed_ref) and self.goal_speed_ref >= 0,
                f"goal_speed_ref must be a finite speed >= 0 m/s (0: off), got {self.goal_speed_ref!r}")
         _check(math.isfinite(self.goal_speed_cap) and self.goal_speed_cap > 0,

@@ -266,6 +266,10 @@ class ReachEnvCore(gym.Env):
             info["is_success"] = False
             info["safety_stop"] = self.safety_stop.describe()
             terminated, truncated = True, False
+            cost = self.task_config.safety_stop_penalty
+            if cost:  # goal-independent: carried in info["penalty"] through HER's relabelling
+                reward -= cost
+                info["penalty"] -= cost
         self._episode_end(terminated or truncated, info)
         return obs, reward, terminated, truncated, info
 

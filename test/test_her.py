@@ -256,3 +256,31 @@ def test_arrival_shaping_recomputed_for_relabelled_goals():
                              {"prev_achieved_goal": s.observations["achieved_goal"].numpy()[success]}), 0.0)
     plain.close()
     env.close()
+
+
+def test_a_safety_stop_is_terminal_for_every_goal_and_keeps_its_penalty():
+    """Random full torques on the R820's limits with the safety monitor: episodes end in
+    stops; each stop's step is terminal for its real goal and for every relabelled one, and
+    carries safety_stop_penalty (−100 more) through relabelling; the env pays it once."""
+    from iiwa_rl_sim.config import IIWA14_R820_TORQUE_LIMITS as T, IIWA14_R820_VELOCITY_LIMITS as V, SimConfig
+
+    sim = SimConfig(max_torque=320.0, joint_velocity_limits=V, joint_torque_limits=T, gravity_compensation=True,
+                    safety_monitor=True, randomize=False)
+    env = IiwaReachEnv(sim, TaskConfig(max_episode_steps=40, safety_stop_penalty=100.0), terminate_on_success=True)
+    vec = DummyVecEnv([lambda: Monitor(env)])
+    buf = GoalTerminalHerReplayBuffer(5000, env.observation_space, env.action_space, vec, n_sampled_goal=4,
+                                      goal_selection_strategy="future", terminate_on_success=True)
+    _fill(env, buf, vec, 6, 1.0, 0)
+    stops = np.argwhere(buf.stops[: buf.pos, 0])[:, 0]
+    assert len(stops) >= 3, "expected safety stops"
+    assert (buf.rewards[stops, 0] <= -100.0).all() and (buf.penalties[stops, 0] <= -100.0).all()
+    others = np.setdiff1d(np.arange(buf.pos), stops)
+    assert (buf.penalties[others, 0] == 0.0).all()
+    e = np.zeros(len(stops), dtype=int)
+    real = buf._get_real_samples(stops, e)
+    np.testing.assert_array_equal(real.dones.numpy().ravel(), 1.0)
+    virtual = buf._get_virtual_samples(stops, e)
+    success, rewards, dones = _check_samples(buf, virtual, True)
+    np.testing.assert_array_equal(dones, 1.0)  # whatever the virtual goal
+    np.testing.assert_allclose(rewards, np.where(success, 0.0, -1.0) - 100.0, atol=1e-6)
+    env.close()

@@ -35,6 +35,10 @@ so the penalty survives relabelling without ``copy_info_dict`` (SB3 passes empty
 The goal-dependent arrival shaping (``goal_speed_ref``) is recomputed for the new goal:
 ``compute_reward`` gets the stored achieved goals before the steps as
 ``info["prev_achieved_goal"]``.
+
+A step on which the robot's safety monitor stopped the arm (``info["safety_stop"]``) is
+terminal for every goal, real or virtual: the episode ended there whatever it was aiming at;
+its ``safety_stop_penalty`` is part of the stored goal-independent penalty.
 """
 
 from __future__ import annotations
@@ -91,11 +95,13 @@ class GoalTerminalHerReplayBuffer(HerReplayBuffer):
         self.success_dwell_steps = int(success_dwell_steps)
         self.penalties = np.zeros((self.buffer_size, self.n_envs), dtype=np.float32)
         self.ends_on_success = np.zeros((self.buffer_size, self.n_envs), dtype=bool)
+        self.stops = np.zeros((self.buffer_size, self.n_envs), dtype=bool)  # the safety monitor ended it here
 
     def add(self, obs, next_obs, action, reward, done, infos) -> None:  # type: ignore[override]
         self.penalties[self.pos] = np.array([info.get("penalty", 0.0) for info in infos], dtype=np.float32)
         self.ends_on_success[self.pos] = [bool(info.get("terminate_on_success", self.terminate_on_success))
                                           for info in infos]
+        self.stops[self.pos] = ["safety_stop" in info for info in infos]
         if np.any(done) or np.any(self.ep_length[self.pos] > 0):  # an episode ends, or an old one is overwritten
             self._valid = None
         super().add(obs, next_obs, action, reward, done, infos)
@@ -116,6 +122,8 @@ class GoalTerminalHerReplayBuffer(HerReplayBuffer):
             self.ends_on_success = np.full((self.buffer_size, self.n_envs), self.terminate_on_success)
         if "success_dwell_steps" not in state:  # pickled before dwell existed: first touch
             self.success_dwell_steps = 1
+        if "stops" not in state:  # pickled before the safety monitor: no stops
+            self.stops = np.zeros((self.buffer_size, self.n_envs), dtype=bool)
 
     _valid: np.ndarray | None = None  # flat indices of the transitions of finished episodes
 
@@ -187,7 +195,8 @@ class GoalTerminalHerReplayBuffer(HerReplayBuffer):
 
     def _dones(self, next_achieved: np.ndarray, goal: np.ndarray, batch_indices, env_indices) -> np.ndarray:
         """Terminal = the dwell for the goal completes here (for N = 1: the goal is met)
-        *and* the transition's episode ended on success."""
+        *and* the transition's episode ended on success — or the safety monitor stopped the
+        arm on it (terminal whatever the goal: the episode ended there for every goal)."""
         ends = self.ends_on_success[batch_indices, env_indices]
         met = self._success(next_achieved, goal)
         if self.success_dwell_steps > 1:
@@ -197,7 +206,7 @@ class GoalTerminalHerReplayBuffer(HerReplayBuffer):
                 earlier = (batch_indices - k) % self.buffer_size
                 ag = self.next_observations["achieved_goal"][earlier, env_indices]
                 met &= (in_episode >= k) & self._success(ag, goal)
-        return (met & ends).astype(np.float32)
+        return ((met & ends) | self.stops[batch_indices, env_indices]).astype(np.float32)
 
     def _get_real_samples(self, batch_indices, env_indices, env: VecNormalize | None = None):
         samples = super()._get_real_samples(batch_indices, env_indices, env)
