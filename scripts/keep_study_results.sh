@@ -4,6 +4,7 @@
 # folder to commit; never checkpoints, replay buffers, TensorBoard logs or final models.
 # Restore on another machine with: cp -r results/paper/runs/. runs/paper/
 # Usage: bash scripts/keep_study_results.sh [STUDY_DIR=runs/paper] [OUT=results/paper]
+#   KEEP_MODELS=0 keeps no model files (a study of many small runs whose models nobody deploys).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 DIR=${1:-runs/paper}
@@ -17,7 +18,9 @@ for ev in "$DIR"/*/*/seed*/evaluations.json; do
     case "$rel" in *.stale-*) continue;; esac
     [ -f "$run/final_model.zip" ] || continue   # finished runs only: a partial one resumes from its checkpoint
     mkdir -p "$OUT/runs/$rel"
-    for f in config.yaml evaluations.json run_info.json best_model.zip best_model.config.yaml; do
+    files="config.yaml evaluations.json run_info.json"
+    [ "${KEEP_MODELS:-1}" = 1 ] && files="$files best_model.zip best_model.config.yaml"
+    for f in $files; do
         [ -f "$run/$f" ] && cp "$run/$f" "$OUT/runs/$rel/$f"
     done
     [ -f "$run.log" ] && tail -n 40 "$run.log" > "$OUT/runs/$rel/log_tail.txt"

@@ -227,6 +227,12 @@ def test_p_values_are_scipys_on_the_same_data(study, study_dir):
     red = stats["comparisons"][1]["sample_complexity_reduction_pct"]
     assert red["point"] == pytest.approx((1 - 50_000 / 70_000) * 100)
     assert red["ci95"][0] <= red["point"] <= red["ci95"][1]
+    # the learning-curve area: the mean of every evaluation within the budget, per seed
+    area = stats["learning_area"]["Cur"]["per_seed"]
+    assert area["1"] == pytest.approx(100 * np.mean(CURVES[("Cur", 1)]))
+    assert area["2"] == pytest.approx(100 * np.mean(CURVES[("Cur", 2)]))
+    assert stats["learning_area"]["Slow"]["per_seed"]["22"] == pytest.approx(100 * np.mean(CURVES[("Slow", 22)][:10]))
+    assert cur_base["mann_whitney_learning_area"]["U"] == 4.0  # both Cur areas above both Base areas
 
 
 def test_paper_p_values_are_exact_mann_whitney():

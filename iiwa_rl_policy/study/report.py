@@ -344,12 +344,15 @@ def comparison(a: dict, b: dict, runs_a: list[RunRecord], runs_b: list[RunRecord
     mw = S.mann_whitney_greater(fa, fb)
     if mw is not None:
         mw.update(seeds_a=a["used_seeds"], seeds_b=b["used_seeds"])
+    mw_auc = S.mann_whitney_greater([learning_area(r) for r in runs_a if r.complete],
+                                    [learning_area(r) for r in runs_b if r.complete])
     return {
         "a": a["name"],
         "b": b["name"],
         "hypothesis": f"final success of {a['name']} > {b['name']} (one-tailed)",
         "mann_whitney": mw,
         "mann_whitney_note": None if mw else "a group has no complete run",
+        "mann_whitney_learning_area": mw_auc,
         "std_a_pct": sa,
         "std_b_pct": sb,
         "variance_compression_pct": S.variance_compression(sa, sb),
@@ -366,12 +369,17 @@ def study_stats(study: Study, table: dict, runs: dict[str, list[RunRecord]], see
                 resamples: int = S.DEFAULT_RESAMPLES) -> dict:
     """``stats.json``: the comparisons and the IQM of every group."""
     rows = {g["name"]: g for g in table["groups"]}
-    iqm = {}
+    iqm, area = {}, {}
     for g in study.groups:
         finals = [100.0 * r.final_success for r in runs[g.name] if r.complete]
         est = S.iqm_with_ci(finals, S.rng_for(seed, "iqm", g.name), resamples)
         iqm[g.name] = {"iqm_pct": est["iqm"] if est else None, "ci95_pct": est["ci95"] if est else None,
                        "n": len(finals), "seeds": rows[g.name]["used_seeds"]}
+        areas = [learning_area(r) for r in runs[g.name] if r.complete]
+        est = S.iqm_with_ci(areas, S.rng_for(seed, "iqm-area", g.name), resamples)
+        area[g.name] = {"iqm_pct": est["iqm"] if est else None, "ci95_pct": est["ci95"] if est else None,
+                        "mean_pct": float(np.mean(areas)) if areas else None, "std_pct": S.sample_std(areas),
+                        "n": len(areas), "per_seed": {str(r.seed): learning_area(r) for r in runs[g.name] if r.complete}}
     return {
         "study": study.name,
         "definitions": {
@@ -384,11 +392,20 @@ def study_stats(study: Study, table: dict, runs: dict[str, list[RunRecord]], see
             "iqm": ("interquartile mean of final success (trim 25 % each end, floor(0.25 n) runs) with a "
                     "stratified-bootstrap percentile CI as in rliable; one task, so runs are resampled "
                     "with replacement"),
+            "learning_area": ("the mean evaluation success over every evaluation of a run within the budget, % "
+                              "(the area under its learning curve: earlier learning scores higher even where every "
+                              "run ends at 100 %); IQM and CI as for final success, Mann-Whitney as above"),
         },
         "bootstrap": {"resamples": resamples, "seed": seed, "level": 0.95, "method": "percentile"},
         "comparisons": [comparison(rows[a], rows[b], runs[a], runs[b], seed, resamples) for a, b in study.comparisons],
         "iqm": iqm,
+        "learning_area": area,
     }
+
+
+def learning_area(run: RunRecord) -> float:
+    """Mean success over the run's evaluations within the budget, % (the learning curve's area)."""
+    return 100.0 * float(np.mean([e["success_rate"] for e in run.evaluations])) if run.evaluations else 0.0
 
 
 # ---------------------------------------------------------------------- robustness
@@ -701,6 +718,20 @@ def stats_markdown(stats: dict) -> str:
     for name, q in stats["iqm"].items():
         cell = "—" if q["iqm_pct"] is None else f"{q['iqm_pct']:.1f} [{q['ci95_pct'][0]:.1f}, {q['ci95_pct'][1]:.1f}]"
         lines.append(f"| {name} | {cell} | {q['n']} |")
+    if stats.get("learning_area"):
+        lines += ["", "| Group | Learning-curve area %: mean ± std | IQM (95 % CI) | n |", "|---|---|---|---|"]
+        for name, q in stats["learning_area"].items():
+            if q["mean_pct"] is None:
+                lines.append(f"| {name} | — | — | 0 |")
+                continue
+            std = "" if q["std_pct"] is None else f" ± {q['std_pct']:.1f}"
+            lines.append(f"| {name} | {q['mean_pct']:.1f}{std} | {q['iqm_pct']:.1f} [{q['ci95_pct'][0]:.1f}, "
+                         f"{q['ci95_pct'][1]:.1f}] | {q['n']} |")
+        lines += ["", "| a > b (learning-curve area) | U | p (one-tailed) |", "|---|---|---|"]
+        for c in stats["comparisons"]:
+            m = c.get("mann_whitney_learning_area")
+            p_s = "—" if m is None else _p(m["p"]) + (", every value equal: no test" if m.get("all_tied") else "")
+            lines.append(f"| {c['a']} > {c['b']} | {'—' if m is None else format(m['U'], 'g')} | {p_s} |")
     lines += ["", f"Mann–Whitney U: scipy.stats.mannwhitneyu(alternative='greater'), exact unless marked "
               "(ties or large samples: normal approximation). Variance compression = (1 − std_a/std_b)·100, the "
               "paper's definition. Reduction = (1 − mean convergence a / mean convergence b)·100 over converged "
