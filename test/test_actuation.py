@@ -298,3 +298,35 @@ def test_latency_and_delay_live_in_the_actuator():
         seen.append([act.torque(None, None)[0] for _ in range(4)])
     assert seen[0] == [0.0] * 4 and seen[1] == [0.0] * 4
     assert seen[2] == [0.5, 1.0, 1.0, 1.0] and seen[3] == [1.5, 2.0, 2.0, 2.0]
+
+
+@pytest.mark.parametrize("factor, rings", [(None, False), (1.0, True)])
+def test_the_brake_is_stable_on_the_lightest_wrist(monkeypatch, factor, rings):
+    """After a stop, the brake holds still an arm with a light wrist (link 7 at ×0.5–0.7 of its
+    mass, damping ×1.0–1.5): no joint rings up to PyBullet's cap under 2 s of ignored full
+    commands. The full k_velocity as a brake (the negative control) rings joint 7 up, as it
+    did on the bundled model's episodes. (Link 7 at ×0.5 *with* damping ×1.5 — a corner of
+    the deploy profile's ranges — rings up at zero torque with no brake at all: PyBullet's
+    joint damping is unstable there, docs/FIDELITY.md; it is left out here.)"""
+    import iiwa_rl_sim.actuation as actuation
+
+    if factor is not None:
+        monkeypatch.setattr(actuation, "BRAKE_FACTOR", factor)
+    cfg = profile("deploy").sim_config().replace(randomize=False)
+    peaks = []
+    for link7, damping in ((0.5, 1.0), (0.6, 1.5), (0.7, 1.5)):
+        with IiwaSimulator(cfg) as sim:
+            sim.set_dynamics(np.array([1, 1, 1, 1, 0.5, 0.5, link7]), 0.8, damping, 1.0)
+            k = 0
+            while sim.safety_stop is None and k < 120:
+                sim.step(np.array(T) * (1 if k % 20 < 10 else -1))
+                k += 1
+            assert sim.safety_stop is not None
+            for _ in range(120):
+                sim.step(np.array(T))
+            peaks.append((sim.solver_cap_hits, float(np.abs(sim.joint_state()[1]).max())))
+    if rings:
+        assert any(hits > 0 for hits, _ in peaks), peaks
+    else:
+        # (a creep of ~0.3 rad/s remains: the compensation is the nominal arm's, links 5-6 weigh half)
+        assert all(hits == 0 and speed < 0.5 for hits, speed in peaks), peaks
