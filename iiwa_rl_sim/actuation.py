@@ -11,12 +11,15 @@ the policy node all use the same chain, each step of it exactly once:
 2. **delay**: the command applied is the one sent ``delay`` commands earlier (zero before);
 3. **latency**: a new command takes effect ``latency`` s after it arrives; on the physics
    step the switch falls in, the torque is the time-weighted mix of the old and new one;
-4. **Cartesian speed term** (optional): above ``ee_speed_limit`` a Cartesian damping force
+4. **joint damping** (optional, ``controller_damping`` D): −D·q̇ from the measured speeds, as
+   the real arm's torque mode overlays the command on a joint impedance controller with
+   stiffness 0;
+5. **Cartesian speed term** (optional): above ``ee_speed_limit`` a Cartesian damping force
    F = −k_c (‖v‖ − v_max) v̂ acts through Jᵀ — a torque, never a state change;
-5. **effort limits** (ros2_control ``joint_limits``, :func:`effort_bounds`): no effort that
+6. **effort limits** (ros2_control ``joint_limits``, :func:`effort_bounds`): no effort that
    drives a joint further past its speed limit or its soft position limit, a ``k_velocity``
    term that brings it back;
-6. **gain** (the motor's error), then **gravity compensation** (the robot's own controller,
+7. **gain** (the motor's error), then **gravity compensation** (the robot's own controller,
    with the nominal model), then the **per-joint torque clip** (the drive's limit).
 
 What :meth:`Actuator.torque` returns is what acts on the arm and what ``/joint_states``
@@ -146,6 +149,8 @@ class Actuator:
         self.soft_upper = np.asarray(upper, dtype=np.float64) - margin
         self.k_velocity = np.asarray(config.velocity_gains, dtype=np.float64)
         self.limits_effort = config.effort_limiter
+        self.damping = None if config.controller_damping is None or not any(config.controller_damping) \
+            else np.asarray(config.controller_damping, dtype=np.float64)
         self.mixes = config.latency_range != (0.0, 0.0)
         self.set_gain(np.ones(NUM_JOINTS))
         self.reset()
@@ -212,6 +217,8 @@ class Actuator:
             if share != 1.0:
                 tau = share * tau + (1.0 - share) * self.previous
         self.since_command += 1
+        if self.damping is not None:
+            tau = tau - self.damping * qd
         if self.limits_effort:
             if cfg.ee_speed_limit is not None and ee_jacobian is not None and cfg.ee_speed_gain > 0:
                 jac = ee_jacobian(q)

@@ -107,6 +107,11 @@ class SimConfig:
             joints' position limits; a violation beyond ``safety_tolerance`` is a safety
             stop: the episode fails, the arm is braked, commands are ignored until reset.
         safety_tolerance: the monitor trips at limit × (1 + tolerance).
+        controller_damping: the controller's joint damping D, N·m·s/rad, (7,) (None: off):
+            −D·q̇ from the measured speeds is added to every physics step's command, before
+            the limiter — the real arm's torque mode, whose commanded torque overlays a
+            joint impedance controller with stiffness 0 and this damping. Physics-side
+            damping (PyBullet's, ``joint_damping``) is the arm's own, this the controller's.
         latency_range: control latency, s, drawn at every policy step, (low, high): the
             new command takes effect ``latency`` after the step starts, the previous
             one is held until then (within a physics step, the torque is the
@@ -145,15 +150,18 @@ class SimConfig:
     ee_speed_gain: float = 200.0
     safety_monitor: bool = False
     safety_tolerance: float = 0.1
+    controller_damping: tuple[float, ...] | None = None
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "home_pose", tuple(float(x) for x in self.home_pose))
-        for name in ("joint_velocity_limits", "joint_torque_limits", "k_velocity"):
+        for name in ("joint_velocity_limits", "joint_torque_limits", "k_velocity", "controller_damping"):
             v = getattr(self, name)
             if v is not None:
                 v = tuple(float(x) for x in v)
-                _check(len(v) == NUM_JOINTS and all(math.isfinite(x) and x > 0 for x in v),
-                       f"{name} must be 7 finite values > 0 (or null), got {v}")
+                low = 0.0 if name == "controller_damping" else None
+                _check(len(v) == NUM_JOINTS and all(math.isfinite(x) and (x >= 0 if low is not None else x > 0)
+                                                     for x in v),
+                       f"{name} must be 7 finite values {'>= 0' if low is not None else '> 0'} (or null), got {v}")
                 object.__setattr__(self, name, v)
         for name in ("damping_scale_range", "actuator_gain_range", "latency_range"):
             object.__setattr__(self, name, tuple(float(x) for x in getattr(self, name)))
@@ -291,6 +299,10 @@ class TaskConfig:
             step inside is worth a miss, so only the final stillness pays — braking inside
             the ball costs what braking before it does; > 1: a fast step inside costs more
             than one outside, so slowing *before* entering pays).
+        goal_distance_ref: d_ref, m — precision shaping inside the ball: a step that ends
+            within δ at distance d costs (d / d_ref)² more, inside the same cap, so the step
+            cost inside is −min(cap, (v / v_ref)² + (d / d_ref)²) (0 = off). Goal-dependent
+            like ``goal_speed_ref``: HER recomputes it for a relabelled goal.
         prev_action_in_obs: append a_{t−1} (7) to ``observation`` (needed for the
             action-rate penalty to be Markov).
         torque_scale: N·m per unit action, one per joint (7), or None: ``max_torque`` on
@@ -329,6 +341,7 @@ class TaskConfig:
     joint_velocity_penalty: float = 0.0
     goal_speed_ref: float = 0.0
     goal_speed_cap: float = 1.0
+    goal_distance_ref: float = 0.0
     prev_action_in_obs: bool = False
     success_dwell_steps: int = 1
     torque_scale: tuple[float, ...] | None = None
@@ -379,6 +392,8 @@ class TaskConfig:
                f"safety_stop_penalty must be a finite number >= 0, got {self.safety_stop_penalty!r}")
         _check(math.isfinite(self.goal_speed_ref) and self.goal_speed_ref >= 0,
                f"goal_speed_ref must be a finite speed >= 0 m/s (0: off), got {self.goal_speed_ref!r}")
+        _check(math.isfinite(self.goal_distance_ref) and self.goal_distance_ref >= 0,
+               f"goal_distance_ref must be a finite distance >= 0 m (0: off), got {self.goal_distance_ref!r}")
         _check(math.isfinite(self.goal_speed_cap) and self.goal_speed_cap > 0,
                f"goal_speed_cap must be a finite cost > 0 per step, got {self.goal_speed_cap!r}")
         _check(
@@ -391,6 +406,11 @@ class TaskConfig:
     @property
     def num_stages(self) -> int:
         return len(self.stage_half_extents)
+
+    @property
+    def shapes_in_goal(self) -> bool:
+        """Whether a step within δ costs anything (``goal_speed_ref`` or ``goal_distance_ref``)."""
+        return bool(self.goal_speed_ref or self.goal_distance_ref)
 
     @classmethod
     def paper(cls) -> "TaskConfig":

@@ -40,17 +40,28 @@ def step_penalty(task_config: TaskConfig, action: np.ndarray, prev_action: np.nd
 
 
 def goal_speed_cost(task_config: TaskConfig, policy_hz: float, prev_achieved: np.ndarray, achieved: np.ndarray,
-                    in_goal: np.ndarray) -> np.ndarray:
-    """Arrival shaping (``task_config.goal_speed_ref`` v_ref, ``goal_speed_cap`` c; ≤ 0): −min(c, (v / v_ref)²) where
-    ``in_goal``, else 0, with v = ‖achieved − prev_achieved‖ · policy_hz; vectorized over
-    the leading axes, float32 like the sparse reward. The one definition the env's step
-    reward and HER's relabelled reward share."""
+                    in_goal: np.ndarray, desired: np.ndarray | None = None) -> np.ndarray:
+    """The cost of a step that ends within δ (≤ 0; 0 outside): −min(c, (v / v_ref)² + (d / d_ref)²)
+    with ``task_config.goal_speed_ref`` v_ref, ``goal_distance_ref`` d_ref (each term off at
+    0), ``goal_speed_cap`` c, v = ‖achieved − prev_achieved‖ · policy_hz the EE's speed over
+    the step and d = ‖achieved − desired‖; vectorized over the leading axes, float32 like
+    the sparse reward. The one definition the env's step reward and HER's relabelled
+    reward share."""
     in_goal = np.asarray(in_goal, dtype=bool)
-    if not task_config.goal_speed_ref:
+    if not task_config.shapes_in_goal:
         return np.zeros(in_goal.shape, dtype=np.float32)
-    step = np.asarray(achieved, dtype=np.float64) - np.asarray(prev_achieved, dtype=np.float64)
-    v = np.sqrt(np.sum(step * step, axis=-1)) * float(policy_hz)
-    cost = np.minimum(task_config.goal_speed_cap, (v / task_config.goal_speed_ref) ** 2)
+    achieved = np.asarray(achieved, dtype=np.float64)
+    cost = np.zeros(in_goal.shape, dtype=np.float64)
+    if task_config.goal_speed_ref:
+        step = achieved - np.asarray(prev_achieved, dtype=np.float64)
+        v = np.sqrt(np.sum(step * step, axis=-1)) * float(policy_hz)
+        cost = cost + (v / task_config.goal_speed_ref) ** 2
+    if task_config.goal_distance_ref:
+        if desired is None:
+            raise ValueError("goal_distance_ref needs the desired goal")
+        off = achieved - np.asarray(desired, dtype=np.float64)
+        cost = cost + np.sum(off * off, axis=-1) / task_config.goal_distance_ref ** 2
+    cost = np.minimum(task_config.goal_speed_cap, cost)
     return -np.where(in_goal, cost, 0.0).astype(np.float32)
 
 
@@ -87,8 +98,9 @@ def judge_step(
     success = dwell >= task_config.success_dwell_steps
     penalty = penalty_scale * step_penalty(task_config, action, prev_action, obs["observation"])
     arrival = 0.0
-    if task_config.goal_speed_ref and prev_achieved is not None:
-        arrival = float(goal_speed_cost(task_config, policy_hz, prev_achieved, obs["achieved_goal"], in_goal))
+    if task_config.shapes_in_goal and prev_achieved is not None:
+        arrival = float(goal_speed_cost(task_config, policy_hz, prev_achieved, obs["achieved_goal"], in_goal,
+                                        obs["desired_goal"]))
     reward = (0.0 if in_goal else -1.0) + arrival + penalty
     terminated = success and terminate_on_success
     truncated = elapsed >= task_config.max_episode_steps and not terminated
@@ -154,9 +166,9 @@ def reward_with_penalty(task: ReachTask, achieved_goal: np.ndarray, desired_goal
     (:class:`iiwa_rl_policy.training.her.GoalTerminalHerReplayBuffer` does, and passes the
     positions before the steps)."""
     reward = task.compute_reward(achieved_goal, desired_goal)
-    if isinstance(info, dict) and info.get("prev_achieved_goal") is not None and task.config.goal_speed_ref:
+    if isinstance(info, dict) and info.get("prev_achieved_goal") is not None and task.config.shapes_in_goal:
         reward = reward + goal_speed_cost(task.config, policy_hz, info["prev_achieved_goal"], achieved_goal,
-                                          reward == 0)
+                                          reward == 0, desired_goal)
     if isinstance(info, dict):
         reward = reward + np.float32(info.get("penalty", 0.0))
     elif info is not None and len(info) and isinstance(info[0], dict) and "penalty" in info[0]:

@@ -164,7 +164,8 @@ class IiwaSimulator:
             self._connect_nominal_model()
             self._gravity = self.gravity_torque
         self._jacobian = self.ee_jacobian if cfg.effort_limiter and cfg.ee_speed_limit is not None else None
-        self._reads_state = cfg.gravity_compensation or cfg.effort_limiter or cfg.safety_monitor
+        self._reads_state = (cfg.gravity_compensation or cfg.effort_limiter or cfg.safety_monitor
+                            or cfg.controller_damping is not None)
         self.reset()
 
     def _connect_nominal_model(self) -> int:
