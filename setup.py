@@ -13,9 +13,10 @@ data_files = [
     (f"share/{PACKAGE}", ["package.xml"]),
     (f"share/{PACKAGE}/config", sorted(glob("config/*.yaml") + glob("config/*.xml"))),
     (f"share/{PACKAGE}/config/train", sorted(glob("config/train/*.yaml"))),
-    (f"share/{PACKAGE}/config/train/screening", sorted(glob("config/train/screening/*.yaml"))),
     (f"share/{PACKAGE}/config/studies", sorted(glob("config/studies/*.yaml"))),
     (f"share/{PACKAGE}/launch", sorted(glob("launch/*.py"))),
+    # the bundled model (iiwa_rl_sim.paths.BUNDLED_MODEL), so an installed `iiwa-rl up` runs it from anywhere
+    (f"share/{PACKAGE}/models/curriculum_sac_her_deploy", sorted(glob("models/curriculum_sac_her_deploy/*"))),
 ]
 for pkg in ROS_PACKAGES:
     # `ros2 run PKG EXE` looks for the marker of PKG and then <prefix>/lib/PKG/EXE.
@@ -34,35 +35,35 @@ setup(
     packages=find_packages(include=["iiwa_rl_sim*", "iiwa_rl_policy*", "iiwa_rl_curriculum*"]),
     data_files=data_files,
     install_requires=[
-        "torch==2.13.0",
-        "ros-jazzy-rclpy[fastrtps]==7.1.6",
-        "ros-jazzy-common-interfaces==5.3.6",
-        "ros-jazzy-std-srvs==5.3.6",
-        "pybullet==3.2.7",
-        "stable-baselines3==2.9.2",
-        "gymnasium==1.4.0",
-        "numpy==2.4.6",
-        "mcap==1.6.0",
-        "PyYAML==6.0.4",
-        "tqdm==4.70.1",
-        "rich==15.0.0",
-        "tensorboard==2.21.0",
-        "matplotlib==3.11.2",
-        "scipy==1.17.1",
+        "torch>=2.13.0,<3",
+        "ros-jazzy-rclpy[fastrtps]>=7.1.6,<8",
+        "ros-jazzy-common-interfaces>=5.3.6,<6",
+        "ros-jazzy-std-srvs>=5.3.6,<6",
+        "pybullet>=3.2.7,<4",
+        "stable-baselines3>=2.9.2,<3",
+        "gymnasium>=1.4.0,<2",
+        "numpy>=2.4.6,<3",
+        "mcap>=1.6.0,<2",
+        "PyYAML>=6.0.4,<7",
+        "tqdm>=4.70.1,<5",
+        "rich>=15.0.0,<16",
+        "tensorboard>=2.21.0,<3",
+        "matplotlib>=3.11.2,<4",
+        "scipy>=1.17.1,<2",
     ],
     extras_require={
-        "test": ["pytest==9.2.0", "rosbags==0.11.9", "import-linter==2.17", "psutil==7.2.2"],  # import-linter: test_architecture; psutil: the Ray sockets test
-        "ray": ["ray==2.61.0"],  # iiwa-rl study run --backend ray
+        "test": ["pytest>=9.2.0,<10", "rosbags>=0.11.9,<0.12", "import-linter>=2.17,<3", "psutil>=7.2.2,<8"],  # import-linter: test_architecture; psutil: the Ray sockets test
+        "ray": ["ray>=2.61.0,<3"],  # iiwa-rl study run --backend ray
         # iiwa-rl train --backend sbx (SBX's JAX SAC, iiwa_rl_policy/training/sbx_backend.py)
-        "sbx": ["sbx-rl==0.28.0", "jax==0.10.2", "jaxlib==0.10.2", "flax==0.12.8", "optax==0.2.9",
-                "tfp-nightly==0.26.0.dev20261128"],
+        "sbx": ["sbx-rl>=0.28.0,<0.29", "jax>=0.10.2,<0.11", "jaxlib>=0.10.2,<0.11", "flax>=0.12.8,<0.13", "optax>=0.2.9,<0.3",
+                "tfp-nightly>=0.26.0.dev0"],
         "colcon": [
-            "colcon-core==0.21.3",
-            "colcon-ros==0.5.0",
-            "colcon-python-setup-py==0.2.9",
-            "colcon-cmake==0.2.30",
-            "colcon-package-selection==0.2.10",
-            "colcon-output==0.2.15",
+            "colcon-core>=0.21.3,<0.22",
+            "colcon-ros>=0.5.0,<0.6",
+            "colcon-python-setup-py>=0.2.9,<0.3",
+            "colcon-cmake>=0.2.30,<0.3",
+            "colcon-package-selection>=0.2.10,<0.3",
+            "colcon-output>=0.2.15,<0.3",
         ],
     },
     zip_safe=True,

@@ -1,6 +1,6 @@
 """Where a training run's wall time goes: cProfile of one ``iiwa-rl train`` run (not CI).
 
-    .venv/bin/python benchmarks/train_profile.py [--config config/train/screening/fast_g.yaml]
+    .venv/bin/python benchmarks/train_profile.py [--config experiments/screening/fast_g.yaml]
         [--seed 799] [--steps 4000] [--top 25] [--sort tottime|cumtime]
 
 Prints the wall time and the functions by their own time. The figures quoted for #12 in
@@ -27,7 +27,7 @@ from iiwa_rl_policy.cli.main import main as cli  # noqa: E402
 
 def main() -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    p.add_argument("--config", default=str(REPO / "config/train/screening/fast_g.yaml"))
+    p.add_argument("--config", default=str(REPO / "experiments/screening/fast_g.yaml"))
     p.add_argument("--seed", type=int, default=799)
     p.add_argument("--steps", type=int, default=4000)
     p.add_argument("--top", type=int, default=25)

@@ -33,6 +33,7 @@ from iiwa_rl_policy.action_grid import ActionGrid, SamplePairer
 from iiwa_rl_policy.actor import ModelFormatError, load_actor, model_sim_config, model_task_config
 from iiwa_rl_sim.actuation import scale_action
 from iiwa_rl_policy.policy_params import BUNDLED_MODEL, POLICY_NODE_PARAMS
+from iiwa_rl_sim.paths import bundled_model
 from iiwa_rl_sim.ros.node import declare_parameters, run_node, stamp_seconds
 from iiwa_rl_sim.ros.qos import LATCHED_QOS, SAMPLE_STREAM_QOS
 from iiwa_rl_sim.params import check_update, limits_text
@@ -80,7 +81,7 @@ class PolicyNode(Node):
         vs = float(g("velocity_scale"))
         source = "parameter velocity_scale"
         if kind == "sac":
-            model = g("model") or BUNDLED_MODEL
+            model = g("model") or str(bundled_model() or BUNDLED_MODEL)
             if not Path(model).is_file():
                 raise ModelFormatError(f"model file not found: {model} (pass --model PATH, or -p policy:=scripted)")
             import torch

@@ -9,10 +9,7 @@ from __future__ import annotations
 
 from iiwa_rl_sim.params import EXECUTOR, ROS_BUILTIN_PARAMS, ParamSpec
 
-#: The bundled model ``iiwa-rl up``, the launch file and the policy node run by default (a
-#: path under the checkout or the working directory): the deploy model (issue #11, README
-#: "Deployable control"); the smooth and bang-bang models stay beside it in ``models/``.
-BUNDLED_MODEL = "models/curriculum_sac_her_deploy/best_model.zip"
+from iiwa_rl_sim.paths import BUNDLED_MODEL  # the model ``iiwa-rl up``, the launch file and the policy node run
 
 #: What -1 means for the physics parameters: the model's training config decides; a value
 #: given is the fallback for a model without one (and for the scripted policy).
@@ -20,7 +17,7 @@ FROM_MODEL = "from the model's training config, else 300 N·m / 4 / 240 Hz"
 
 #: The policy node's parameters, in declaration order.
 POLICY_NODE_PARAMS: tuple[ParamSpec, ...] = (
-    ParamSpec("model", "str", "", doc=f"SB3 SAC .zip; empty: {BUNDLED_MODEL}"),
+    ParamSpec("model", "str", "", doc=f"SB3 SAC .zip; empty: the bundled {BUNDLED_MODEL}"),
     ParamSpec("policy", "str", "sac", choices=("sac", "scripted"), doc="the trained actor or the scripted stand-in"),
     ParamSpec("velocity_scale", "float", -1.0, "(0, 100]", special=((-1.0, "from the model's training config"),),
               doc="joint-velocity factor of the observation"),

@@ -43,8 +43,8 @@ def generate_launch_description():
     stage = LaunchConfiguration("stage")
     seed = LaunchConfiguration("seed")
     return LaunchDescription([
-        DeclareLaunchArgument("model", default_value=BUNDLED_MODEL,
-                              description="SB3 SAC .zip for the policy node"),
+        DeclareLaunchArgument("model", default_value="",
+                              description=f"SB3 SAC .zip for the policy node (empty: the bundled {BUNDLED_MODEL})"),
         DeclareLaunchArgument("policy", default_value="sac", description="sac | scripted"),
         DeclareLaunchArgument("stage", default_value="3", description="curriculum stage of the goals"),
         DeclareLaunchArgument("seed", default_value="0", description="goal and randomization seed"),

@@ -11,10 +11,11 @@ if [ ! -x "$VENV/bin/python" ]; then
     "$PY" -m venv "$VENV"
     "$VENV/bin/python" -m pip install -q --upgrade pip
 fi
-# torch first and pinned: 2.13.0 is the CPU wheel on this machine's disk; an unpinned
+# torch first and pinned (constraints.txt): 2.13.0 is the CPU wheel on this machine's disk; an unpinned
 # request would download a multi-GB CUDA build.
-"$VENV/bin/python" -m pip install -q torch==2.13.0
-"$VENV/bin/python" -m pip install -q ".[test,colcon,ray,sbx]" 2>&1 | grep -v -i -e "warning" -e "^ *$" -e "!!" -e "\*\*\*" || true
+"$VENV/bin/python" -m pip install -q -c constraints.txt torch
+# the exact versions it is tested with: constraints.txt (setup.py states the compatible ranges)
+"$VENV/bin/python" -m pip install -q -c constraints.txt ".[test,colcon,ray,sbx]" 2>&1 | grep -v -i -e "warning" -e "^ *$" -e "!!" -e "\*\*\*" || true
 "$VENV/bin/python" -c "import iiwa_rl_sim, rclpy, pybullet, stable_baselines3" 2>/dev/null \
     || { echo "setup: the install is broken (see pip output above)" >&2; exit 1; }
 rm -rf build ./*.egg-info

@@ -101,6 +101,8 @@ def test_colcon_build_gives_ros2_run_layout(tmp_path):
     for name in ("sim.yaml", "policy.yaml", "curriculum.yaml", "fastdds_loopback.xml"):
         assert (prefix / "share" / "iiwa_rl" / "config" / name).is_file()
     assert (prefix / "share" / "iiwa_rl" / "launch" / "iiwa_rl.launch.py").is_file()
+    found = run([sys.executable, "-c", _PATHS], env=env, cwd=tmp_path)  # the install tree's share/ comes first
+    assert found.returncode == 0 and found.stdout.split()[0] == str(prefix / "share" / "iiwa_rl"), found
     _check_executables_start(prefix, env)
 
 
@@ -142,6 +144,31 @@ def _check_executables_start(prefix: Path, env: dict) -> None:
                               env, "error")
     rest, _ = proc.communicate(timeout=30)
     assert proc.returncode == 2 and "model file not found" in seen + rest
+
+
+_PATHS = ("from iiwa_rl_sim import paths; from iiwa_rl_sim.ros.dds import profile_path; "
+          "print(paths.data_dir(), paths.config_dir(), paths.bundled_model(), profile_path(), sep='\\n')")
+
+
+@pytest.mark.parametrize("layout", ["installed", "source"])
+def test_package_files_resolve_from_any_working_directory(tmp_path, layout):
+    """One way to the package's files: the regular install's ``<prefix>/share/iiwa_rl`` (the
+    venv, started elsewhere, nothing on PYTHONPATH) and the checkout an editable install or
+    PYTHONPATH imports; never the working directory (here an empty one with a decoy)."""
+    (tmp_path / "config").mkdir()  # a decoy: the working directory is not where the files are
+    (tmp_path / "config" / "fastdds_loopback.xml").write_text("<dds/>")
+    env = dict(os.environ)
+    if layout == "installed":
+        env.pop("PYTHONPATH", None)
+        where = Path(sys.prefix) / "share" / "iiwa_rl"
+    else:
+        env["PYTHONPATH"] = str(REPO)
+        where = REPO
+    out = run([sys.executable, "-c", _PATHS], cwd=tmp_path, env=env)
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.split() == [str(where), str(where / "config"),
+                                  str(where / "models" / "curriculum_sac_her_deploy" / "best_model.zip"),
+                                  str(where / "config" / "fastdds_loopback.xml")]
 
 
 def test_venv_executables_start():

@@ -342,7 +342,7 @@ def test_rollout_takes_a_training_config(tmp_path, capsys):
     episodes); a bad file is one line, exit 2."""
     from iiwa_rl_policy.cli.main import main
 
-    cfg = Path(__file__).resolve().parents[1] / "config" / "train" / "screening" / "deploy_a.yaml"
+    cfg = Path(__file__).resolve().parents[1] / "experiments" / "screening" / "deploy_a.yaml"
     assert main(["rollout", "--policy", "zero", "--episodes", "2", "--config", str(cfg), "--json"]) == 0
     import json
 

@@ -102,3 +102,38 @@ def test_up_runs_a_sac_model(tmp_path, tiny_model):
     assert len(re.findall(r"^episode +1: (SUCCESS|failure)", text, re.M)) == 1, text
     assert "policy sac" in text and "SAC actor 23 -> [64, 64] -> 7" in (tmp_path / "policy.log").read_text()
     assert all(not pid_alive(pid) for pid in _children(text).values())
+
+
+def test_up_refuses_a_non_empty_record_dir_before_starting_anything(tmp_path):
+    """``--record DIR`` into a folder that holds something: one line, exit 2, no node started."""
+    bag = tmp_path / "bag"
+    bag.mkdir()
+    (bag / "keep.txt").write_text("mine")
+    out = subprocess.run(UP + ["--scripted", "--record", str(bag), "--log-dir", str(tmp_path / "logs")],
+                         capture_output=True, text=True, timeout=60)
+    assert out.returncode == 2 and len(out.stderr.strip().splitlines()) == 1, out.stdout + out.stderr
+    assert "not an empty directory" in out.stderr and "started" not in out.stdout
+    assert (bag / "keep.txt").read_text() == "mine" and sorted(p.name for p in bag.iterdir()) == ["keep.txt"]
+
+
+@pytest.mark.parametrize("layout", ["installed", "source"])
+def test_up_runs_the_bundled_model_from_outside_the_checkout(tmp_path, layout):
+    """From any working directory ``iiwa-rl up`` finds the bundled model (and the DDS
+    profile): the venv's regular install (``<venv>/share/iiwa_rl``) and the source tree an
+    editable install imports (``PYTHONPATH`` = the checkout, as the tests' own processes)."""
+    import os
+
+    from conftest import REPO
+
+    env = dict(os.environ)
+    if layout == "installed":
+        env.pop("PYTHONPATH", None)
+        where = Path(sys.prefix) / "share" / "iiwa_rl"
+    else:
+        where = REPO
+    out = subprocess.run(UP + ["--episodes", "1", "--stage", "1", "--log-dir", str(tmp_path / "logs")],
+                         capture_output=True, text=True, timeout=180, cwd=tmp_path, env=env)
+    text = out.stdout + out.stderr
+    assert out.returncode == 0, text
+    assert f"the SAC actor from {where / 'models' / 'curriculum_sac_her_deploy' / 'best_model.zip'}" in text, text
+    assert "SCRIPTED" not in text and f"({where / 'config' / 'fastdds_loopback.xml'})" in text, text

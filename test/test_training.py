@@ -263,28 +263,31 @@ def test_every_shipped_training_profile_is_valid(path):
         assert cfg.steps == 300_000 and cfg.evaluation.freq == 10_000
 
 
-def test_screening_candidates_load_by_their_folder_and_by_their_recorded_name():
-    """``config/train/`` lists the profiles a user picks; the screening candidates are in
-    ``screening/`` (installed too), and the commands recorded with their runs
-    (``--profile smooth_f``) still find them."""
+def test_screening_candidates_are_experiments_not_profiles():
+    """``config/train/`` lists the profiles a user picks (installed); the screening
+    candidates live in ``experiments/screening/`` (not installed, each with the result that
+    decided it) and load with ``--config PATH`` only: no bare-name fallback."""
     from iiwa_rl_policy.training.config import profile_path
 
     shipped = {p.stem for p in (REPO / "config" / "train").glob("*.yaml")}
     assert shipped == {"default", "paper", "smooth", "fast", "deploy"}
-    screening = sorted(p.stem for p in (REPO / "config" / "train" / "screening").glob("*.yaml"))
+    folder = REPO / "experiments" / "screening"
+    screening = sorted(p.stem for p in folder.glob("*.yaml"))
     assert screening == sorted([f"smooth_{x}" for x in "abcdefghij"] + [f"deploy_{x}" for x in "abcdefghijk"] + [f"fast_{x}" for x in "abcdefghij"])
     for name in screening:
-        path = profile_path(f"screening/{name}")
-        assert path == profile_path(name) and path.parent.name == "screening"
-        assert "Result that decided it" in path.read_text()
-    assert TrainConfig.load(profile_path("screening/smooth_f")).to_dict() == \
+        assert "Result that decided it" in (folder / f"{name}.yaml").read_text()
+        for spelled in (name, f"screening/{name}"):
+            with pytest.raises(ConfigError, match="a YAML file goes with --config"):
+                profile_path(spelled)
+    assert TrainConfig.load(folder / "smooth_f.yaml").to_dict() == \
         TrainConfig.load(profile_path("smooth")).to_dict()  # smooth is smooth_f, chosen
-    assert TrainConfig.load(profile_path("screening/fast_j")).to_dict() == \
+    assert TrainConfig.load(folder / "fast_j.yaml").to_dict() == \
         TrainConfig.load(profile_path("fast")).to_dict()  # fast is fast_j, chosen
-    deploy_j = TrainConfig.load(profile_path("screening/deploy_j"))  # deploy is deploy_j at its seeds' budget,
+    deploy_j = TrainConfig.load(folder / "deploy_j.yaml")  # deploy is deploy_j at its seeds' budget,
     honest = {**deploy_j.sim, "effort_limiter": True, "safety_monitor": True}  # its limits now torque + a monitor
     assert dataclasses.replace(deploy_j, steps=150_000, backend="sbx", sim=honest).to_dict() == \
         TrainConfig.load(profile_path("deploy")).to_dict()
+    assert "screening" not in (REPO / "setup.py").read_text()  # no candidate is package data
 
 
 def test_cli_unknown_profile_is_a_clear_error(tmp_path):

@@ -139,7 +139,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--seed", type=cli_type(SEED), default=None)
     g = p.add_mutually_exclusive_group()
     g.add_argument("--profile", default="default",
-                   help="training profile: config/train/<profile>.yaml (default, paper, smooth, fast; screening/ holds the candidates)")
+                   help="training profile: config/train/<profile>.yaml (default, paper, smooth, fast, deploy)")
     g.add_argument("--config", help="a training config YAML instead of a profile")
     p.add_argument("--out", required=True, help="run directory")
     p.add_argument("--steps", type=cli_type(STEPS), default=None, help="budget in env steps (default: the config's, 300000)")

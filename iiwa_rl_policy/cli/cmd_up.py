@@ -91,6 +91,11 @@ def cmd_up(args: argparse.Namespace) -> int:
         raise UserError(f"--episodes must be >= 1, got {args.episodes}")
     if not (args.hold >= 0 and args.hold < float("inf")):
         raise UserError(f"--hold must be >= 0 s, got {args.hold}")
+    if args.record:
+        out = Path(args.record)
+        if out.exists() and (not out.is_dir() or any(out.iterdir())):
+            raise UserError(f"--record {args.record}: exists and is not an empty directory (a bag is never "
+                            "written over; choose a new DIR)")
     policy_params, model, policy_text = _policy_args(args)
     policy_extra = [] if model is None else ["--model", str(model)]
     domain = args.domain_id if args.domain_id is not None else dds.fresh_domain_id()

@@ -116,10 +116,9 @@ DEFAULT_MODEL = Path(BUNDLED_MODEL)
 
 
 def default_model() -> Path | None:
-    """The bundled model (:data:`~iiwa_rl_policy.policy_params.BUNDLED_MODEL`) under the working
-    directory or the source checkout this module runs from, if it exists (``iiwa-rl up``'s
-    policy, ``iiwa-rl bag-figures``' physics)."""
-    for base in (Path.cwd(), Path(__file__).resolve().parents[1]):
-        if (base / DEFAULT_MODEL).is_file():
-            return base / DEFAULT_MODEL
-    return None
+    """The bundled model (:func:`iiwa_rl_sim.paths.bundled_model`: the checkout's or the
+    install's, whatever the working directory), if it is there (``iiwa-rl up``'s policy,
+    ``iiwa-rl bag-figures``' physics)."""
+    from iiwa_rl_sim.paths import bundled_model
+
+    return bundled_model()

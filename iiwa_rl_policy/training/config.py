@@ -279,23 +279,15 @@ def _build(cls: type, data: Mapping[str, Any], where: str):
         raise ConfigError(f"{where or 'config'}: {exc}") from None
 
 
-#: Where the screening candidates live (``config/train/screening/``), out of the list of
-#: profiles a user picks; ``--profile screening/smooth_f`` names one, and a bare
-#: ``--profile smooth_f`` (as the recorded commands of their runs say) still finds it.
-SCREENING_DIR = "screening"
-
-
 def profile_path(profile: str) -> Path:
-    """``config/train/<profile>.yaml`` from a source checkout or an install, else the
-    screening candidate ``config/train/screening/<profile>.yaml``."""
+    """``config/train/<profile>.yaml`` of the checkout or the install (a profile is a name;
+    a candidate under ``experiments/`` is passed with ``--config PATH``)."""
     from iiwa_rl_sim.paths import config_dir
 
-    train = config_dir() / "train"
-    path = train / f"{profile}.yaml"
-    if not path.is_file() and (train / SCREENING_DIR / f"{profile}.yaml").is_file():
-        path = train / SCREENING_DIR / f"{profile}.yaml"
-    if not path.is_file():
-        raise ConfigError(f"no training profile {profile!r} ({path} not found)")
+    path = config_dir() / "train" / f"{profile}.yaml"
+    if "/" in profile or "\\" in profile or not path.is_file():
+        names = ", ".join(sorted(p.stem for p in (config_dir() / "train").glob("*.yaml")))
+        raise ConfigError(f"no training profile {profile!r} (profiles: {names}; a YAML file goes with --config)")
     return path
 
 

@@ -59,10 +59,12 @@ class DdsConfigError(RuntimeError):
 def profile_path() -> Path:
     """The loopback Fast DDS profile: the source tree's ``config/``, else the installed one
     under ``<prefix>/share/iiwa_rl/config/``."""
-    candidates = [
-        Path(__file__).resolve().parents[1] / "config" / PROFILE_NAME,
-        Path(sys.prefix) / "share" / "iiwa_rl" / "config" / PROFILE_NAME,
-    ]
+    from iiwa_rl_sim.paths import config_dir
+
+    try:
+        candidates = [config_dir() / PROFILE_NAME]
+    except FileNotFoundError as exc:
+        raise DdsConfigError(str(exc)) from exc
     for path in candidates:
         if path.is_file():
             try:

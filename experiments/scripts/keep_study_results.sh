@@ -6,7 +6,7 @@
 # Usage: bash scripts/keep_study_results.sh [STUDY_DIR=runs/paper] [OUT=results/paper]
 #   KEEP_MODELS=0 keeps no model files (a study of many small runs whose models nobody deploys).
 set -euo pipefail
-cd "$(dirname "$0")/.."
+cd "$(dirname "$0")/../.."
 DIR=${1:-runs/paper}
 OUT=${2:-results/paper}
 mkdir -p "$OUT/runs"

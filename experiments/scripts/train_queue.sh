@@ -6,7 +6,7 @@
 # Usage: bash scripts/train_queue.sh [-j PARALLEL] PROFILE:ALGO:SEED ...
 #   e.g. bash scripts/train_queue.sh -j 2 default:curriculum-sac-her:401 paper:curriculum-sac-her:401
 set -euo pipefail
-cd "$(dirname "$0")/.."
+cd "$(dirname "$0")/../.."
 PARALLEL=2
 if [ "${1:-}" = "-j" ]; then PARALLEL=$2; shift 2; fi
 CLI=${IIWA_RL_CLI:-.venv/bin/iiwa-rl}   # another install: IIWA_RL_CLI=/path/to/bin/iiwa-rl

@@ -7,18 +7,18 @@
 # runner's own robustness step later skips every result newer than its model.
 # Prints the PID; the log is DIR/robustness-<first group, slugged>.log.
 #
-# Usage: bash scripts/study_robustness_groups.sh DIR GROUP [GROUP ...]
-#   e.g. bash scripts/study_robustness_groups.sh runs/paper "SAC+HER" DDPG
-#   IIWA_RL_SNAPSHOT (default /work/snap-study) and IIWA_RL_STUDY_VENV (default /root/venv-study)
-#   as in scripts/study_continue.sh.
+# Usage: bash experiments/scripts/study_robustness_groups.sh DIR GROUP [GROUP ...]
+#   e.g. bash experiments/scripts/study_robustness_groups.sh runs/paper "SAC+HER" DDPG
+#   IIWA_RL_SNAPSHOT and IIWA_RL_STUDY_VENV (both required: a worktree path and a venv path of your choosing)
+#   as in experiments/scripts/study_continue.sh.
 set -euo pipefail
-cd "$(dirname "$0")/.."
+cd "$(dirname "$0")/../.."
 if [ $# -lt 2 ]; then echo "usage: $0 DIR GROUP [GROUP ...]" >&2; exit 2; fi
 DIR=$(cd "$1" && pwd); shift
-SNAP=${IIWA_RL_SNAPSHOT:-/work/snap-study}
-VENV=${IIWA_RL_STUDY_VENV:-/root/venv-study}
+SNAP=${IIWA_RL_SNAPSHOT:?set IIWA_RL_SNAPSHOT to the snapshot worktree (made at IIWA_RL_SNAPSHOT_REV if missing)}
+VENV=${IIWA_RL_STUDY_VENV:?set IIWA_RL_STUDY_VENV to the snapshot's virtual environment}
 [ -f "$DIR/study.yaml" ] || { echo "$DIR is not a study directory (no study.yaml)" >&2; exit 2; }
-[ -x "$VENV/bin/python" ] && [ -d "$SNAP" ] || { echo "no snapshot install ($SNAP, $VENV): run scripts/study_continue.sh first" >&2; exit 2; }
+[ -x "$VENV/bin/python" ] && [ -d "$SNAP" ] || { echo "no snapshot install ($SNAP, $VENV): run experiments/scripts/study_continue.sh first" >&2; exit 2; }
 SLUG=$(echo "$1" | tr -c 'A-Za-z0-9\n' '-' | tr 'A-Z' 'a-z')
 LOG="$DIR/robustness-$SLUG.log"
 cd "$SNAP"

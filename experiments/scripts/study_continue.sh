@@ -4,21 +4,21 @@
 # On a fresh machine it first restores the committed finished runs (results/<study>/runs).
 # Prints the runner's PID; its log is <dir>/study.log.
 #
-# Usage: bash scripts/study_continue.sh [STUDY_FILE=config/studies/paper.yaml] [DIR=runs/paper] [JOBS=2]
-#   IIWA_RL_SNAPSHOT (default /work/snap-study) and IIWA_RL_STUDY_VENV (default /root/venv-study)
+# Usage: bash experiments/scripts/study_continue.sh [STUDY_FILE=config/studies/paper.yaml] [DIR=runs/paper] [JOBS=2]
+#   IIWA_RL_SNAPSHOT and IIWA_RL_STUDY_VENV (both required: a worktree path and a venv path of your choosing)
 #   choose the snapshot worktree and its venv; an existing pair is reused as it is. A missing
 #   worktree is made at IIWA_RL_SNAPSHOT_REV (default HEAD): on a new machine, give the revision
 #   the study's runs were trained at (results/paper: 1a10021) so the rest train with the same code.
 #   The study file is this checkout's (a snapshot older than 9425103 compares it whole with DIR/study.yaml:
 #   copy the file there first when only its comparisons or robustness changed).
 set -euo pipefail
-cd "$(dirname "$0")/.."
+cd "$(dirname "$0")/../.."
 STUDY=${1:-config/studies/paper.yaml}
 DIR=${2:-runs/paper}
 JOBS=${3:-2}
-SNAP=${IIWA_RL_SNAPSHOT:-/work/snap-study}
+SNAP=${IIWA_RL_SNAPSHOT:?set IIWA_RL_SNAPSHOT to the snapshot worktree (made at IIWA_RL_SNAPSHOT_REV if missing)}
 REV=${IIWA_RL_SNAPSHOT_REV:-HEAD}
-VENV=${IIWA_RL_STUDY_VENV:-/root/venv-study}
+VENV=${IIWA_RL_STUDY_VENV:?set IIWA_RL_STUDY_VENV to the snapshot's virtual environment}
 NAME=$(basename "$DIR")
 if [ ! -d "$DIR" ] && [ -d "results/$NAME/runs" ]; then
     mkdir -p "$DIR" && cp -r "results/$NAME/runs/." "$DIR/"
