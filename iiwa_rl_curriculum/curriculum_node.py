@@ -14,7 +14,7 @@ it — logged once — and starts with the reset as soon as the service appears:
 without a reset); with ``wait_for_commands``
 the first episode starts (from a sim reset) when the first valid
 ``/effort_controller/commands`` arrives (7 finite values: the sim's own
-:func:`~iiwa_rl_sim.sim_core.validate_command`; a NaN or wrong-length command starts
+:func:`~iiwa_rl_sim.command_gate.validate_command`; a NaN or wrong-length command starts
 nothing), so a policy that is still loading does not lose episodes; with
 ``wait_for_recorder: NAME`` it also waits until the node NAME (``iiwa-rl up --record``'s
 recorder) has subscribed to every topic of an episode (:data:`EPISODE_TOPICS` and the
@@ -38,7 +38,7 @@ from iiwa_rl_sim.kinematics import home_ee_position
 from iiwa_rl_sim.params import check_update
 from iiwa_rl_sim.ros.node import declare_parameters, run_node, stamp_seconds
 from iiwa_rl_sim.ros.qos import EPISODE_QOS, LATCHED_QOS, SAMPLE_STREAM_QOS, SERVICE_QOS
-from iiwa_rl_sim.sim_core import CommandError, LogThrottle, validate_command
+from iiwa_rl_sim.command_gate import CommandError, LogThrottle, validate_command
 
 from geometry_msgs.msg import PointStamped  # noqa: E402
 from rcl_interfaces.msg import SetParametersResult

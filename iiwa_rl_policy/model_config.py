@@ -110,7 +110,7 @@ def model_sim_params(model_path: str | Path) -> tuple[dict[str, Any], str]:
     Raises:
         ConfigError: the config beside the model is unusable.
     """
-    from iiwa_rl_sim.sim_core import params_from_sim_config
+    from iiwa_rl_sim.sim_params import params_from_sim_config
 
     configs = model_configs(model_path)
     if configs is None:

@@ -143,7 +143,9 @@ class Actuator:
         self.config = config
         self.torque_limit = config.torque_limit
         self.max_effort = np.broadcast_to(np.asarray(config.torque_limit, dtype=np.float64), (NUM_JOINTS,)).copy()
-        self.max_velocity = np.asarray(config.velocity_limits, dtype=np.float64)
+        # the limiter's speed bounds sit ``soft_velocity_factor`` inside the monitored limits
+        self.max_velocity = config.soft_velocity_factor * np.asarray(config.velocity_limits, dtype=np.float64)
+        self.ee_limit = None if config.ee_speed_limit is None else config.soft_velocity_factor * config.ee_speed_limit
         margin = config.soft_limit_margin
         self.soft_lower = np.asarray(lower, dtype=np.float64) + margin
         self.soft_upper = np.asarray(upper, dtype=np.float64) - margin
@@ -224,8 +226,8 @@ class Actuator:
                 jac = ee_jacobian(q)
                 v = jac @ qd
                 speed = float(np.linalg.norm(v))
-                if speed > cfg.ee_speed_limit:
-                    force = -cfg.ee_speed_gain * (speed - cfg.ee_speed_limit) * (v / speed)
+                if speed > self.ee_limit:
+                    force = -cfg.ee_speed_gain * (speed - self.ee_limit) * (v / speed)
                     tau = tau + jac.T @ force
             e_lo, e_hi = effort_bounds(q, qd, self.max_velocity, self.max_effort, self.soft_lower, self.soft_upper,
                                        cfg.k_position, self.k_velocity)

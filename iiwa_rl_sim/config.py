@@ -107,6 +107,10 @@ class SimConfig:
             joints' position limits; a violation beyond ``safety_tolerance`` is a safety
             stop: the episode fails, the arm is braked, commands are ignored until reset.
         safety_tolerance: the monitor trips at limit × (1 + tolerance).
+        soft_velocity_factor: the limiter's speed bounds (joint and Cartesian) are this factor
+            of the limits the safety monitor watches (1: the same; ros2_control's
+            ``max_velocity`` set below the drive's, so coupling and delay overshoot into the
+            margin, not into a stop).
         controller_damping: the controller's joint damping D, N·m·s/rad, (7,) (None: off):
             −D·q̇ from the measured speeds is added to every physics step's command, before
             the limiter — the real arm's torque mode, whose commanded torque overlays a
@@ -150,6 +154,7 @@ class SimConfig:
     ee_speed_gain: float = 200.0
     safety_monitor: bool = False
     safety_tolerance: float = 0.1
+    soft_velocity_factor: float = 1.0
     controller_damping: tuple[float, ...] | None = None
 
     def __post_init__(self) -> None:
@@ -191,11 +196,13 @@ class SimConfig:
         )
         _check(self.joint_friction >= 0, f"joint_friction must be >= 0 N·m, got {self.joint_friction}")
         for name, unit in (("k_position", "1/s"), ("soft_limit_margin", "rad"), ("ee_speed_gain", "N·s/m"),
-                           ("safety_tolerance", "")):
+                           ("safety_tolerance", ""), ("soft_velocity_factor", "")):
             v = getattr(self, name)
             _check(isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) and v >= 0,
                    f"{name} must be a finite number >= 0 {unit}, got {v!r}".replace("  ", " "))
             object.__setattr__(self, name, float(v))
+        _check(0 < self.soft_velocity_factor <= 1,
+               f"soft_velocity_factor must be in (0, 1], got {self.soft_velocity_factor!r}")
         _check(
             len(self.home_pose) == NUM_JOINTS and all(math.isfinite(x) for x in self.home_pose),
             f"home_pose must be 7 finite angles in rad, got {self.home_pose}",

@@ -1,6 +1,6 @@
 """Declarative parameter tables: one :class:`ParamSpec` per node parameter — pure Python.
 
-Each node keeps one table (``SIM_NODE_PARAMS`` in :mod:`iiwa_rl_sim.sim_core`,
+Each node keeps one table (``SIM_NODE_PARAMS`` in :mod:`iiwa_rl_sim.sim_params`,
 ``CURRICULUM_NODE_PARAMS`` in :mod:`iiwa_rl_curriculum.episodes`, ``POLICY_NODE_PARAMS``
 in :mod:`iiwa_rl_policy.policy_params`). The same entry declares the ROS parameter
 (default, read-only flag, the allowed range as its ``additional_constraints``; see

@@ -1,14 +1,16 @@
 """``sim_node``: the PyBullet KUKA iiwa as a ROS 2 node (``ros2 run iiwa_rl_sim sim_node``).
 
-A thin wrapper: the physics is :class:`~iiwa_rl_sim.simulator.IiwaSimulator`, command
-safety, pacing and the lock-step protocol are in :mod:`iiwa_rl_sim.sim_core`; this node
+A thin wrapper: the physics is :class:`~iiwa_rl_sim.simulator.IiwaSimulator`, the
+parameters are :mod:`iiwa_rl_sim.sim_params`, command safety :mod:`iiwa_rl_sim.command_gate`,
+pacing :mod:`iiwa_rl_sim.pacing`, the lock-step protocol :mod:`iiwa_rl_sim.lockstep` and
+:mod:`iiwa_rl_sim.lockstep_wire`; this node
 declares and validates parameters, converts messages and owns the timer.
 
 Modes (parameter ``mode``):
 
 ``free_run``
     A steady 240 Hz timer does one physics substep per tick (late ticks catch up, see
-    :class:`~iiwa_rl_sim.sim_core.RealTimePacer`) and publishes ``/joint_states``,
+    :class:`~iiwa_rl_sim.pacing.RealTimePacer`) and publishes ``/joint_states``,
     ``/ee_position`` and ``/clock`` after each one, stamped with sim time. The torque is
     the latest ``/effort_controller/commands`` (7 values, N·m, clipped to ±max_torque):
     each tick takes the newest command that arrived since the last one (keep-last 1, taken
@@ -22,10 +24,10 @@ Modes (parameter ``mode``):
     Nothing moves without a command: each ``/effort_controller/commands`` message
     advances exactly one policy step (4 substeps) and is answered on
     ``/sim/lockstep/state`` (std_msgs/Float64MultiArray laid out as
-    :data:`~iiwa_rl_sim.sim_core.STATE_FIELDS`: status, step counter, episode, sim time,
+    :data:`~iiwa_rl_sim.lockstep_wire.STATE_FIELDS`: status, step counter, episode, sim time,
     dynamics, joint state, EE position, applied effort), besides ``/joint_states``,
     ``/ee_position`` and ``/clock``. ``/sim/lockstep/reset`` (Float64MultiArray laid out
-    as :data:`~iiwa_rl_sim.sim_core.RESET_FIELDS`: seed or -1, stage or -1, goal or NaN)
+    as :data:`~iiwa_rl_sim.lockstep_wire.RESET_FIELDS`: seed or -1, stage or -1, goal or NaN)
     resets exactly as ``IiwaReachEnv.reset(seed=..., options={"stage", "goal"})`` does,
     goal draw included (parameters ``goal_center``, ``stage_half_extents``,
     ``min_start_distance``), and answers with the state, goal included.
@@ -54,20 +56,11 @@ from iiwa_rl_sim.ros.node import LatestSample, declare_parameters, run_node
 from iiwa_rl_sim.ros.qos import LATCHED_QOS, SAMPLE_STREAM_QOS, SERVICE_QOS
 from iiwa_rl_sim.config import JOINT_NAMES, ConfigError, SimConfig, TaskConfig, task_config_from_params
 from iiwa_rl_sim.params import check_update, limits_text
-from iiwa_rl_sim.sim_core import (
-    SIM_NODE_PARAMS,
-    SIM_PARAM_FIELDS,
-    STATE_FIELDS,
-    CommandError,
-    CommandGate,
-    LockstepSim,
-    LogThrottle,
-    RealTimePacer,
-    parse_reset_request,
-    safety_status,
-    sim_config_from_params,
-    split_stamp,
-)
+from iiwa_rl_sim.command_gate import CommandError, CommandGate, LogThrottle
+from iiwa_rl_sim.lockstep import LockstepSim, safety_status
+from iiwa_rl_sim.lockstep_wire import STATE_FIELDS, parse_reset_request, split_stamp
+from iiwa_rl_sim.pacing import RealTimePacer
+from iiwa_rl_sim.sim_params import SIM_NODE_PARAMS, SIM_PARAM_FIELDS, sim_config_from_params
 from iiwa_rl_sim.simulator import IiwaSimulator
 from iiwa_rl_sim.task import ReachTask
 

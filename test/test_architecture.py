@@ -63,3 +63,22 @@ def test_the_linter_catches_planted_violations(tmp_path):
     for path, line, _ in PLANTED:
         importer = path.removesuffix(".py").replace("/", ".")
         assert importer in report, f"{importer} ({line}) not reported:\n{report}"
+
+
+def test_the_linter_catches_indirect_violations_through_a_third_module(tmp_path):
+    """The "never" contracts hold through every path, not only direct imports: a simulator
+    import planted in a module the curriculum node uses (the command gate), and a kinematics
+    that reaches the simulator through the lock-step module, are both reported with their chain."""
+    _copy_tree(tmp_path)
+    contracts = ("curriculum-no-simulator", "kinematics-pure")
+    assert _lint(tmp_path, *contracts).returncode == 0
+    with open(tmp_path / "iiwa_rl_sim" / "command_gate.py", "a") as f:
+        f.write("\nfrom iiwa_rl_sim.simulator import IiwaSimulator  # noqa\n")
+    with open(tmp_path / "iiwa_rl_sim" / "kinematics.py", "a") as f:
+        f.write("\nimport iiwa_rl_sim.lockstep  # noqa\n")
+    out = _lint(tmp_path, *contracts)
+    assert out.returncode == 1, out.stdout + out.stderr
+    assert "Contracts: 0 kept, 2 broken." in out.stdout, out.stdout
+    report = " ".join(out.stdout.split("Broken contracts")[1].split())
+    assert "iiwa_rl_curriculum.curriculum_node -> iiwa_rl_sim.command_gate" in report, report
+    assert "iiwa_rl_sim.kinematics -> iiwa_rl_sim.lockstep" in report, report

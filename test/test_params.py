@@ -24,7 +24,7 @@ import yaml
 from iiwa_rl_curriculum.episodes import CURRICULUM_NODE_PARAMS
 from iiwa_rl_policy.policy_params import POLICY_NODE_PARAMS
 from iiwa_rl_sim.params import KINDS, ParamError, ParamSpec, check_params, check_update
-from iiwa_rl_sim.sim_core import SIM_NODE_PARAMS
+from iiwa_rl_sim.sim_params import SIM_NODE_PARAMS
 
 REPO = Path(__file__).resolve().parents[1]
 TABLES = {"sim": SIM_NODE_PARAMS, "policy": POLICY_NODE_PARAMS, "curriculum": CURRICULUM_NODE_PARAMS}

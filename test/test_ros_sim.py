@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from iiwa_rl_sim.config import HOME_POSE_DEFAULT, JOINT_NAMES, SimConfig
-from iiwa_rl_sim.sim_core import STATUS_REJECTED, STATUS_RESET, STATUS_STEPPED, LockstepState, ResetRequest
+from iiwa_rl_sim.lockstep_wire import STATUS_REJECTED, STATUS_RESET, STATUS_STEPPED, LockstepState, ResetRequest
 
 
 def _stamp(msg) -> float:

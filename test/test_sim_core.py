@@ -10,24 +10,20 @@ from iiwa_rl_curriculum.scheduler import CurriculumScheduler
 from iiwa_rl_sim.config import ConfigError, SimConfig, TaskConfig
 from iiwa_rl_sim.env import IiwaReachEnv
 from iiwa_rl_sim.observation import ObservationBuilder
-from iiwa_rl_sim.sim_core import (
+from iiwa_rl_sim.command_gate import CommandError, CommandGate, LogThrottle, validate_command
+from iiwa_rl_sim.lockstep import LockstepSim
+from iiwa_rl_sim.lockstep_wire import (
     STATE_SIZE,
     STATUS_REJECTED,
     STATUS_RESET,
     STATUS_STEPPED,
-    CommandError,
-    CommandGate,
-    LockstepSim,
     LockstepState,
-    LogThrottle,
-    RealTimePacer,
     ResetRequest,
-    params_from_sim_config,
     parse_reset_request,
-    sim_config_from_params,
     split_stamp,
-    validate_command,
 )
+from iiwa_rl_sim.pacing import RealTimePacer
+from iiwa_rl_sim.sim_params import params_from_sim_config, sim_config_from_params
 from iiwa_rl_sim.simulator import IiwaSimulator
 from iiwa_rl_sim.task import ReachTask
 
@@ -76,7 +72,7 @@ def test_command_gate_and_lockstep_clip_each_joint_to_its_own_limit():
     the free-run gate and the lock-step server."""
     from iiwa_rl_sim.config import IIWA14_R820_TORQUE_LIMITS as T
     from iiwa_rl_sim.simulator import IiwaSimulator
-    from iiwa_rl_sim.sim_core import LockstepSim
+    from iiwa_rl_sim.lockstep import LockstepSim
     from iiwa_rl_sim.task import ReachTask
 
     cfg = SimConfig(max_torque=320.0, joint_torque_limits=T, randomize=False)

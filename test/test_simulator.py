@@ -81,7 +81,7 @@ def test_speed_cap_holds():
 
 def test_per_joint_limits_reach_the_ros_parameters():
     from iiwa_rl_sim.config import IIWA14_R820_TORQUE_LIMITS as T, IIWA14_R820_VELOCITY_LIMITS as V
-    from iiwa_rl_sim.sim_core import params_from_sim_config, sim_config_from_params
+    from iiwa_rl_sim.sim_params import params_from_sim_config, sim_config_from_params
 
     cfg = SimConfig(joint_velocity_limits=V, joint_torque_limits=T)
     params = params_from_sim_config(cfg)
@@ -100,7 +100,7 @@ def test_ee_speed_term_acts_through_the_jacobian_and_reaches_ros():
     is lower with it than without it (``ee_speed_gain`` 0). The Jacobian it uses is PyBullet's
     own EE velocity at any state and mass; the ROS parameter carries the limit (0 = none)."""
     from iiwa_rl_sim.config import IIWA14_R820_TORQUE_LIMITS as T, IIWA14_R820_VELOCITY_LIMITS as V
-    from iiwa_rl_sim.sim_core import params_from_sim_config, sim_config_from_params
+    from iiwa_rl_sim.sim_params import params_from_sim_config, sim_config_from_params
 
     base = dict(randomize=False, gravity_compensation=True, max_torque=320.0, joint_velocity_limits=V,
                 joint_torque_limits=T, effort_limiter=True, ee_speed_limit=0.4)
@@ -210,3 +210,27 @@ def test_gravity_compensation_holds_the_nominal_arm_and_not_a_heavier_one():
         for _ in range(60):
             sim.step(np.zeros(7))
         assert 1e-3 < np.linalg.norm(sim.ee_position() - e0) < 1.0  # 10 % heavier sags
+
+
+def test_pure_kinematics_match_pybullets_forward_kinematics():
+    """``iiwa_rl_sim.kinematics`` (numpy, the URDF's chain as constants) gives every link's
+    frame as PyBullet does at random poses, and the home EE as the simulator's own FK."""
+    import pybullet as p
+
+    from iiwa_rl_sim import kinematics
+
+    rng = np.random.default_rng(7)
+    with IiwaSimulator(SimConfig(randomize=False)) as sim:
+        for _ in range(25):
+            q = rng.uniform(-2.9, 2.9, 7)
+            sim.reset(q=q)
+            frames = kinematics.link_frames(q)
+            for link in range(7):
+                s = p.getLinkState(sim.robot_id, link, computeForwardKinematics=True, physicsClientId=sim._cid)
+                assert np.allclose(frames[link + 1, :3, 3], s[4], atol=1e-6)
+                quat = kinematics.quaternion_xyzw(frames[link + 1, :3, :3])
+                assert min(np.abs(quat - s[5]).max(), np.abs(quat + s[5]).max()) < 1e-6
+            assert np.allclose(kinematics.ee_position(q), sim.ee_position(), atol=1e-6)
+        assert np.allclose(kinematics.home_ee_position(sim.home_pose), sim.forward_kinematics(sim.home_pose), atol=1e-6)
+    with pytest.raises(ValueError, match="7 joint angles"):
+        kinematics.link_frames(np.zeros(6))

@@ -1,4 +1,7 @@
-# At-rest candidate a: the deploy profile on the honest simulator plus
+# At-rest candidate a. Result: stopped at 20k of 100k (seed 601, SBX, 2026-12-22): still Stage 1, every one of
+# 30 evaluation episodes ended in a safety stop after ~30 steps (EE 0.50-0.54 m/s against 0.495, joint 3
+# 1.93 rad/s against 1.925); training success 0.36-0.53. Rejected for rest_b / rest_c.
+# What it is: the deploy profile on the honest simulator plus
 #  - the controller's joint damping (0.25 k_v, N·m·s/rad): a zero command brakes the arm;
 #  - a cost inside the ball, -min(0.5, (v/0.1 m/s)^2 + (d/0.05 m)^2): stillness and precision pay;
 #  - a safety stop costs 100 (= never reaching at gamma 0.99);

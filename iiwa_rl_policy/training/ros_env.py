@@ -8,7 +8,7 @@ physics runs in a separate ``sim_node`` process in **lock-step** mode:
   waits for the ``/sim/lockstep/state`` reply. The node does what ``IiwaReachEnv.reset``
   does, in the same order, from one generator: a seed makes Gymnasium's
   ``np_random(seed)`` and rebuilds the world, then the domain randomization is drawn,
-  then the goal from the stage's box (:class:`~iiwa_rl_sim.sim_core.LockstepSim`); the
+  then the goal from the stage's box (:class:`~iiwa_rl_sim.lockstep.LockstepSim`); the
   reply carries the goal. The node is the one owner of the episode generator, exactly
   as the in-process env is of its own.
 * ``step`` publishes 300 N·m · clip(a, −1, 1) on ``/effort_controller/commands``; the node
@@ -61,15 +61,15 @@ from iiwa_rl_sim.config import SimConfig, TaskConfig, params_from_task_config
 from iiwa_rl_sim.env_core import ReachEnvCore
 from iiwa_rl_sim.actuation import scale_action
 from iiwa_rl_sim.ros import dds, launcher
-from iiwa_rl_sim.sim_core import (
+from iiwa_rl_sim.lockstep_wire import (
     MAX_SEED,
     STATUS_REJECTED,
     STATUS_RESET,
     STATUS_STEPPED,
     LockstepState,
     ResetRequest,
-    params_from_sim_config,
 )
+from iiwa_rl_sim.sim_params import params_from_sim_config
 
 
 #: Seconds between our node seeing the recorder's readers and the first request.
@@ -384,7 +384,7 @@ class RosReachEnv(ReachEnvCore):
             return state.observed_position, state.observed_velocity, state.ee_position
         if self._js_sub is None:
             return state.position, state.velocity, state.ee_position
-        from iiwa_rl_sim.sim_core import split_stamp
+        from iiwa_rl_sim.lockstep_wire import split_stamp
 
         key = split_stamp(state.sim_time)
         deadline = time.monotonic() + self.timeout
@@ -522,7 +522,7 @@ class RosReachEnv(ReachEnvCore):
         return self._public_state(state)
 
     def _publish_goal(self, state: LockstepState) -> None:
-        from iiwa_rl_sim.sim_core import split_stamp
+        from iiwa_rl_sim.lockstep_wire import split_stamp
 
         msg = self._PointStamped()
         msg.header.frame_id = "world"

@@ -80,7 +80,7 @@ def _never_called(msg) -> None:  # pragma: no cover - LatestSample's subscriptio
 
 def stamp_seconds(stamp) -> float:
     """A builtin_interfaces/Time (a header stamp) in seconds; the inverse of
-    :func:`iiwa_rl_sim.sim_core.split_stamp`."""
+    :func:`iiwa_rl_sim.lockstep_wire.split_stamp`."""
     return stamp.sec + stamp.nanosec * 1e-9
 
 
