@@ -11,7 +11,8 @@ ROS_PACKAGES = ("iiwa_rl_sim", "iiwa_rl_policy", "iiwa_rl_curriculum")
 data_files = [
     ("share/ament_index/resource_index/packages", [f"resource/{PACKAGE}"]),
     (f"share/{PACKAGE}", ["package.xml"]),
-    (f"share/{PACKAGE}/config", sorted(glob("config/*.yaml") + glob("config/*.xml"))),
+    (f"share/{PACKAGE}/config", sorted(glob("config/*.yaml") + glob("config/*.xml") + glob("config/*.rviz")
+                                       + glob("config/*.json"))),
     (f"share/{PACKAGE}/config/train", sorted(glob("config/train/*.yaml"))),
     (f"share/{PACKAGE}/config/studies", sorted(glob("config/studies/*.yaml"))),
     (f"share/{PACKAGE}/launch", sorted(glob("launch/*.py"))),
@@ -54,6 +55,7 @@ setup(
     extras_require={
         "test": ["pytest>=9.2.0,<10", "rosbags>=0.11.9,<0.12", "import-linter>=2.17,<3", "psutil>=7.2.2,<8"],  # import-linter: test_architecture; psutil: the Ray sockets test
         "ray": ["ray>=2.61.0,<3"],  # iiwa-rl study run --backend ray
+        "render": ["imageio>=2.38.1,<3", "imageio-ffmpeg>=0.8.1,<0.9"],  # iiwa-rl render --out clip.mp4 (a GIF needs only Pillow)
         # iiwa-rl train --backend sbx (SBX's JAX SAC, iiwa_rl_policy/training/sbx_backend.py)
         "sbx": ["sbx-rl>=0.28.0,<0.29", "jax>=0.10.2,<0.11", "jaxlib>=0.10.2,<0.11", "flax>=0.12.8,<0.13", "optax>=0.2.9,<0.3",
                 "tfp-nightly>=0.26.0.dev0"],

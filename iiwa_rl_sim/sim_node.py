@@ -39,6 +39,14 @@ commands are ignored until ``/sim/reset``, ``/sim/safety_stop`` (std_msgs/String
 ``sim: safety``, ERROR while stopped) reports it at once and then once a second with the
 stop count, the limiter's joint-steps and PyBullet's speed-cap hits.
 
+Viewer (what RViz or Foxglove opens first): ``/robot_description`` (std_msgs/String, latched:
+the URDF the simulator loads, mesh paths as ``file://`` URIs; :mod:`iiwa_rl_sim.robot_model`)
+and, ``marker_rate`` times per second of sim time (0: none), ``/visualization_marker_array``
+(visualization_msgs/MarkerArray in ``frame_id``, stamped as the joint state it was drawn
+from): each link's mesh at its pose, the goal ball of radius ``distance_threshold``
+(amber until the EE has been within it, then green; red after a safety stop; free run:
+the goal of ``/curriculum/goal``) and the EE's trail since the goal was set. Both modes.
+
 Services: ``/sim/reset`` (std_srvs/Trigger; home pose at rest, next domain-randomization
 draw, clears a safety stop) and ``/sim/pause`` (std_srvs/SetBool), both
 ``iiwa_rl_sim.ros.qos.SERVICE_QOS`` (keep-last 1000: a burst of concurrent calls is answered
@@ -53,18 +61,19 @@ import time
 import numpy as np
 
 from iiwa_rl_sim.ros.node import LatestSample, declare_parameters, run_node
-from iiwa_rl_sim.ros.qos import LATCHED_QOS, SAMPLE_STREAM_QOS, SERVICE_QOS
+from iiwa_rl_sim.ros.qos import EPISODE_QOS, LATCHED_QOS, SAMPLE_STREAM_QOS, SERVICE_QOS
 from iiwa_rl_sim.config import JOINT_NAMES, ConfigError, SimConfig, TaskConfig, task_config_from_params
 from iiwa_rl_sim.params import check_update, limits_text
 from iiwa_rl_sim.command_gate import CommandError, CommandGate, LogThrottle
 from iiwa_rl_sim.lockstep import LockstepSim, safety_status
 from iiwa_rl_sim.lockstep_wire import STATE_FIELDS, parse_reset_request, split_stamp
 from iiwa_rl_sim.pacing import RealTimePacer
+from iiwa_rl_sim.robot_model import GoalOutcome, Trail, arm_markers, goal_marker, robot_description
 from iiwa_rl_sim.sim_params import SIM_NODE_PARAMS, SIM_PARAM_FIELDS, sim_config_from_params
 from iiwa_rl_sim.simulator import IiwaSimulator
 from iiwa_rl_sim.task import ReachTask
 
-from geometry_msgs.msg import PointStamped
+from geometry_msgs.msg import Point, PointStamped
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
@@ -72,7 +81,8 @@ from rclpy.qos import QoSProfile
 from rosgraph_msgs.msg import Clock as ClockMsg
 from sensor_msgs.msg import JointState
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
-from std_msgs.msg import Float64MultiArray, MultiArrayDimension, String
+from std_msgs.msg import ColorRGBA, Float64MultiArray, MultiArrayDimension, String
+from visualization_msgs.msg import Marker, MarkerArray
 from std_srvs.srv import SetBool, Trigger
 
 #: Parameters that may change while the node runs; all others are read-only.
@@ -111,6 +121,17 @@ class SimNode(Node):
         self.create_service(SetBool, "~/pause", self.pause_callback, qos_profile=SERVICE_QOS)
         self._joint_msg = JointState()
         self._joint_msg.name = list(JOINT_NAMES)
+        # what a viewer draws: the URDF (latched) and markers in frame_id, from the true state
+        self.description_pub = self.create_publisher(String, "/robot_description", LATCHED_QOS)
+        self.description_pub.publish(String(data=robot_description()))
+        rate = float(self.get_parameter("marker_rate").value)
+        self.marker_period = 1.0 / rate if rate > 0 else None
+        self._next_marker = 0.0
+        self.outcome = GoalOutcome(self.get_parameter("distance_threshold").value)
+        self.trail = Trail()
+        if self.marker_period is not None:
+            self.marker_pub = self.create_publisher(MarkerArray, "/visualization_marker_array", 10)
+            self.create_subscription(PointStamped, "/curriculum/goal", self.goal_callback, EPISODE_QOS)
 
         if self.mode == "lockstep":
             self.lockstep = LockstepSim(self.sim, ReachTask(self._task_config()))
@@ -310,11 +331,47 @@ class SimNode(Node):
         msg.header.stamp.sec, msg.header.stamp.nanosec = split_stamp(self.sim.sim_time)
         self.diag_pub.publish(msg)
 
+    def goal_callback(self, msg: PointStamped) -> None:
+        """Free run: the curriculum's goal of the episode (lock-step: the sim's own)."""
+        if self.lockstep is None and self.outcome.set_goal((msg.point.x, msg.point.y, msg.point.z)):
+            self.trail.clear()
+
+    def publish_markers(self, q: np.ndarray, ee: np.ndarray, stamp: tuple[int, int]) -> None:
+        """The links at ``q``, the goal ball coloured by the outcome so far, the EE trail:
+        one MarkerArray stamped as the joint state it was drawn from."""
+        if self.lockstep is not None and self.outcome.set_goal(self.lockstep.goal):
+            self.trail.clear()
+        self.trail.add(ee)
+        state = self.outcome.update(ee, self.sim.safety_stop is not None)
+        specs = arm_markers(q) + [self.trail.marker()]
+        if self.outcome.goal is not None:
+            specs.append(goal_marker(self.outcome.goal, self.outcome.radius, state))
+        msg = MarkerArray()
+        for spec in specs:
+            m = Marker()
+            m.header.stamp.sec, m.header.stamp.nanosec = stamp
+            m.header.frame_id = self.frame_id
+            m.ns, m.id, m.action = spec.ns, spec.id, Marker.ADD
+            m.type = {"mesh": Marker.MESH_RESOURCE, "sphere": Marker.SPHERE, "line_strip": Marker.LINE_STRIP}[spec.kind]
+            m.pose.position.x, m.pose.position.y, m.pose.position.z = spec.position
+            o = m.pose.orientation
+            o.x, o.y, o.z, o.w = spec.orientation
+            m.scale.x, m.scale.y, m.scale.z = spec.scale
+            m.color = ColorRGBA(r=spec.color[0], g=spec.color[1], b=spec.color[2], a=spec.color[3])
+            m.mesh_resource = spec.mesh
+            m.frame_locked = False
+            m.points = [Point(x=x, y=y, z=z) for x, y, z in spec.points]
+            msg.markers.append(m)
+        self.marker_pub.publish(msg)
+
     def publish_state(self) -> None:
         sim = self.sim
         q, qd = sim.joint_state()
         ee = sim.ee_position()
         sec, nsec = split_stamp(sim.sim_time)
+        if self.marker_period is not None and sim.sim_time + 1e-9 >= self._next_marker:
+            self._next_marker = sim.sim_time + self.marker_period
+            self.publish_markers(q, ee, (sec, nsec))
         js = self._joint_msg
         js.header.stamp.sec, js.header.stamp.nanosec = sec, nsec
         js.position = q.tolist()

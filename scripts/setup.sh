@@ -15,7 +15,7 @@ fi
 # request would download a multi-GB CUDA build.
 "$VENV/bin/python" -m pip install -q -c constraints.txt torch
 # the exact versions it is tested with: constraints.txt (setup.py states the compatible ranges)
-"$VENV/bin/python" -m pip install -q -c constraints.txt ".[test,colcon,ray,sbx]" 2>&1 | grep -v -i -e "warning" -e "^ *$" -e "!!" -e "\*\*\*" || true
+"$VENV/bin/python" -m pip install -q -c constraints.txt ".[test,colcon,ray,sbx,render]" 2>&1 | grep -v -i -e "warning" -e "^ *$" -e "!!" -e "\*\*\*" || true
 "$VENV/bin/python" -c "import iiwa_rl_sim, rclpy, pybullet, stable_baselines3" 2>/dev/null \
     || { echo "setup: the install is broken (see pip output above)" >&2; exit 1; }
 rm -rf build ./*.egg-info

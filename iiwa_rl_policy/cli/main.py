@@ -33,7 +33,8 @@ def build_parser() -> argparse.ArgumentParser:
 #: its heavy imports (torch, rclpy, ...) inside the command functions, so ``--help`` and
 #: the light commands stay fast.
 COMMAND_MODULES: list[str] = ["iiwa_rl_policy.cli.cmd_env", "iiwa_rl_policy.cli.cmd_train", "iiwa_rl_policy.cli.cmd_bag",
-                             "iiwa_rl_policy.cli.cmd_up", "iiwa_rl_policy.cli.cmd_study"]
+                             "iiwa_rl_policy.cli.cmd_up", "iiwa_rl_policy.cli.cmd_study",
+                             "iiwa_rl_policy.cli.cmd_render"]
 
 
 def main(argv: Sequence[str] | None = None) -> int:

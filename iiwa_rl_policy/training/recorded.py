@@ -177,3 +177,64 @@ def _limiter_share(counters: dict[str, str] | None) -> float | None:
         return int(counters["limited_steps"]) / (7 * max(1, int(counters["physics_steps"])))
     except (TypeError, KeyError, ValueError):
         return None
+
+
+@dataclass(frozen=True)
+class Frame:
+    """One picture of a recorded run: sim stamp (s), joint angles (7,), the goal in force
+    (or None), its outcome so far, the EE trail since the goal (m, (N, 3)), the EE's
+    distance to the goal (m, or None) and the episode's number (1-based; 0 before a goal)."""
+
+    stamp: float
+    q: np.ndarray
+    goal: np.ndarray | None
+    outcome: str
+    trail: np.ndarray
+    distance: float | None
+    episode: int
+
+
+def frames_of(joints: list[tuple[int, float, np.ndarray]], ee: dict[float, np.ndarray], goals: list[Goal],
+              stops: list[Stop], fps: float, threshold: float, start: float | None = None,
+              duration: float | None = None) -> list[Frame]:
+    """The frames of a clip at ``fps`` per second of sim time from a bag's ``/joint_states``
+    (log ns, sim stamp, q), ``/ee_position`` (stamp -> xyz), goals and safety stops: each
+    frame shows the last joint state at or before its time; the goal in force is the last
+    one received before that sample, "reached" once the EE has been within ``threshold`` of
+    it, "stopped" once a safety stop came after it. ``start``/``duration`` (s of sim time)
+    cut the clip."""
+    if not fps > 0:
+        raise ValueError(f"fps must be > 0, got {fps!r}")
+    joints = sorted(joints, key=lambda j: j[1])
+    if not joints:
+        return []
+    goals = sorted(goals, key=lambda g: g.log_ns)
+    stops = sorted(stops, key=lambda s: s.log_ns)
+    t0 = joints[0][1] if start is None else max(start, joints[0][1])
+    t_end = joints[-1][1] if duration is None else min(joints[-1][1], t0 + duration)
+    frames: list[Frame] = []
+    gi, episode, goal, goal_ns, reached, trail = -1, 0, None, 0, False, []
+    next_t = t0
+    for log_ns, stamp, q in joints:
+        while gi + 1 < len(goals) and goals[gi + 1].log_ns <= log_ns:
+            gi += 1
+            episode, goal, goal_ns, reached, trail = gi + 1, goals[gi].position, goals[gi].log_ns, False, []
+        xyz = ee.get(round(stamp, 9))
+        distance = None
+        if goal is not None and xyz is not None:
+            distance = float(np.linalg.norm(np.asarray(xyz) - goal))
+            reached = reached or distance <= threshold
+        if stamp + 1e-9 < next_t:
+            continue
+        if stamp > t_end + 1e-9:
+            break
+        if xyz is not None and goal is not None:
+            trail.append(np.asarray(xyz, dtype=np.float64))
+        stopped = any(goal_ns <= s.log_ns <= log_ns for s in stops) if goal is not None else False
+        outcome = "stopped" if stopped else ("reached" if reached else "pending")
+        frames.append(Frame(stamp, np.asarray(q, dtype=np.float64), goal, outcome,
+                            np.array(trail).reshape(-1, 3), distance, episode))
+        next_t += 1.0 / fps
+        while next_t <= stamp:
+            next_t += 1.0 / fps
+    return frames
