@@ -9,7 +9,7 @@ publishes nothing for ``--seconds`` (the unflooded baseline), then valid command
 ``--seconds``. This process receives ``/joint_states`` and prints, per phase: the rate as
 received, the largest gap between two arrivals, the sim-time / wall-clock ratio (stamps
 against arrival times), the node's CPU use, how many warning lines it logged, and the
-flood's achieved rate. Goal (README, "Rate under flood"): >= 239 Hz, no gap > 10 ms, sim
+flood's achieved rate. Goal (docs/ros.md, "Rate under flood"): >= 239 Hz, no gap > 10 ms, sim
 time within 1 % of the wall clock, warnings throttled to about one per second.
 """
 

@@ -3,8 +3,8 @@
     .venv/bin/python benchmarks/train_profile.py [--config experiments/screening/fast_g.yaml]
         [--seed 799] [--steps 4000] [--top 25] [--sort tottime|cumtime]
 
-Prints the wall time and the functions by their own time. The figures quoted for #12 in
-the README ("Speed", the `fast` screening: HER sampling 2.5 ms per update round, SBX
+Prints the wall time and the functions by their own time. The figures quoted in
+docs/benchmarks.md and results/fast/README.md (the `fast` screening: HER sampling 2.5 ms per update round, SBX
 ``predict`` 0.9 ms per step, ≈ 20 s of XLA compilation) come from the defaults here
 (2026-12-18, one core, the other busy).
 """

@@ -1,5 +1,5 @@
 """A Ray cluster of real nodes on this host, every one on 127.0.0.1 (for trying the study's
-multi-node backend on one machine; across machines use ``ray start``, see the README).
+multi-node backend on one machine; across machines use ``ray start``, see docs/study.md).
 
 ``ray start --node-ip-address=127.0.0.1`` replaces 127.0.0.1 by the machine's outward IP
 (Ray 2.61), so the nodes here are started through ``ray.cluster_utils.Cluster`` with

@@ -1,4 +1,4 @@
-"""The layers of README "Layout", as the import contracts of ``.importlinter``.
+"""The layers of docs/architecture.md ("Layers"), as the import contracts of ``.importlinter``.
 
 ``lint-imports`` runs in a directory and analyses the packages found there (it puts the
 working directory first on ``sys.path``), so the first test checks this source tree and

@@ -1,7 +1,7 @@
 # Measured defaults (docs/FIDELITY.md): home pose 0.07 m above g_c, joint damping 0.1,
 # the URDF's 10 rad/s speed cap, joint velocities x 0.1 in the observation, no goal within
 # 0.05 m of the start. Learning hyperparameters as in the paper (Table 2), except
-# learning_starts (1000 random steps before the first update; SPEC probe).
+# learning_starts (1000 random steps before the first update; as in an early probe run).
 algo: curriculum-sac-her
 profile: default
 steps: 300000            # env (policy) steps

@@ -1,4 +1,4 @@
-# The deploy profile (#11), chosen by measurement: screening/deploy_j at the budget and backend
+# The deploy profile, chosen by measurement: experiments/screening/deploy_j.yaml at the budget and backend
 # its seeds 601-603 were run with (`--steps 150000 --backend sbx`; results/deploy/deploy_j).
 # The LBR iiwa 14 R820's joint speed and torque limits, as torque (the effort limiter) and
 # watched by the safety monitor, and a per-joint action scale; gravity compensation as in the real torque mode; the
@@ -6,7 +6,7 @@
 # stage plus per-link payload x0.5-x1.5 and a 0-1 step action delay; a two-step history of
 # (q, qd, a) and the previous action in the observation; torque-rate and joint-speed
 # penalties; run-on episodes from Stage 3; the best model by control. docs/FIDELITY.md gives
-# every limit and its source; README "Deployable control" the figures. The bundled model
+# every limit and its source; results/deploy/README.md the figures. The bundled model
 # (models/curriculum_sac_her_deploy) is seed 601's. Needs the SBX extra for this backend
 # (pip install '.[sbx]'; scripts/setup.sh has it); --backend sb3 trains the same SAC, slower.
 algo: curriculum-sac-her

@@ -1,4 +1,4 @@
-# The smooth-control profile (#5), chosen by measurement: identical to smooth_f (seed 501 was
+# The smooth-control profile, chosen by measurement: identical to experiments/screening/smooth_f.yaml (seed 501 was
 # run under that name). Torque-rate and joint-speed penalties, the previous action in the
 # observation, run-on episodes from Stage 3, and a per-joint action scale
 # min(300, M_ii(home) x 10 rad/s x 60 Hz) N·m (docs/FIDELITY.md "Action scale").

@@ -1,5 +1,5 @@
-# Screening candidate for the deploy profile (#11), kept reproducible:
-#   iiwa-rl train --profile screening/deploy_a --seed 601 --steps 150000 --out runs/deploy/deploy_a/seed601
+# Screening candidate for the deploy profile, kept reproducible:
+#   iiwa-rl train --config experiments/screening/deploy_a.yaml --seed 601 --steps 150000 --out runs/deploy/deploy_a/seed601
 # The real arm (docs/FIDELITY.md "Joint limits"): the LBR iiwa 14 R820's per-joint speed caps
 # and torque limits, gravity compensation as in its torque mode, and the paper's future-work
 # randomization in every stage (per-link mass, here widened to x0.5-x1.5 to cover a payload

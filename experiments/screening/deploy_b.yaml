@@ -1,10 +1,10 @@
-# Screening candidate for the deploy profile (#11), kept reproducible:
-#   iiwa-rl train --profile screening/deploy_b --backend sbx --seed 601 --steps 150000 --out runs/deploy/deploy_b/seed601
+# Screening candidate for the deploy profile, kept reproducible:
+#   iiwa-rl train --config experiments/screening/deploy_b.yaml --backend sbx --seed 601 --steps 150000 --out runs/deploy/deploy_b/seed601
 # deploy_a with first-touch success (success_dwell_steps 1) for the curriculum and the
 # Stage 1-2 terminations, as in `smooth`: deploy_a's 30-step dwell left the curriculum at
 # Stage 1 (rolling success 0.00 by dwell, first-touch evaluation success 0.03-0.10 to 50k
 # steps). Zero-action Stage-1 first-touch success with these physics is 0.32 against the
-# random policy's 0.42 (README "Deployable control"), so Stage 1 stays unsolved by doing
+# random policy's 0.42 (results/deploy/README.md), so Stage 1 stays unsolved by doing
 # nothing; holding is learned from Stage 3's run-on episodes (reward 0 per step inside δ)
 # and judged at evaluation with `--task success_dwell_steps=30`.
 # Result that decided it: seed 601 on SBX, 150k steps (2026-12-19, 8dcbdf4; best model at 60k): Stage 2 at 16,469,

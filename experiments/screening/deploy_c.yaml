@@ -1,5 +1,5 @@
-# Screening candidate for the deploy profile (#11), kept reproducible:
-#   iiwa-rl train --profile screening/deploy_c --backend sbx --seed 601 --steps 150000 --out runs/deploy/deploy_c/seed601
+# Screening candidate for the deploy profile, kept reproducible:
+#   iiwa-rl train --config experiments/screening/deploy_c.yaml --backend sbx --seed 601 --steps 150000 --out runs/deploy/deploy_c/seed601
 # deploy_b with half the action scale: deploy_b held (hold 0.90-0.94 from 60k) but like a
 # bang-bang controller against the R820's speed caps: worst-joint chatter 0.13-0.23, action
 # rate ~1.0, ~4,000 speed clamps per 500-step episode (28 % of the joint-steps at a cap), EE

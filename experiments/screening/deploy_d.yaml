@@ -1,5 +1,5 @@
-# Screening candidate for the deploy profile (#11), kept reproducible:
-#   iiwa-rl train --profile screening/deploy_d --backend sbx --seed 601 --steps 150000 --out runs/deploy/deploy_d/seed601
+# Screening candidate for the deploy profile, kept reproducible:
+#   iiwa-rl train --config experiments/screening/deploy_d.yaml --backend sbx --seed 601 --steps 150000 --out runs/deploy/deploy_d/seed601
 # deploy_b with 4x the action-rate penalty (0.5 -> 2.0): deploy_b's policy held the goal
 # (hold 0.90-0.94 from 60k) by switching between full actions, action rate ~1.0 and
 # worst-joint chatter 0.13-0.23; the penalty -λ‖a_t − a_{t−1}‖²/7 makes that cost ~0.3 per

@@ -1,5 +1,5 @@
-# Screening candidate for the deploy profile (#11), kept reproducible:
-#   iiwa-rl train --profile screening/deploy_e --backend sbx --seed 601 --steps 150000 --out runs/deploy/deploy_e/seed601
+# Screening candidate for the deploy profile, kept reproducible:
+#   iiwa-rl train --config experiments/screening/deploy_e.yaml --backend sbx --seed 601 --steps 150000 --out runs/deploy/deploy_e/seed601
 # deploy_c (half deploy_b's action scale) with a joint-speed penalty that the R820's speeds
 # feel (μ 0.2 -> 100): deploy_c brought worst-joint chatter to 0.05 (deploy_b 0.14) by 60k
 # steps but still arrived at 0.73 m/s with 24 % of the joint-steps at a speed cap. The penalty

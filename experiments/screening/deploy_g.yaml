@@ -1,5 +1,5 @@
-# Screening candidate for the deploy profile (#11), kept reproducible:
-#   iiwa-rl train --profile screening/deploy_g --backend sbx --seed 601 --steps 150000 --out runs/deploy/deploy_g/seed601
+# Screening candidate for the deploy profile, kept reproducible:
+#   iiwa-rl train --config experiments/screening/deploy_g.yaml --backend sbx --seed 601 --steps 150000 --out runs/deploy/deploy_g/seed601
 # deploy_c with arrival shaping, v_ref 0.5 m/s (task.goal_speed_ref): a step that ends within δ
 # earns −min(1, (v_EE / v_ref)²) instead of 0. deploy_c met 12 of 14 deploy targets but arrived
 # at 0.88 m/s (target 0.5) and held 0.948 (0.95); deploy_e's joint-speed penalty (μ 100) slowed

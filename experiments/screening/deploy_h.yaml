@@ -1,5 +1,5 @@
-# Screening candidate for the deploy profile (#11), kept reproducible:
-#   iiwa-rl train --profile screening/deploy_h --backend sbx --seed 601 --steps 150000 --out runs/deploy/deploy_h/seed601
+# Screening candidate for the deploy profile, kept reproducible:
+#   iiwa-rl train --config experiments/screening/deploy_h.yaml --backend sbx --seed 601 --steps 150000 --out runs/deploy/deploy_h/seed601
 # deploy_g (arrival shaping, v_ref 0.5 m/s) with the cost of a step within δ capped at 4
 # instead of 1 (task.goal_speed_cap). deploy_f and deploy_g arrived no slower than deploy_c
 # (0.68-0.81 m/s) because with the cap at 1 a fast step inside the ball costs what a step

@@ -1,5 +1,5 @@
-# Screening candidate for the deploy profile (#11), kept reproducible:
-#   iiwa-rl train --profile screening/deploy_i --backend sbx --seed 601 --steps 150000 --out runs/deploy/deploy_i/seed601
+# Screening candidate for the deploy profile, kept reproducible:
+#   iiwa-rl train --config experiments/screening/deploy_i.yaml --backend sbx --seed 601 --steps 150000 --out runs/deploy/deploy_i/seed601
 # deploy_h with the cost of a fast step within δ capped at 16 instead of 4: deploy_h's
 # 2-4 per fast step inside the ball was about what the extra steps of a slower reach
 # outside cost, so the arrival stayed at 0.72-0.84 m/s; at 16 (reached at 2 m/s) the 3-4 fast

@@ -1,5 +1,5 @@
-# Screening candidate for the deploy profile (#11), kept reproducible:
-#   iiwa-rl train --profile screening/deploy_j --backend sbx --seed 601 --steps 150000 --out runs/deploy/deploy_j/seed601
+# Screening candidate for the deploy profile, kept reproducible:
+#   iiwa-rl train --config experiments/screening/deploy_j.yaml --backend sbx --seed 601 --steps 150000 --out runs/deploy/deploy_j/seed601
 # deploy_c under the controller's Cartesian speed limit (sim.ee_speed_limit 0.45 m/s: every
 # joint's speed scaled down together when the EE would move faster), on the simulator whose
 # per-joint caps hold the angles too (from 2026-12-20; before, deploy_c's best model moved

@@ -1,5 +1,5 @@
-# Screening candidate for the deploy profile (#11), kept reproducible:
-#   iiwa-rl train --profile screening/deploy_k --backend sbx --seed 601 --steps 150000 --out runs/deploy/deploy_k/seed601
+# Screening candidate for the deploy profile, kept reproducible:
+#   iiwa-rl train --config experiments/screening/deploy_k.yaml --backend sbx --seed 601 --steps 150000 --out runs/deploy/deploy_k/seed601
 # deploy_j (which meets every deploy target on seeds 601-603) plus a cost on moving inside
 # the ball: a step ending within delta costs -min(0.5, (v_EE / 0.2 m/s)^2) instead of 0
 # (task.goal_speed_ref / goal_speed_cap, env_core.goal_speed_cost; HER relabels with it).

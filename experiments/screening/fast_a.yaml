@@ -1,5 +1,5 @@
-# Screening candidate for the `fast` profile (#12), kept reproducible:
-#   iiwa-rl train --profile screening/fast_a --seed 701 --out runs/fast/fast_a/seed701
+# Screening candidate for the `fast` profile, kept reproducible:
+#   iiwa-rl train --config experiments/screening/fast_a.yaml --seed 701 --out runs/fast/fast_a/seed701
 # SAC+HER straight on Stage 3 (no curriculum), the rl-zoo3 Fetch/Panda-reach sizes: [64, 64],
 # learning rate 1e-3, γ 0.95, evaluations every 2,000 steps (30 episodes, the protocol's).
 # Result that decided it: seed 701 (2026-12-18, SB3): success 0.63 at 20k, not converged (the

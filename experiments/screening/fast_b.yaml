@@ -1,8 +1,8 @@
-# Screening candidate for the `fast` profile (#12), kept reproducible:
-#   iiwa-rl train --profile screening/fast_b --seed 701 --out runs/fast/fast_b/seed701
+# Screening candidate for the `fast` profile, kept reproducible:
+#   iiwa-rl train --config experiments/screening/fast_b.yaml --seed 701 --out runs/fast/fast_b/seed701
 # fast_a with the curriculum, its window cut to 20 episodes (100 would need more episodes
 # than 20k steps hold while the arm still fails its 500-step episodes).
-# Result that decided it: not run yet (README "Speed").
+# Result that decided it: not run yet (results/fast/README.md).
 algo: curriculum-sac-her
 profile: default
 steps: 20000

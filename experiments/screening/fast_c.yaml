@@ -1,8 +1,8 @@
-# Screening candidate for the `fast` profile (#12), kept reproducible:
-#   iiwa-rl train --config config/train/screening/fast_c.yaml --seed 701 --out runs/fast/fast_c/seed701
+# Screening candidate for the `fast` profile, kept reproducible:
+#   iiwa-rl train --config experiments/screening/fast_c.yaml --seed 701 --out runs/fast/fast_c/seed701
 # fast_b (curriculum, window 20; [64, 64]; lr 1e-3; γ 0.95) on the SBX backend with two
 # updates per env step (an update costs ~1.6 ms there at these sizes).
-# Result that decided it: not run yet (README "Speed").
+# Result that decided it: not run yet (results/fast/README.md).
 algo: curriculum-sac-her
 profile: default
 steps: 20000

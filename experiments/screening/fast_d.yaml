@@ -1,5 +1,5 @@
-# Screening candidate for the `fast` profile (#12), kept reproducible:
-#   iiwa-rl train --config config/train/screening/fast_d.yaml --seed 701 --out runs/fast/fast_d/seed701
+# Screening candidate for the `fast` profile, kept reproducible:
+#   iiwa-rl train --config experiments/screening/fast_d.yaml --seed 701 --out runs/fast/fast_d/seed701
 # fast_a (SAC+HER straight on Stage 3; [64, 64]; lr 1e-3; γ 0.95) on the SBX backend with
 # two updates per env step.
 # Result that decided it: seed 701 (2026-12-18, under load): success 0.03/0.10/0.10/0.07/0.53/0.63/0.80/0.77/0.80/1.00

@@ -1,5 +1,5 @@
-# Screening candidate for the `fast` profile (#12), kept reproducible:
-#   iiwa-rl train --config config/train/screening/fast_f.yaml --seed 701 --out runs/fast/fast_f/seed701
+# Screening candidate for the `fast` profile, kept reproducible:
+#   iiwa-rl train --config experiments/screening/fast_f.yaml --seed 701 --out runs/fast/fast_f/seed701
 # fast_e (SAC+HER on Stage 3, SBX, [64, 64], lr 1e-3, γ 0.95, 4 updates per env step) with
 # DroQ's critics (layer norm, dropout 0.01): the regularization DroQ adds for many updates
 # per step.

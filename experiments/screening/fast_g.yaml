@@ -1,5 +1,5 @@
-# Screening candidate for the `fast` profile (#12), kept reproducible:
-#   iiwa-rl train --config config/train/screening/fast_g.yaml --seed 701 --out runs/fast/fast_g/seed701
+# Screening candidate for the `fast` profile, kept reproducible:
+#   iiwa-rl train --config experiments/screening/fast_g.yaml --seed 701 --out runs/fast/fast_g/seed701
 # fast_e with 3 updates per env step instead of 4 (a quarter less update time per step, for
 # the 3-minute budget).
 # Result that decided it: seed 701: converged at 16,000; seed 702: .07 .07 .03 .03 .30 .40 .50 .37 .53 .90,

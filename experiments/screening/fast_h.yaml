@@ -1,5 +1,5 @@
-# Screening candidate for the `fast` profile (#12), kept reproducible:
-#   iiwa-rl train --config config/train/screening/fast_h.yaml --seed 701 --out runs/fast/fast_h/seed701
+# Screening candidate for the `fast` profile, kept reproducible:
+#   iiwa-rl train --config experiments/screening/fast_h.yaml --seed 701 --out runs/fast/fast_h/seed701
 # fast_e (SAC+HER on Stage 3, SBX, [64, 64], lr 1e-3, γ 0.95, 4 updates per env step) with
 # its exploration actions drawn in NumPy (sac.rollout_actor: numpy — the same squashed
 # Gaussian without two JAX dispatches per env step), on the one-pass HER sampler (937132e)

@@ -1,5 +1,5 @@
-# Screening candidate for the `fast` profile (#12), kept reproducible:
-#   iiwa-rl train --config config/train/screening/fast_i.yaml --seed 701 --out runs/fast/fast_i/seed701
+# Screening candidate for the `fast` profile, kept reproducible:
+#   iiwa-rl train --config experiments/screening/fast_i.yaml --seed 701 --out runs/fast/fast_i/seed701
 # fast_h (SAC+HER on Stage 3, SBX, [64, 64], lr 1e-3, γ 0.95, 4 updates per env step, NumPy
 # rollout actor) with 50-step training episodes (train_episode_steps; evaluation keeps the
 # protocol's 500): a trained policy first reaches in 3–12 steps (fast_e's final

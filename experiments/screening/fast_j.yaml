@@ -1,5 +1,5 @@
-# Screening candidate for the `fast` profile (#12), kept reproducible:
-#   iiwa-rl train --config config/train/screening/fast_j.yaml --seed 701 --out runs/fast/fast_j/seed701
+# Screening candidate for the `fast` profile, kept reproducible:
+#   iiwa-rl train --config experiments/screening/fast_j.yaml --seed 701 --out runs/fast/fast_j/seed701
 # fast_i with 2 updates per env step instead of 4: the update is ~2/3 of fast_i's time per
 # step (90 env steps/s at load 3), and with 50-step training episodes fast_i converged at
 # 4,000 steps on 4 of 4 seeds, so half the updates may still converge well inside 20k.

@@ -1,11 +1,11 @@
-# Screening candidate for smooth control (#5), kept reproducible:
-#   iiwa-rl train --profile screening/smooth_b --seed 501 --out runs/smooth_b/curriculum-sac-her/seed501
-# Result that decided it (README "Smooth control", results/smooth_screening.md): not run at
+# Screening candidate for smooth control, kept reproducible:
+#   iiwa-rl train --config experiments/screening/smooth_b.yaml --seed 501 --out runs/smooth_b/curriculum-sac-her/seed501
+# Result that decided it (results/runs/README.md, results/smooth_screening.md): not run at
 # length: superseded by smooth_f (smooth_b + a per-joint action scale), which met every
 # target.
 #
-# Candidate for #5: smooth_a plus a joint-speed penalty
-# -0.2 |qdot * 0.1|^2 / 7 (SPEC probe: halves the EE speed at reach).
+# Candidate for smooth control: smooth_a plus a joint-speed penalty
+# -0.2 |qdot * 0.1|^2 / 7 (an early one-seed probe: halves the EE speed at reach).
 algo: curriculum-sac-her
 profile: default
 steps: 300000

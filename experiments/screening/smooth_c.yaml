@@ -1,11 +1,11 @@
-# Screening candidate for smooth control (#5), kept reproducible:
-#   iiwa-rl train --profile screening/smooth_c --seed 501 --out runs/smooth_c/curriculum-sac-her/seed501
-# Result that decided it (README "Smooth control", results/smooth_screening.md): not run at
+# Screening candidate for smooth control, kept reproducible:
+#   iiwa-rl train --config experiments/screening/smooth_c.yaml --seed 501 --out runs/smooth_c/curriculum-sac-her/seed501
+# Result that decided it (results/runs/README.md, results/smooth_screening.md): not run at
 # length: the 2 rad/s cap was measured as smooth_j instead (reaches 3x slower, hold and
 # chatter short of the targets at 200k; not chosen).
 #
-# Candidate for #5: smooth_a with a 2 rad/s joint speed cap (closer to
-# the real LBR iiwa's 1.7-3.1 rad/s axis limits; SPEC probe: still learns, 1.0 from 60k).
+# Candidate for smooth control: smooth_a with a 2 rad/s joint speed cap (closer to
+# the real LBR iiwa's 1.7-3.1 rad/s axis limits; an early one-seed probe: still learns, 1.0 from 60k).
 algo: curriculum-sac-her
 profile: default
 steps: 300000

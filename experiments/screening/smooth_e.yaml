@@ -1,10 +1,10 @@
-# Screening candidate for smooth control (#5), kept reproducible:
-#   iiwa-rl train --profile screening/smooth_e --seed 501 --out runs/smooth_e/curriculum-sac-her/seed501
-# Result that decided it (README "Smooth control", results/smooth_screening.md): not run at
+# Screening candidate for smooth control, kept reproducible:
+#   iiwa-rl train --config experiments/screening/smooth_e.yaml --seed 501 --out runs/smooth_e/curriculum-sac-her/seed501
+# Result that decided it (results/runs/README.md, results/smooth_screening.md): not run at
 # length: with the penalties on from the start smooth_f reached Stage 3 sooner than default
 # (23865 vs 32234-44098 steps), so there was nothing for the ramp to fix.
 #
-# Candidate for #5: smooth_b with the penalties off until the
+# Candidate for smooth control: smooth_b with the penalties off until the
 # curriculum reaches Stage 3, then ramped in linearly over 50k steps (learn to reach
 # first, as fast as the default profile, then to reach gently and hold).
 algo: curriculum-sac-her

@@ -1,10 +1,10 @@
-# Screening candidate for smooth control (#5), kept reproducible:
-#   iiwa-rl train --profile screening/smooth_f --seed 501 --out runs/smooth_f/curriculum-sac-her/seed501
-# Result that decided it (README "Smooth control", results/smooth_screening.md): CHOSEN as
+# Screening candidate for smooth control, kept reproducible:
+#   iiwa-rl train --config experiments/screening/smooth_f.yaml --seed 501 --out runs/smooth_f/curriculum-sac-her/seed501
+# Result that decided it (results/runs/README.md, results/smooth_screening.md): CHOSEN as
 # the `smooth` profile (identical): seed 501, 300k; Stage 3 from 23865, hold 0.92-0.99 from
 # 100k, chatter max 0.04-0.16; held-out best (by control) meets every target.
 #
-# Candidate for #5, measured (seed 501, 300k; README "Smooth control"): chosen as the `smooth`
+# Candidate for smooth control, measured (seed 501, 300k; results/runs/README.md): chosen as the `smooth`
 # profile. It is smooth_b (torque-rate and joint-speed penalties,
 # previous action in the observation, run-on episodes from Stage 3) with a per-joint
 # action scale: N·m per unit action = min(300, M_ii(home) x 10 rad/s x 60 Hz), so one

@@ -1,10 +1,10 @@
-# Screening candidate for smooth control (#5), kept reproducible:
-#   iiwa-rl train --profile screening/smooth_g --seed 501 --out runs/smooth_g/curriculum-sac-her/seed501
-# Result that decided it (README "Smooth control", results/smooth_screening.md): failed:
+# Screening candidate for smooth control, kept reproducible:
+#   iiwa-rl train --config experiments/screening/smooth_g.yaml --seed 501 --out runs/smooth_g/curriculum-sac-her/seed501
+# Result that decided it (results/runs/README.md, results/smooth_screening.md): failed:
 # seed 501, stopped at 50k; never left Stage 1 (dwell success 0.00 at every evaluation,
 # rolling training success 0.00).
 #
-# Candidate for #5, measured (seed 501): never left Stage 1 in 50k steps (dwell success 0.00
+# Candidate for smooth control, measured (seed 501): never left Stage 1 in 50k steps (dwell success 0.00
 # at every evaluation); stopped. It is smooth_f's per-joint action scale and penalties with
 # a dwell (10 consecutive steps within 0.05 m end an episode as a success) instead of
 # run-on episodes.

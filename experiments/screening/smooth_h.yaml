@@ -1,10 +1,10 @@
-# Screening candidate for smooth control (#5), kept reproducible:
-#   iiwa-rl train --profile screening/smooth_h --seed 501 --out runs/smooth_h/curriculum-sac-her/seed501
-# Result that decided it (README "Smooth control", results/smooth_screening.md): not chosen:
+# Screening candidate for smooth control, kept reproducible:
+#   iiwa-rl train --config experiments/screening/smooth_h.yaml --seed 501 --out runs/smooth_h/curriculum-sac-her/seed501
+# Result that decided it (results/runs/README.md, results/smooth_screening.md): not chosen:
 # seed 501, stopped at 80k; hold 0.06 -> 0.59 over 20k-80k, chatter 0.05-0.19, no better than
 # smooth_f at the same steps (hold 0.85, chatter 0.10 at 80k).
 #
-# Candidate for #5, measured (seed 501, 80k): no better hold or chatter than smooth_f at the
+# Candidate for smooth control, measured (seed 501, 80k): no better hold or chatter than smooth_f at the
 # same steps; stopped. It is smooth_f (torque-rate and joint-speed penalties,
 # previous action in the observation, run-on episodes from Stage 3, per-joint action scale)
 # with gravity compensation, as the real LBR iiwa's torque mode gives it: the sim adds the

@@ -1,9 +1,9 @@
-# Screening candidate for smooth control (#5), kept reproducible:
-#   iiwa-rl train --profile screening/smooth_i --seed 501 --out runs/smooth_i/curriculum-sac-her/seed501
-# Result that decided it (README "Smooth control", results/smooth_screening.md): undecided:
+# Screening candidate for smooth control, kept reproducible:
+#   iiwa-rl train --config experiments/screening/smooth_i.yaml --seed 501 --out runs/smooth_i/curriculum-sac-her/seed501
+# Result that decided it (results/runs/README.md, results/smooth_screening.md): undecided:
 # seed 501, stopped at 30k (checkpoint kept); too early to say.
 #
-# Candidate for #5: smooth_f with a 5x stronger joint-speed penalty (mu 0.2 -> 1.0).
+# Candidate for smooth control: smooth_f with a 5x stronger joint-speed penalty (mu 0.2 -> 1.0).
 # Measured on smooth_f (seed 501, 80k-110k): hold 0.84-0.94 but chatter 7-16 % on joints
 # 1-4 and 6 while the EE stays near the goal: the redundant arm buzzes in its null space,
 # which the sparse reward does not see and mu = 0.2 prices at ~0.003 per step for one

@@ -1,11 +1,10 @@
-# Screening candidate for smooth control (#5), kept reproducible:
-#   iiwa-rl train --profile screening/smooth_j --seed 501 --out runs/smooth_j/curriculum-sac-her/seed501
-# Result that decided it (README "Smooth control", results/smooth_screening.md): not chosen:
+# Screening candidate for smooth control, kept reproducible:
+#   iiwa-rl train --config experiments/screening/smooth_j.yaml --seed 501 --out runs/smooth_j/curriculum-sac-her/seed501
+# Result that decided it (results/runs/README.md, results/smooth_screening.md): not chosen:
 # seed 501, stopped at 200k; reaches at 0.96-1.27 m/s (3x slower), hold 0.83-0.97 and chatter
 # max 0.06-0.21 from 40k to 200k, short of the targets `smooth` seeds reached.
 #
-# Candidate for #5 (a realistic joint speed cap), measured (seed 501, 200k; README "Smooth
-# control"): reaches at ~1.2 m/s, hold and chatter short of the targets at 200k; not
+# Candidate for smooth control (a realistic joint speed cap), measured (seed 501, 200k; results/runs/README.md): reaches at ~1.2 m/s, hold and chatter short of the targets at 200k; not
 # chosen. It is smooth_f's penalties, previous action and run-on, with the joint speed cap at 2 rad/s (the real LBR iiwa 7's axes: 1.7-3.1 rad/s;
 # PyBullet clamps every joint) instead of the URDF's 10, the observation's velocity scale
 # 0.5 (so a capped speed reads 1), and the per-joint action scale sized for that cap by

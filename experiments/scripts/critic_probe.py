@@ -4,10 +4,10 @@ the discounted return the policy then gets, the range of Q over every visited st
 reward -1 a step until success, Q is bounded by [-1/(1-gamma), 0]), and the share of action
 components saturated (|a| > 0.99).
 
-    PYTHONPATH=. .venv/bin/python scripts/critic_probe.py MODEL.zip [MODEL.zip ...] [--episodes 10] [--seed 5000000]
+    PYTHONPATH=. .venv/bin/python experiments/scripts/critic_probe.py MODEL.zip [MODEL.zip ...] [--episodes 10] [--seed 5000000]
 
 SAC and DDPG models (SB3 zips with their config beside them); SAC's Q is the smaller of its
-two critics. Measured the DDPG+HER collapses of the paper study (README, "The study so far").
+two critics. Measured the DDPG+HER collapses of the paper study (results/paper/README.md).
 """
 import argparse
 from pathlib import Path

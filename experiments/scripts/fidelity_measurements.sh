@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # Re-run every measurement behind docs/FIDELITY.md; prints each command and its figures.
-# Usage: bash scripts/fidelity_measurements.sh > docs/fidelity_measurements.txt
+# Usage: bash experiments/scripts/fidelity_measurements.sh > docs/fidelity_measurements.txt
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 R() { echo; echo "\$ $*"; "$@" 2>&1 | grep -v -e '^argv' -e 'build time'; }

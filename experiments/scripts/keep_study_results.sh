@@ -3,7 +3,7 @@
 # best model and its config, the log's tail), its ledger and runner log, and its robustness results into the results
 # folder to commit; never checkpoints, replay buffers, TensorBoard logs or final models.
 # Restore on another machine with: cp -r results/paper/runs/. runs/paper/
-# Usage: bash scripts/keep_study_results.sh [STUDY_DIR=runs/paper] [OUT=results/paper]
+# Usage: bash experiments/scripts/keep_study_results.sh [STUDY_DIR=runs/paper] [OUT=results/paper]
 #   KEEP_MODELS=0 keeps no model files (a study of many small runs whose models nobody deploys).
 set -euo pipefail
 cd "$(dirname "$0")/../.."

@@ -1,5 +1,5 @@
 """Joint speeds a model's episodes show in the angles (Δq · policy_hz) beside the speeds the
-simulator reports, each over the R820 caps: `python scripts/moved_speeds.py MODEL` (5 Stage-3
+simulator reports, each over the R820 caps: `python experiments/scripts/moved_speeds.py MODEL` (5 Stage-3
 episodes, seeds 2000-2004, 200 steps, termination off). Measured the per-joint clamp leak of
 2026-12-20 (docs/FIDELITY.md "Joint limits")."""
 import sys, numpy as np, torch

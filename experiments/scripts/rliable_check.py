@@ -5,7 +5,7 @@ need; measured 2026-12-22: rliable 1.2.0 installs beside numpy 2.4.6 / scipy 1.1
 arch 7.2.0 fails to import under pandas 3.1.2, so pandas < 3):
 
     python3 -m venv /tmp/rlvenv && /tmp/rlvenv/bin/pip install numpy==2.4.6 scipy==1.17.1 rliable "pandas<3"
-    /tmp/rlvenv/bin/python scripts/rliable_check.py > results/rliable_check.json
+    /tmp/rlvenv/bin/python experiments/scripts/rliable_check.py > results/rliable_check.json
 
 For every group of results/paper and results/ablation_fast it prints rliable's IQM point and
 95 % CI (50,000 reps, ``np.random.seed(0)``) beside ours from stats.json: final success, and

@@ -9,7 +9,7 @@ With --keep DIR, copies each run's small files (evaluations.json with every eval
 config.yaml, run_info.json) to DIR/<profile>/<algo>/seed<N>/, so the full learning curves
 can be committed without the models and replay buffers.
 
-Usage: .venv/bin/python scripts/summarize_runs.py [RUN_DIR ...] [--out results/training_summary] [--keep results/runs]
+Usage: .venv/bin/python experiments/scripts/summarize_runs.py [RUN_DIR ...] [--out results/training_summary] [--keep results/runs]
 """
 
 from __future__ import annotations

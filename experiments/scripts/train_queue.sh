@@ -3,8 +3,8 @@
 # logging to runs/<profile>/<algo>/seed<N>.log. A run with final_model.zip is skipped; one
 # with a checkpoint resumes from it; others start. Safe to re-run after a kill.
 #
-# Usage: bash scripts/train_queue.sh [-j PARALLEL] PROFILE:ALGO:SEED ...
-#   e.g. bash scripts/train_queue.sh -j 2 default:curriculum-sac-her:401 paper:curriculum-sac-her:401
+# Usage: bash experiments/scripts/train_queue.sh [-j PARALLEL] PROFILE:ALGO:SEED ...
+#   e.g. bash experiments/scripts/train_queue.sh -j 2 default:curriculum-sac-her:401 paper:curriculum-sac-her:401
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 PARALLEL=2
