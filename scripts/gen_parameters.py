@@ -2,7 +2,7 @@
 """Write docs/parameters.md from the nodes' parameter tables (pure Python, no rclpy).
 
 The tables are the ones the nodes declare and check their parameters from:
-``SIM_NODE_PARAMS`` (:mod:`iiwa_rl_sim.sim_core`), ``CURRICULUM_NODE_PARAMS``
+``SIM_NODE_PARAMS`` (:mod:`iiwa_rl_sim.sim_params`), ``CURRICULUM_NODE_PARAMS``
 (:mod:`iiwa_rl_curriculum.episodes`) and ``POLICY_NODE_PARAMS``
 (:mod:`iiwa_rl_policy.policy_params`), each a tuple of :class:`iiwa_rl_sim.params.ParamSpec`.
 ``test/test_docs.py`` regenerates the file and fails when the committed one differs.
@@ -24,11 +24,11 @@ from iiwa_rl_curriculum.episodes import CURRICULUM_NODE_PARAMS  # noqa: E402
 from iiwa_rl_policy.policy_params import POLICY_NODE_PARAMS  # noqa: E402
 from iiwa_rl_sim.config import SimConfig  # noqa: E402
 from iiwa_rl_sim.params import ParamSpec, show  # noqa: E402
-from iiwa_rl_sim.sim_core import SIM_NODE_PARAMS, SIM_PARAM_FIELDS  # noqa: E402
+from iiwa_rl_sim.sim_params import SIM_NODE_PARAMS, SIM_PARAM_FIELDS  # noqa: E402
 
 #: (node, its config file, the table, where the table lives)
 NODES = (
-    ("sim", "config/sim.yaml", SIM_NODE_PARAMS, "SIM_NODE_PARAMS in iiwa_rl_sim/sim_core.py"),
+    ("sim", "config/sim.yaml", SIM_NODE_PARAMS, "SIM_NODE_PARAMS in iiwa_rl_sim/sim_params.py"),
     ("curriculum", "config/curriculum.yaml", CURRICULUM_NODE_PARAMS,
      "CURRICULUM_NODE_PARAMS in iiwa_rl_curriculum/episodes.py"),
     ("policy", "config/policy.yaml", POLICY_NODE_PARAMS, "POLICY_NODE_PARAMS in iiwa_rl_policy/policy_params.py"),
