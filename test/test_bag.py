@@ -63,14 +63,21 @@ def _stack_messages(n: int = 240):
     return out
 
 
-def _write(writer, messages):
+def _write(writer, messages) -> list[tuple[str, bytes]]:
+    """Write ``messages``; returns (topic, the bytes written) of each. (Serialize once: the
+    CDR alignment padding rclpy leaves is not initialized, so two serializations of one
+    message may differ in those bytes.)"""
     types = {}
     for topic, typ, _, _ in messages:
         types.setdefault(topic, typ)
     for topic, typ in types.items():
         writer.add_topic(topic, typ, [bag.qos_profile(depth=100)])
+    written = []
     for topic, _, msg, t in messages:
-        writer.write(topic, rclpy_serialization.serialize_message(msg), t)
+        data = rclpy_serialization.serialize_message(msg)
+        writer.write(topic, data, t)
+        written.append((topic, data))
+    return written
 
 
 def _assert_same(decoded, original) -> None:
@@ -140,7 +147,7 @@ def test_stream_round_trip_decodes_with_our_schemas_only():
 def test_bag_directory_is_read_by_rosbags(tmp_path):
     messages = _stack_messages(240)
     with bag.BagWriter(tmp_path / "run1") as w:
-        _write(w, messages)
+        written = _write(w, messages)
     meta = yaml.safe_load((tmp_path / "run1" / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
     assert meta["version"] == 9 and meta["storage_identifier"] == "mcap"
     assert meta["relative_file_paths"] == ["run1_0.mcap"]
@@ -166,8 +173,7 @@ def test_bag_directory_is_read_by_rosbags(tmp_path):
         _assert_same(dec, orig)
     # our own reader agrees, bytes for bytes
     ours = list(bag.read_messages(tmp_path / "run1", ["/joint_states"]))
-    assert [m.data for m in ours] == [rclpy_serialization.serialize_message(m[2])
-                                      for m in messages if m[0] == "/joint_states"]
+    assert [m.data for m in ours] == [data for topic, data in written if topic == "/joint_states"]
 
 
 # ---------------------------------------------------------------------- chunking
