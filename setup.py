@@ -53,7 +53,8 @@ setup(
         "scipy>=1.17.1,<2",
     ],
     extras_require={
-        "test": ["pytest>=9.2.0,<10", "rosbags>=0.11.9,<0.12", "import-linter>=2.17,<3", "psutil>=7.2.2,<8"],  # import-linter: test_architecture; psutil: the Ray sockets test
+        "test": ["pytest>=9.2.0,<10", "rosbags>=0.11.9,<0.12", "import-linter>=2.17,<3", "psutil>=7.2.2,<8",
+                 "pytest-xdist>=3.8.0,<4"],  # import-linter: test_architecture; psutil: the Ray sockets test
         "ray": ["ray>=2.61.0,<3"],  # iiwa-rl study run --backend ray
         "render": ["imageio>=2.38.1,<3", "imageio-ffmpeg>=0.8.1,<0.9"],  # iiwa-rl render --out clip.mp4 (a GIF needs only Pillow)
         # iiwa-rl train --backend sbx (SBX's JAX SAC, iiwa_rl_policy/training/sbx_backend.py)

@@ -92,3 +92,24 @@ def zip_bomb(tmp_path_factory) -> Path:
     from zipbombs import make_zip_bomb
 
     return make_zip_bomb(tmp_path_factory.mktemp("bomb") / "bomb.zip")
+
+
+# ---------------------------------------------------------------------- the quick tier
+#: Modules of pure tests (no node, no DDS, no child process, no training): their tests form
+#: the quick tier (``pytest -m quick``, the edit loop's ≤ 60 s), except any marked ``slow``
+#: or using a fixture that starts processes or builds a model.
+QUICK_MODULES = frozenset({
+    "test_action_grid", "test_actor", "test_actuation", "test_architecture", "test_bag", "test_docs", "test_env",
+    "test_evaluation", "test_her", "test_launcher", "test_params", "test_perturbations", "test_run_stats",
+    "test_scheduler", "test_sim_core", "test_simulator", "test_study_report", "test_viewer",
+})
+PROCESS_FIXTURES = frozenset({"stack", "probe", "domain_id", "bin_dir", "subprocess_env", "tiny_model", "stack_bag"})
+
+
+def pytest_collection_modifyitems(config, items):
+    quick = pytest.mark.quick
+    for item in items:
+        module = item.module.__name__.rsplit(".", 1)[-1] if item.module is not None else ""
+        if module in QUICK_MODULES and item.get_closest_marker("slow") is None \
+                and not PROCESS_FIXTURES & set(getattr(item, "fixturenames", ())):
+            item.add_marker(quick)

@@ -106,6 +106,7 @@ def test_no_termination_runs_to_time_limit():
     env.close()
 
 
+@pytest.mark.slow  # 4 s of resets
 def test_stage_set_at_run_time_changes_goal_box(env):
     lo3 = np.array(GOAL_CENTER) - STAGE_HALF_EXTENTS[2]
     hi3 = np.array(GOAL_CENTER) + STAGE_HALF_EXTENTS[2]
