@@ -55,6 +55,7 @@ in full).
 
 from __future__ import annotations
 
+import collections
 import sys
 import time
 
@@ -128,7 +129,8 @@ class SimNode(Node):
         self.marker_period = 1.0 / rate if rate > 0 else None
         self._next_marker = 0.0
         self.outcome = GoalOutcome(self.get_parameter("distance_threshold").value)
-        self.trail = Trail()
+        self.trail = Trail(300)  # 10 s at 30 Hz
+        self._trail_points = collections.deque(maxlen=300)  # the same points as messages, built once each
         if self.marker_period is not None:
             self.marker_pub = self.create_publisher(MarkerArray, "/visualization_marker_array", 10)
             self.create_subscription(PointStamped, "/curriculum/goal", self.goal_callback, EPISODE_QOS)
@@ -335,13 +337,16 @@ class SimNode(Node):
         """Free run: the curriculum's goal of the episode (lock-step: the sim's own)."""
         if self.lockstep is None and self.outcome.set_goal((msg.point.x, msg.point.y, msg.point.z)):
             self.trail.clear()
+            self._trail_points.clear()
 
     def publish_markers(self, q: np.ndarray, ee: np.ndarray, stamp: tuple[int, int]) -> None:
         """The links at ``q``, the goal ball coloured by the outcome so far, the EE trail:
         one MarkerArray stamped as the joint state it was drawn from."""
         if self.lockstep is not None and self.outcome.set_goal(self.lockstep.goal):
             self.trail.clear()
+            self._trail_points.clear()
         self.trail.add(ee)
+        self._trail_points.append(Point(x=float(ee[0]), y=float(ee[1]), z=float(ee[2])))
         state = self.outcome.update(ee, self.sim.safety_stop is not None)
         specs = arm_markers(q) + [self.trail.marker()]
         if self.outcome.goal is not None:
@@ -360,7 +365,8 @@ class SimNode(Node):
             m.color = ColorRGBA(r=spec.color[0], g=spec.color[1], b=spec.color[2], a=spec.color[3])
             m.mesh_resource = spec.mesh
             m.frame_locked = False
-            m.points = [Point(x=x, y=y, z=z) for x, y, z in spec.points]
+            if spec.kind == "line_strip":
+                m.points = list(self._trail_points)
             msg.markers.append(m)
         self.marker_pub.publish(msg)
 
