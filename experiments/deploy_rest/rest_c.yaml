@@ -1,4 +1,6 @@
-# At-rest candidate c (rest_b with the controller damping that caps joint speeds). Probe (the aggressive random
+# At-rest candidate c (rest_b with the controller damping that caps joint speeds). Result (seed 601, SBX,
+# stopped at 40k of 100k): still Stage 1, 17-29 of 30 evaluation episodes stopped (joints 1, 3, 7, then the
+# EE at 0.495 m/s), training success 0.51-0.72; rejected for rest_d. Probe (the aggressive random
 # command, 10 Stage-3 episodes): no joint-speed stop left, 10 of 10 still stop on the EE speed (0.495-0.526 m/s):
 # the policy must learn to keep the EE under 0.45 m/s (a stop costs 100).
 # It is the deploy profile on the honest simulator plus
