@@ -11,9 +11,9 @@ the policy node all use the same chain, each step of it exactly once:
 2. **delay**: the command applied is the one sent ``delay`` commands earlier (zero before);
 3. **latency**: a new command takes effect ``latency`` s after it arrives; on the physics
    step the switch falls in, the torque is the time-weighted mix of the old and new one;
-4. **joint damping** (optional, ``controller_damping`` D): −D·q̇ from the measured speeds, as
-   the real arm's torque mode overlays the command on a joint impedance controller with
-   stiffness 0;
+4. **joint damping** (optional): −D·q̇ (``controller_damping``, per joint) and −M̂(q)·ζ·q̇
+   (``damping_rate``, through the nominal mass matrix) from the measured speeds, as the real
+   arm's torque mode overlays the command on a joint impedance controller with stiffness 0;
 5. **Cartesian speed term** (optional): above ``ee_speed_limit`` a Cartesian damping force
    F = −k_c (‖v‖ − v_max) v̂ acts through Jᵀ — a torque, never a state change;
 6. **effort limits** (ros2_control ``joint_limits``, :func:`effort_bounds`): no effort that
@@ -199,7 +199,8 @@ class Actuator:
 
     # ------------------------------------------------------------------ one physics step
     def torque(self, q: Vector | None, qd: Vector | None, gravity: Callable[[Vector], Vector] | None = None,
-               ee_jacobian: Callable[[Vector], Vector] | None = None) -> Vector:
+               ee_jacobian: Callable[[Vector], Vector] | None = None,
+               mass_matrix: Callable[[Vector], Vector] | None = None) -> Vector:
         """The torque the motors apply on the next physics step (N·m, (7,)), from the
         command in force and the measured state ``q``, ``qd``; ``gravity(q)`` is the
         nominal gravity torque (with ``gravity_compensation``), ``ee_jacobian(q)`` the
@@ -221,6 +222,8 @@ class Actuator:
         self.since_command += 1
         if self.damping is not None:
             tau = tau - self.damping * qd
+        if cfg.damping_rate and mass_matrix is not None:
+            tau = tau - cfg.damping_rate * (mass_matrix(q) @ qd)
         if self.limits_effort:
             if cfg.ee_speed_limit is not None and ee_jacobian is not None and cfg.ee_speed_gain > 0:
                 jac = ee_jacobian(q)

@@ -111,6 +111,12 @@ class SimConfig:
             of the limits the safety monitor watches (1: the same; ros2_control's
             ``max_velocity`` set below the drive's, so coupling and delay overshoot into the
             margin, not into a stop).
+        damping_rate: ζ, 1/s — the controller's damping through its model of the arm:
+            −M̂(q) ζ q̇ (M̂ the nominal mass matrix) added to every physics step's command
+            before the limiter, so every mode of the arm decays at the rate ζ whatever its
+            inertia (explicit per-joint damping ``controller_damping`` is unstable at 240 Hz
+            where two joint axes align and the mode between them is light; this stays stable
+            for ζ·dt < 2, and with the real masses off the model by ×m, for ζ·dt·m < 2). 0 = off.
         controller_damping: the controller's joint damping D, N·m·s/rad, (7,) (None: off):
             −D·q̇ from the measured speeds is added to every physics step's command, before
             the limiter — the real arm's torque mode, whose commanded torque overlays a
@@ -155,6 +161,7 @@ class SimConfig:
     safety_monitor: bool = False
     safety_tolerance: float = 0.1
     soft_velocity_factor: float = 1.0
+    damping_rate: float = 0.0
     controller_damping: tuple[float, ...] | None = None
 
     def __post_init__(self) -> None:
@@ -196,7 +203,7 @@ class SimConfig:
         )
         _check(self.joint_friction >= 0, f"joint_friction must be >= 0 N·m, got {self.joint_friction}")
         for name, unit in (("k_position", "1/s"), ("soft_limit_margin", "rad"), ("ee_speed_gain", "N·s/m"),
-                           ("safety_tolerance", ""), ("soft_velocity_factor", "")):
+                           ("safety_tolerance", ""), ("soft_velocity_factor", ""), ("damping_rate", "1/s")):
             v = getattr(self, name)
             _check(isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) and v >= 0,
                    f"{name} must be a finite number >= 0 {unit}, got {v!r}".replace("  ", " "))

@@ -46,6 +46,7 @@ SIM_PARAM_FIELDS: tuple[str, ...] = (
     "safety_monitor",
     "safety_tolerance",
     "soft_velocity_factor",
+    "damping_rate",
     "controller_damping",
 )
 
@@ -155,6 +156,8 @@ def _sim_node_params() -> tuple[ParamSpec, ...]:
                   doc="the monitor trips at limit x (1 + tolerance)"),
         ParamSpec("soft_velocity_factor", "float", d["soft_velocity_factor"], "(0, 1]",
                   doc="the limiter's speed bounds as a factor of the monitored limits"),
+        ParamSpec("damping_rate", "float", d["damping_rate"], "[0, 480]", "1/s",
+                  doc="the controller's damping through the nominal mass matrix, -M(q) ζ q̇; 0 = none"),
         ParamSpec("controller_damping", "floats", d["controller_damping"], "[0, 100000]", "N·m·s/rad",
                   length=NUM_JOINTS, doc="the controller's joint damping -D·q̇ (torque mode's joint impedance, "
                   "stiffness 0); all 0 = none"),

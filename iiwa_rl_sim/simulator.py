@@ -164,8 +164,9 @@ class IiwaSimulator:
             self._connect_nominal_model()
             self._gravity = self.gravity_torque
         self._jacobian = self.ee_jacobian if cfg.effort_limiter and cfg.ee_speed_limit is not None else None
+        self._mass_matrix = self.mass_matrix if cfg.damping_rate > 0 else None
         self._reads_state = (cfg.gravity_compensation or cfg.effort_limiter or cfg.safety_monitor
-                            or cfg.controller_damping is not None)
+                            or cfg.controller_damping is not None or cfg.damping_rate > 0)
         self.reset()
 
     def _connect_nominal_model(self) -> int:
@@ -194,6 +195,13 @@ class IiwaSimulator:
             self._model_robot, [float(x) for x in q], zeros, zeros, physicsClientId=self._model_cid
         )
         return np.asarray(tau, dtype=np.float64)
+
+    def mass_matrix(self, q: np.ndarray) -> np.ndarray:
+        """The nominal arm's joint-space mass matrix at ``q`` (kg·m², (7, 7)): the controller's
+        model (URDF masses), unaffected by the randomization."""
+        self._connect_nominal_model()
+        m = p.calculateMassMatrix(self._model_robot, [float(x) for x in q], physicsClientId=self._model_cid)
+        return np.asarray(m, dtype=np.float64)
 
     # ------------------------------------------------------------------ setup
     def _build_world(self) -> None:
@@ -365,7 +373,7 @@ class IiwaSimulator:
         q = qd = None
         if self._reads_state:
             q, qd = self.joint_state()
-        tau = self.actuator.torque(q, qd, self._gravity, self._jacobian)
+        tau = self.actuator.torque(q, qd, self._gravity, self._jacobian, self._mass_matrix)
         # CRUCIAL: a PyBullet torque lasts one stepSimulation only; it is set on every step.
         p.setJointMotorControlArray(rid, self.joint_indices, p.TORQUE_CONTROL, forces=tau.tolist(),
                                     physicsClientId=cid)

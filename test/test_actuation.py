@@ -3,6 +3,7 @@ alone: real PyBullet throughout (iiwa_rl_sim.actuation, iiwa_rl_sim.simulator)."
 
 from __future__ import annotations
 
+import dataclasses
 import hashlib
 import json
 from pathlib import Path
@@ -24,11 +25,17 @@ from iiwa_rl_sim.env import IiwaReachEnv
 from iiwa_rl_sim.simulator import URDF_PATH, IiwaSimulator
 
 PINNED = Path(__file__).parent / "data" / "pinned_trajectories.json"
-PROFILES = ("default", "paper", "deploy", "fast", "smooth")
+PROFILES = ("default", "paper", "deploy", "fast", "smooth", "deploy+damping")
 R820 = dict(max_torque=320.0, joint_velocity_limits=V, joint_torque_limits=T, gravity_compensation=True)
 
 
 def profile(name: str) -> TrainConfig:
+    """A shipped profile; ``deploy+damping``: the deploy profile with the controller's damping
+    (per joint and through the mass matrix) and the speed margin on."""
+    if name == "deploy+damping":
+        cfg = TrainConfig.load(profile_path("deploy"))
+        return dataclasses.replace(cfg, sim={**cfg.sim, "damping_rate": 20.0, "soft_velocity_factor": 0.8,
+                                             "controller_damping": [5.0, 8.0, 2.0, 2.0, 0.2, 0.1, 0.01]})
     return TrainConfig.load(profile_path(name))
 
 

@@ -1,4 +1,7 @@
-# At-rest candidate d: rest_c with a stronger controller (the aggressive random command of the probe below stops
+# At-rest candidate d. Result (seed 601, SBX, stopped at 20k): 30 then 18 of 30 evaluation episodes stopped
+# (training success 0.60, 0.78, still Stage 1), joint 6
+# at 3.4-3.9 rad/s: per-joint damping this strong is unstable where joint axes align (see rest_e). Rejected.
+# What it was: rest_c with a stronger controller (the aggressive random command of the probe below stops
 # 3 of 10 Stage-3 episodes, against 10 of 10 for rest_c):
 #  - controller damping D = torque_scale / (0.6 R820 speed): a full action settles at 0.6 of a joint's limit
 #    (D dt / I_min <= 1.77 at 240 Hz: stable at every pose);
