@@ -60,6 +60,36 @@ def scale_action(action: Vector, torque_limit: float | Vector, torque_scale: Vec
     return np.minimum(np.maximum(action * torque_scale, -torque_limit), torque_limit)
 
 
+def velocity_bounds(q: Vector, max_velocity: Vector, soft_lower: Vector, soft_upper: Vector,
+                    k_position: float | Vector) -> tuple[Vector, Vector]:
+    """The speed bounds of ros2_control's soft limits: ``v_lo = clamp(-k_p (q - q_soft_lo),
+    -v_max, v_max)``, ``v_hi = clamp(-k_p (q - q_soft_hi), -v_max, v_max)``."""
+    v_lo = np.clip(-k_position * (q - soft_lower), -max_velocity, max_velocity)
+    v_hi = np.clip(-k_position * (q - soft_upper), -max_velocity, max_velocity)
+    return v_lo, v_hi
+
+
+def model_limited(tau: Vector, qd: Vector, mass: Vector, v_lo: Vector, v_hi: Vector, horizon: float,
+                  jacobian: Vector | None = None, ee_limit: float | None = None) -> Vector:
+    """The command ``tau`` (N·m, gravity compensation not included) with the acceleration it asks
+    of the arm model, a = M̂⁻¹ τ, clamped so that no joint's speed would leave [v_lo, v_hi]
+    within ``horizon`` s: a_c = clip(a, (v_lo - q̇)/h, (v_hi - q̇)/h); with the EE's Jacobian
+    and a Cartesian limit, the joint speeds that would follow, q̇ + a_c h, are scaled down
+    until the EE's speed is within it; τ' = τ + M̂ (a_c - a). The joints are coupled through
+    M̂, so a joint that another's torque would drag past its limit is held too (a per-joint
+    limiter cannot see that); torque only, from the model."""
+    a = np.linalg.solve(mass, tau)
+    clamped = np.minimum(np.maximum(a, (v_lo - qd) / horizon), (v_hi - qd) / horizon)
+    if jacobian is not None and ee_limit is not None:
+        ahead = qd + clamped * horizon
+        speed = float(np.linalg.norm(jacobian @ ahead))
+        if speed > ee_limit:
+            clamped = (ahead * (ee_limit / speed) - qd) / horizon
+    if np.array_equal(clamped, a):
+        return tau
+    return tau + mass @ (clamped - a)
+
+
 def effort_bounds(q: Vector, qd: Vector, max_velocity: Vector, max_effort: Vector, soft_lower: Vector,
                   soft_upper: Vector, k_position: float | Vector, k_velocity: Vector) -> tuple[Vector, Vector]:
     """ros2_control's soft joint limits for an effort-controlled joint (``joint_limits``,
@@ -67,8 +97,7 @@ def effort_bounds(q: Vector, qd: Vector, max_velocity: Vector, max_effort: Vecto
     ``v_lo = clamp(-k_p (q - q_soft_lo), -v_max, v_max)``, ``v_hi = clamp(-k_p (q - q_soft_hi), -v_max, v_max)``,
     those give effort bounds ``e_lo = clamp(-k_v (q̇ - v_lo), -e_max, e_max)``,
     ``e_hi = clamp(-k_v (q̇ - v_hi), -e_max, e_max)``; a command is clamped into [e_lo, e_hi]."""
-    v_lo = np.clip(-k_position * (q - soft_lower), -max_velocity, max_velocity)
-    v_hi = np.clip(-k_position * (q - soft_upper), -max_velocity, max_velocity)
+    v_lo, v_hi = velocity_bounds(q, max_velocity, soft_lower, soft_upper, k_position)
     e_lo = np.clip(-k_velocity * (qd - v_lo), -max_effort, max_effort)
     e_hi = np.clip(-k_velocity * (qd - v_hi), -max_effort, max_effort)
     return e_lo, e_hi
@@ -225,6 +254,13 @@ class Actuator:
         if cfg.damping_rate and mass_matrix is not None:
             tau = tau - cfg.damping_rate * (mass_matrix(q) @ qd)
         if self.limits_effort:
+            if cfg.model_limiter_horizon and mass_matrix is not None:
+                v_lo, v_hi = velocity_bounds(q, self.max_velocity, self.soft_lower, self.soft_upper, cfg.k_position)
+                jac = ee_jacobian(q) if (ee_jacobian is not None and self.ee_limit is not None) else None
+                limited = model_limited(tau, qd, mass_matrix(q), v_lo, v_hi, cfg.model_limiter_horizon, jac,
+                                        self.ee_limit)
+                self.limited_steps += int(np.sum(limited != tau))  # joint-steps whose torque it changed
+                tau = limited
             if cfg.ee_speed_limit is not None and ee_jacobian is not None and cfg.ee_speed_gain > 0:
                 jac = ee_jacobian(q)
                 v = jac @ qd
@@ -245,4 +281,5 @@ class Actuator:
         return np.minimum(np.maximum(tau, -self.torque_limit), self.torque_limit)
 
 
-__all__ = ["BRAKE_FACTOR", "Actuator", "SafetyMonitor", "SafetyStop", "effort_bounds", "scale_action"]
+__all__ = ["BRAKE_FACTOR", "Actuator", "SafetyMonitor", "SafetyStop", "effort_bounds", "model_limited", "scale_action",
+           "velocity_bounds"]

@@ -111,6 +111,11 @@ class SimConfig:
             of the limits the safety monitor watches (1: the same; ros2_control's
             ``max_velocity`` set below the drive's, so coupling and delay overshoot into the
             margin, not into a stop).
+        model_limiter_horizon: h, s — with the effort limiter, first hold the command's
+            acceleration through the arm model (:func:`iiwa_rl_sim.actuation.model_limited`:
+            no joint's speed may leave its soft bounds within h, the joints' coupling through
+            the nominal mass matrix included), then the per-joint limits; 0 = per joint only
+            (ros2_control's limiter).
         damping_rate: ζ, 1/s — the controller's damping through its model of the arm:
             −M̂(q) ζ q̇ (M̂ the nominal mass matrix) added to every physics step's command
             before the limiter, so every mode of the arm decays at the rate ζ whatever its
@@ -162,6 +167,7 @@ class SimConfig:
     safety_tolerance: float = 0.1
     soft_velocity_factor: float = 1.0
     damping_rate: float = 0.0
+    model_limiter_horizon: float = 0.0
     controller_damping: tuple[float, ...] | None = None
 
     def __post_init__(self) -> None:
@@ -203,7 +209,7 @@ class SimConfig:
         )
         _check(self.joint_friction >= 0, f"joint_friction must be >= 0 N·m, got {self.joint_friction}")
         for name, unit in (("k_position", "1/s"), ("soft_limit_margin", "rad"), ("ee_speed_gain", "N·s/m"),
-                           ("safety_tolerance", ""), ("soft_velocity_factor", ""), ("damping_rate", "1/s")):
+                           ("safety_tolerance", ""), ("soft_velocity_factor", ""), ("damping_rate", "1/s"), ("model_limiter_horizon", "s")):
             v = getattr(self, name)
             _check(isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) and v >= 0,
                    f"{name} must be a finite number >= 0 {unit}, got {v!r}".replace("  ", " "))

@@ -47,6 +47,7 @@ SIM_PARAM_FIELDS: tuple[str, ...] = (
     "safety_tolerance",
     "soft_velocity_factor",
     "damping_rate",
+    "model_limiter_horizon",
     "controller_damping",
 )
 
@@ -158,6 +159,9 @@ def _sim_node_params() -> tuple[ParamSpec, ...]:
                   doc="the limiter's speed bounds as a factor of the monitored limits"),
         ParamSpec("damping_rate", "float", d["damping_rate"], "[0, 480]", "1/s",
                   doc="the controller's damping through the nominal mass matrix, -M(q) ζ q̇; 0 = none"),
+        ParamSpec("model_limiter_horizon", "float", d["model_limiter_horizon"], "[0, 1]", "s",
+                  doc="effort limiter: hold the command's acceleration through the arm model so no joint "
+                  "leaves its speed bounds within this horizon (coupling included); 0 = per joint only"),
         ParamSpec("controller_damping", "floats", d["controller_damping"], "[0, 100000]", "N·m·s/rad",
                   length=NUM_JOINTS, doc="the controller's joint damping -D·q̇ (torque mode's joint impedance, "
                   "stiffness 0); all 0 = none"),

@@ -164,7 +164,8 @@ class IiwaSimulator:
             self._connect_nominal_model()
             self._gravity = self.gravity_torque
         self._jacobian = self.ee_jacobian if cfg.effort_limiter and cfg.ee_speed_limit is not None else None
-        self._mass_matrix = self.mass_matrix if cfg.damping_rate > 0 else None
+        self._mass_matrix = self.mass_matrix if cfg.damping_rate > 0 or (cfg.effort_limiter and cfg.model_limiter_horizon > 0) \
+            else None
         self._reads_state = (cfg.gravity_compensation or cfg.effort_limiter or cfg.safety_monitor
                             or cfg.controller_damping is not None or cfg.damping_rate > 0)
         self.reset()

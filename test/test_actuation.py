@@ -35,6 +35,7 @@ def profile(name: str) -> TrainConfig:
     if name == "deploy+damping":
         cfg = TrainConfig.load(profile_path("deploy"))
         return dataclasses.replace(cfg, sim={**cfg.sim, "damping_rate": 20.0, "soft_velocity_factor": 0.8,
+                                             "model_limiter_horizon": 0.0125,
                                              "controller_damping": [5.0, 8.0, 2.0, 2.0, 0.2, 0.1, 0.01]})
     return TrainConfig.load(profile_path(name))
 
@@ -244,6 +245,40 @@ def test_the_limiter_holds_each_joint_near_its_limit_with_torque_alone():
     assert late.max() <= 1.10 and early.max() <= 1.35 and limited > 0, (early, late)
     free_early, free_late, none = peaks(False)
     assert free_late.max() > 2.0 and none == 0
+
+
+def test_the_model_limiter_holds_the_coupled_joints_the_per_joint_one_lets_through():
+    """The same full constant command with the model-based limiter (``model_limiter_horizon``:
+    the command's acceleration through the nominal mass matrix, clamped so no joint's speed
+    leaves its bound within the horizon): no joint passes its limit by more than 5 % (the model
+    leaves out Coriolis and the command is held for a policy step; measured 1.03x), joint 4
+    included, which the per-joint limiter lets joint 2 drag to 1.29x; torque only (the
+    consistency test above covers it as well)."""
+    cfg = SimConfig(**R820, randomize=False, effort_limiter=True, model_limiter_horizon=0.0125)
+    with IiwaSimulator(cfg) as sim:
+        peak = np.zeros(7)
+        for _ in range(45):
+            sim.step(np.array(T))
+            peak = np.maximum(peak, np.abs(sim.joint_state()[1]) / np.array(V))
+        assert peak.max() <= 1.05 and peak.max() > 0.9 and sim.limited_steps > 0, peak
+
+
+def test_model_limited_clamps_through_the_coupling_and_the_cartesian_limit():
+    from iiwa_rl_sim.actuation import model_limited
+
+    mass = np.array([[2.0, 1.0], [1.0, 1.0]])  # a torque on joint 1 alone accelerates joint 2 the other way
+    qd = np.zeros(2)
+    lo, hi = np.array([-1.0, -0.5]), np.array([1.0, 0.5])
+    tau = np.array([1.0, 0.0])  # a = M^-1 tau = (1, -1): joint 2 would reach -1 in 1 s, past its -0.5
+    out = model_limited(tau, qd, mass, lo, hi, horizon=1.0)
+    a = np.linalg.solve(mass, out)
+    np.testing.assert_allclose(a, [1.0, -0.5])  # joint 2 held at its bound, joint 1 untouched
+    assert not np.allclose(out, tau) and out[1] != 0.0  # so joint 2 gets a torque it was not sent
+    np.testing.assert_array_equal(model_limited(np.array([0.1, 0.0]), qd, mass, lo, hi, 1.0), [0.1, 0.0])  # inside: as sent
+    jac = np.array([[1.0, 0.0]])  # the EE moves with joint 1
+    out = model_limited(tau, qd, mass, lo, hi, 1.0, jac, ee_limit=0.25)
+    ahead = qd + np.linalg.solve(mass, out) * 1.0
+    assert float(np.linalg.norm(jac @ ahead)) == pytest.approx(0.25)
 
 
 # ---------------------------------------------------------------------- the safety monitor

@@ -1,4 +1,6 @@
-# At-rest candidate e: rest_d with the controller damping through the model instead of per joint:
+# At-rest candidate e. Result (seed 601, SBX, stopped at 10k): 26 of 30 evaluation episodes stopped (joint 1
+# at 1.67-1.97 rad/s against 1.63), training success 0.26: the per-joint limiter still lets coupling through.
+# Rejected for rest_f. What it was: rest_d with the controller damping through the model instead of per joint:
 #  - damping_rate 20/s: -M(q) 20 q̇ with the nominal mass matrix, so every mode of the arm decays at 20/s whatever
 #    its inertia (stable at 240 Hz: 20 dt = 0.08). Why: per-joint damping (rest_c's ts/v, rest_d's ts/(0.6 v)) is
 #    unstable where joint axes 1 and 3 align and the mode between them is light: 20 steps after a hard push ends,
