@@ -34,6 +34,7 @@ CORE_MODULES = [
     "iiwa_rl_policy.bag",
     "iiwa_rl_policy.cli.cmd_up",
     "iiwa_rl_policy.cli.run_stats",
+    "iiwa_rl_policy.fileio",
 ]
 
 SCRIPT = """

@@ -12,8 +12,10 @@ from mcap.exceptions import McapError
 from mcap.records import Channel, Chunk, Footer, Message, Schema
 from mcap.stream_reader import StreamReader, breakup_chunk
 
+from iiwa_rl_policy.fileio import atomic_path, atomic_write_text
+
 from .errors import BagError
-from .metadata import METADATA_FILE, FileStats, TopicInfo, _write_text_atomic, metadata_document
+from .metadata import METADATA_FILE, FileStats, TopicInfo, metadata_document
 from .qos import _load_qos
 from .reader import _bag_dir, _has_footer, _mcap_files
 from .writer import McapWriter
@@ -75,20 +77,19 @@ def _scan_complete_chunks(path: Path):
 
 def _rewrite(src: Path, schemas, channels, messages, keep_original: bool, mcap_options) -> tuple[list[TopicInfo], Path | None]:
     """Write the complete chunks' messages of ``src`` to a new, finished file in its place."""
-    tmp = src.with_name(src.name + ".recovering")
-    writer = McapWriter(tmp, **mcap_options)
-    topic_of = _register(writer, schemas, channels)
-    for m in messages:
-        topic = topic_of.get(m.channel_id)
-        if topic is not None:
-            writer.write(topic, m.data, m.log_time, m.publish_time)
-    doc = metadata_document(src.name, writer.topics, writer.start_time_ns or 0, writer.end_time_ns or 0)
-    writer.close(yaml.safe_dump(doc["rosbag2_bagfile_information"], sort_keys=False))
     kept = None
-    if keep_original:
-        kept = src.with_name(src.name + ".orig")
-        os.replace(src, kept)
-    os.replace(tmp, src)
+    with atomic_path(src, suffix=".recovering") as tmp:  # renamed over src once written
+        writer = McapWriter(tmp, **mcap_options)
+        topic_of = _register(writer, schemas, channels)
+        for m in messages:
+            topic = topic_of.get(m.channel_id)
+            if topic is not None:
+                writer.write(topic, m.data, m.log_time, m.publish_time)
+        doc = metadata_document(src.name, writer.topics, writer.start_time_ns or 0, writer.end_time_ns or 0)
+        writer.close(yaml.safe_dump(doc["rosbag2_bagfile_information"], sort_keys=False))
+        if keep_original:
+            kept = src.with_name(src.name + ".orig")
+            os.replace(src, kept)
     return writer.topics, kept
 
 
@@ -176,7 +177,7 @@ def recover(
     start = min((f.start_ns for f in with_messages), default=0)
     end = max((f.end_ns for f in with_messages), default=0)
     doc = metadata_document(stats, list(totals.values()), start, end)
-    _write_text_atomic(bag / METADATA_FILE, yaml.safe_dump(doc, default_flow_style=False, sort_keys=False))
+    atomic_write_text(bag / METADATA_FILE, yaml.safe_dump(doc, default_flow_style=False, sort_keys=False), fsync=True)
     return RecoveryReport(
         bag=bag,
         mcap_path=repaired or files[-1],

@@ -12,6 +12,8 @@ import yaml
 from mcap.writer import CompressionType, IndexType
 from mcap.writer import Writer as _McapWriter
 
+from iiwa_rl_policy.fileio import atomic_write_text
+
 from .errors import BagError, MessageDefinitionError
 from .metadata import (
     METADATA_FILE,
@@ -20,7 +22,6 @@ from .metadata import (
     BagInfo,
     TopicInfo,
     _info_from_document,
-    _write_text_atomic,
     metadata_document,
 )
 from .qos import _dump_qos
@@ -366,7 +367,7 @@ class BagWriter:
         doc = metadata_document(self._finished, self._topics_at_close, self._start_ns or 0, self._end_ns or 0)
         text = yaml.safe_dump(doc, default_flow_style=False, sort_keys=False)
         if not (self.path / METADATA_FILE).is_file():
-            _write_text_atomic(self.path / METADATA_FILE, text)
+            atomic_write_text(self.path / METADATA_FILE, text, fsync=True)
         return _info_from_document(self.path, doc)
 
     def __enter__(self) -> "BagWriter":

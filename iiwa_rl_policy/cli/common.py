@@ -9,9 +9,8 @@ import json
 from pathlib import Path
 from typing import Sequence
 
-import numpy as np
-
 from iiwa_rl_policy.errors import UserError
+from iiwa_rl_policy.fileio import json_default
 from iiwa_rl_policy.policy_params import BUNDLED_MODEL
 from iiwa_rl_sim.params import ParamSpec
 
@@ -27,16 +26,8 @@ class OneLineParser(argparse.ArgumentParser):
         self.exit(2, f"{self.prog}: error: {' '.join(message.split())} (see {self.prog} --help)\n")
 
 
-def _json_default(o):
-    if isinstance(o, np.ndarray):
-        return o.tolist()
-    if isinstance(o, np.generic):
-        return o.item()
-    raise TypeError(f"not JSON serializable: {type(o).__name__}")
-
-
 def _print_json(obj) -> None:
-    print(json.dumps(obj, indent=2, default=_json_default))
+    print(json.dumps(obj, indent=2, default=json_default))
 
 
 def _opt(value, fmt: str) -> str:

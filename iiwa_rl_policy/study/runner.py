@@ -44,6 +44,7 @@ from typing import Any, Callable
 
 import yaml
 
+from iiwa_rl_policy.fileio import atomic_write_json, read_json
 from iiwa_rl_policy.training.config import ALGOS, TrainConfig, profile_path
 from iiwa_rl_sim.config import ConfigError
 
@@ -231,13 +232,6 @@ class RunStatus:
     note: str = ""
 
 
-def _read_json(path: Path) -> dict | None:
-    try:
-        return json.loads(path.read_text())
-    except (OSError, ValueError):
-        return None
-
-
 def _pid_alive(pid: int) -> bool:
     """A process that exists and is not a zombie (an exited child nobody reaped yet)."""
     try:
@@ -262,7 +256,7 @@ def lock_owner(run_dir: Path) -> int | None:
 
 def _lock_pid(lock: Path) -> int | None:
     """PID of the live process a lock file (JSON with ``pid``) names, or None."""
-    pid = int((_read_json(lock) or {}).get("pid", -1))
+    pid = int((read_json(lock) or {}).get("pid", -1))
     return pid if pid > 0 and _pid_alive(pid) else None
 
 
@@ -304,7 +298,7 @@ def is_finished(run_dir: Path, steps: int) -> bool:
     """Its last evaluation is at the budget and a model is there (``final_model.zip``, or
     only ``best_model.zip`` for a run restored from the committed results, which keep the
     small files and the best model but not the final model)."""
-    ev = _read_json(run_dir / "evaluations.json")
+    ev = read_json(run_dir / "evaluations.json")
     if not ev or not ((run_dir / "final_model.zip").is_file() or (run_dir / "best_model.zip").is_file()):
         return False
     evs = ev.get("evaluations") or []
@@ -313,16 +307,16 @@ def is_finished(run_dir: Path, steps: int) -> bool:
 
 def status(spec: RunSpec, root: Path) -> RunStatus:
     d = spec.dir(root)
-    info = _read_json(d / "run_info.json") or {}
+    info = read_json(d / "run_info.json") or {}
     st = RunStatus(spec, "left", revision=info.get("git_revision"))
     if not d.exists():
         return st
     if not config_matches(d, spec.config()):
         st.state, st.note = "stale", "config differs from the study's: moved aside when the study runs"
         return st
-    ev = _read_json(d / "evaluations.json") or {}
+    ev = read_json(d / "evaluations.json") or {}
     evs = ev.get("evaluations") or []
-    ckpt = _read_json(d / "checkpoint" / "state.json") or _read_json(d / "checkpoint.old" / "state.json") or {}
+    ckpt = read_json(d / "checkpoint" / "state.json") or read_json(d / "checkpoint.old" / "state.json") or {}
     st.step = max(int(evs[-1]["step"]) if evs else 0, int(ckpt.get("num_timesteps", 0)))
     st.stage = evs[-1].get("stage") if evs else None
     st.wall_time_s = ev.get("wall_time_s")
@@ -460,11 +454,9 @@ def _ledger_add(root: Path, entry: dict) -> None:
     path = Path(root) / LEDGER
     with open(path.with_name(path.name + ".lock"), "a") as lock:
         fcntl.flock(lock, fcntl.LOCK_EX)
-        data = _read_json(path) or {"entries": []}
+        data = read_json(path) or {"entries": []}
         data["entries"].append({"time": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()), **entry})
-        tmp = path.with_name(f"{path.name}.{os.getpid()}.tmp")
-        tmp.write_text(json.dumps(data, indent=2))
-        os.replace(tmp, path)
+        atomic_write_json(path, data, per_process=True)
 
 
 def current_revision() -> str | None:
@@ -636,7 +628,7 @@ def run_study(study_path: Path, root: Path, jobs: int, backend: str = "local", a
             busy.append(d)
             continue
         if action == "skip":
-            info = _read_json(d / "run_info.json") or {}
+            info = read_json(d / "run_info.json") or {}
             rev = info.get("git_revision")
             reused = rev is not None and revision is not None and not str(rev).startswith(revision)
             _ledger_add(root, {"run": spec.key, "action": "skip (finished)", "revision": rev, "reused": reused})
@@ -690,7 +682,6 @@ def run_robustness(study: Study, root: Path, report: Callable[[str], None] = pri
     import torch
 
     from iiwa_rl_policy.training.models import evaluation_policy
-    from iiwa_rl_policy.training.trainer import atomic_write_text
     from iiwa_rl_policy.study.robustness import robustness, select
 
     torch.set_num_threads(1)
@@ -718,7 +709,7 @@ def run_robustness(study: Study, root: Path, report: Callable[[str], None] = pri
                 res = robustness(policy, cfg, select(conditions), study.robustness_episodes, study.robustness_seed)
                 res = {"model": str(model), "run": spec.key, "group": gname, **res,
                        "wall_time_s": round(time.perf_counter() - t0, 1)}
-                atomic_write_text(out, json.dumps(res, indent=2))  # a reader never sees half a result
+                atomic_write_json(out, res)  # a reader never sees half a result
             finally:
                 lock.unlink(missing_ok=True)
             written.append(out)

@@ -7,12 +7,9 @@ is left beside the new numbers); the README says which and why.
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
-from typing import Any
 
-import numpy as np
-
+from iiwa_rl_policy.fileio import atomic_write_json
 from iiwa_rl_policy.study import report as R
 from iiwa_rl_policy.study import stats as S
 from iiwa_rl_policy.study.runner import Study
@@ -31,20 +28,6 @@ FILES = {
     "convergence": "fig_convergence.png",
     "readme": "README.md",
 }
-
-
-def _json_default(o: Any) -> Any:
-    if isinstance(o, np.generic):
-        return o.item()
-    if isinstance(o, np.ndarray):
-        return o.tolist()
-    if isinstance(o, Path):
-        return str(o)
-    raise TypeError(f"not JSON serializable: {type(o).__name__}")
-
-
-def _write_json(path: Path, obj: Any) -> None:
-    path.write_text(json.dumps(obj, indent=2, ensure_ascii=False, default=_json_default) + "\n")
 
 
 def _compact(labels: list[str]) -> str:
@@ -74,9 +57,9 @@ def write_report(study: Study, study_dir: Path, out: Path, seed: int = 0, resamp
     table = R.table3(study, study_dir, runs, seed, resamples, study_file)
     stats = R.study_stats(study, table, runs, seed, resamples)
     rob = R.robustness_summary(study, study_dir, runs)
-    _write_json(out / FILES["table3_json"], table)
-    _write_json(out / FILES["stats"], stats)
-    _write_json(out / FILES["robustness"], rob)
+    atomic_write_json(out / FILES["table3_json"], table, ensure_ascii=False, newline=True)
+    atomic_write_json(out / FILES["stats"], stats, ensure_ascii=False, newline=True)
+    atomic_write_json(out / FILES["robustness"], rob, ensure_ascii=False, newline=True)
     (out / FILES["table3_md"]).write_text(R.table3_markdown(table, stats, command))
 
     made: dict[str, dict] = {}

@@ -26,6 +26,8 @@ import zipfile
 from pathlib import Path
 from typing import Any
 
+from iiwa_rl_policy.fileio import atomic_path
+
 #: What a missing SBX says.
 INSTALL_HINT = "the sbx backend needs SBX and JAX: pip install '.[sbx]' (sbx-rl)"
 
@@ -189,11 +191,9 @@ def save(model, path: Path) -> None:
         "use_sde": False,
         "num_timesteps": int(model.num_timesteps),
     }
-    tmp = path.with_name(path.name + ".tmp")
-    with zipfile.ZipFile(tmp, "w") as zf:
+    with atomic_path(path) as tmp, zipfile.ZipFile(tmp, "w") as zf:
         zf.writestr("data", json.dumps(data))
         zf.writestr("policy.pth", buf.getvalue())
-    os.replace(tmp, path)
 
 
 def native_path(path: Path) -> Path:

@@ -36,6 +36,7 @@ import numpy as np
 
 from iiwa_rl_curriculum.scheduler import CurriculumScheduler
 from iiwa_rl_curriculum.wrapper import CurriculumWrapper
+from iiwa_rl_policy.fileio import atomic_write_json, json_default
 from iiwa_rl_policy.training.evaluation import convergence_step, evaluate, final_success
 from iiwa_rl_policy.training.config import TrainConfig
 from iiwa_rl_sim.env import IiwaReachEnv
@@ -49,24 +50,6 @@ class TrainingError(RuntimeError):
 
 
 # ---------------------------------------------------------------------- helpers
-def atomic_write_text(path: Path, text: str) -> None:
-    tmp = path.with_name(path.name + ".tmp")
-    tmp.write_text(text)
-    os.replace(tmp, path)
-
-
-def atomic_write_json(path: Path, obj: Any) -> None:
-    atomic_write_text(path, json.dumps(obj, indent=2, default=_json_default))
-
-
-def _json_default(o: Any) -> Any:
-    if isinstance(o, np.ndarray):
-        return o.tolist()
-    if isinstance(o, np.generic):
-        return o.item()
-    raise TypeError(f"not JSON serializable: {type(o).__name__}")
-
-
 def run_info(cfg: TrainConfig) -> dict[str, Any]:
     from iiwa_rl_sim.paths import repo_root
 
@@ -395,7 +378,7 @@ class Trainer:
             pickle.dump(rng, f)
         self.state.scheduler = self.scheduler.state_dict() if self.scheduler else None
         state = {"num_timesteps": int(self.model.num_timesteps), **vars(self.state)}
-        (tmp / "state.json").write_text(json.dumps(state, default=_json_default))
+        (tmp / "state.json").write_text(json.dumps(state, default=json_default))
         if final.exists():
             shutil.rmtree(old, ignore_errors=True)
             os.replace(final, old)
