@@ -30,7 +30,8 @@ from pathlib import Path
 import numpy as np
 
 from iiwa_rl_policy.action_grid import ActionGrid, SamplePairer
-from iiwa_rl_policy.actor import ModelFormatError, load_actor, model_sim_config, model_task_config
+from iiwa_rl_policy.actor import load_actor, model_sim_config, model_task_config
+from iiwa_rl_policy.model_zip import ModelFormatError
 from iiwa_rl_sim.actuation import scale_action
 from iiwa_rl_policy.policy_params import BUNDLED_MODEL, POLICY_NODE_PARAMS
 from iiwa_rl_sim.paths import bundled_model

@@ -13,7 +13,8 @@ import numpy as np
 import pytest
 import torch
 
-from iiwa_rl_policy.actor import INPUT_DIM, ModelFormatError, load_actor, model_task_config
+from iiwa_rl_policy.actor import INPUT_DIM, load_actor, model_task_config
+from iiwa_rl_policy.model_zip import ModelFormatError
 from iiwa_rl_sim.env import IiwaReachEnv
 
 REPO = __import__("pathlib").Path(__file__).resolve().parents[1]
@@ -221,7 +222,7 @@ def _refused_with_bounded_memory(path, match: str, limit: int = 8 * 2**20):
 
 def test_zip_bomb_is_refused_from_the_directory(zip_bomb):
     """policy.pth declares 1 GiB: refused before a byte is inflated (today: 2.36 GB, 12.8 s)."""
-    from iiwa_rl_policy.actor import MAX_MEMBER_BYTES
+    from iiwa_rl_policy.model_zip import MAX_MEMBER_BYTES
 
     assert zip_bomb.stat().st_size < 8 * 2**20 and zipfile.ZipFile(zip_bomb).getinfo("policy.pth").file_size == 2**30
     msg = _refused_with_bounded_memory(zip_bomb, "policy.pth would inflate to 1073741824 bytes")
@@ -240,7 +241,7 @@ def test_a_member_larger_than_declared_is_never_inflated_past_it(zip_bomb, tmp_p
 
 
 def test_the_cap_is_far_above_a_real_model():
-    from iiwa_rl_policy.actor import MAX_MEMBER_BYTES, MAX_ZIP_BYTES
+    from iiwa_rl_policy.model_zip import MAX_MEMBER_BYTES, MAX_ZIP_BYTES
 
     bundled = REPO / "models" / "curriculum_sac_her" / "best_model.zip"
     infos = zipfile.ZipFile(bundled).infolist()

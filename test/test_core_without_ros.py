@@ -26,6 +26,8 @@ CORE_MODULES = [
     "iiwa_rl_policy.policy_params",
     "iiwa_rl_curriculum.episodes",
     "iiwa_rl_policy.actor",
+    "iiwa_rl_policy.model_zip",
+    "iiwa_rl_policy.model_weights",
     "iiwa_rl_policy.scripted",
     "iiwa_rl_policy.action_grid",
     "iiwa_rl_sim.ros",

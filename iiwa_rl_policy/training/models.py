@@ -14,8 +14,8 @@ def load_for_evaluation(model_path: Path):
 
     SB3's loader reads every member (and unpickles ``data``: only for files you trust), so
     the zip is checked first as a whole: sound directory, no member over
-    ``actor.MAX_MEMBER_BYTES``, all of them under ``actor.MAX_ZIP_BYTES``."""
-    from iiwa_rl_policy.actor import ModelFormatError, open_model_zip
+    ``model_zip.MAX_MEMBER_BYTES``, all of them under ``model_zip.MAX_ZIP_BYTES``."""
+    from iiwa_rl_policy.model_zip import ModelFormatError, open_model_zip
 
     if not model_path.is_file():
         raise UserError(f"model file not found: {model_path}")
@@ -43,7 +43,8 @@ def load_for_evaluation(model_path: Path):
 def evaluation_policy(model_path: Path):
     """(obs -> action, TrainConfig). SAC models run through the safe actor (the policy
     node's loader: weights only, nothing unpickled); DDPG models through SB3."""
-    from iiwa_rl_policy.actor import ModelFormatError, load_actor
+    from iiwa_rl_policy.actor import load_actor
+    from iiwa_rl_policy.model_zip import ModelFormatError
 
     if not model_path.is_file():
         raise UserError(f"model file not found: {model_path}")
