@@ -356,7 +356,7 @@ def test_a_checkpoint_pickled_before_the_package_layout_resumes(tmp_path):
     import pickle
     import types
 
-    from iiwa_rl_policy.training import trainer as trainer_mod
+    from iiwa_rl_policy.training import algorithms
     from iiwa_rl_policy.training.her import GoalTerminalHerReplayBuffer
 
     cfg = TrainConfig.from_dict({**SMALL, "seed": 1, "steps": 150})
@@ -380,15 +380,15 @@ def test_a_checkpoint_pickled_before_the_package_layout_resumes(tmp_path):
     cfg.steps = 300
     out = train(cfg, run, resume=True, progress=False)
     assert [e["step"] for e in out["evaluations"]] == [150, 300]
-    assert trainer_mod.PICKLE_RENAMES["iiwa_rl_policy.her"] == GoalTerminalHerReplayBuffer.__module__
+    assert algorithms.PICKLE_RENAMES["iiwa_rl_policy.her"] == GoalTerminalHerReplayBuffer.__module__
 
 
 # ---------------------------------------------------------------------- the SBX backend
 def _native_sbx(cfg: TrainConfig, path: Path):
-    """A run's native SBX file, loaded as the trainer loads it (``trainer.load_model``)."""
+    """A run's native SBX file, loaded as the trainer loads it (``algorithms.load_model``)."""
     from stable_baselines3.common.vec_env import DummyVecEnv
 
-    from iiwa_rl_policy.training.trainer import load_model
+    from iiwa_rl_policy.training.algorithms import load_model
 
     task = cfg.task_config()
     return load_model(cfg, path, DummyVecEnv([lambda: IiwaReachEnv(task_config=task)]))
@@ -402,7 +402,7 @@ def test_sbx_backend_trains_resumes_and_exports_an_actor_the_node_loads(tmp_path
     pytest.importorskip("sbx", reason="the sbx extra is not installed (pip install '.[sbx]')")
     from iiwa_rl_policy.actor import load_actor
     from iiwa_rl_policy.training.models import load_for_evaluation  # noqa: F401  (the CLI's loader)
-    from iiwa_rl_policy.training.trainer import predictor
+    from iiwa_rl_policy.training.algorithms import predictor
 
     cfg = TrainConfig.from_dict({**SMALL, "algo": "curriculum-sac-her", "seed": 3, "backend": "sbx"})
     out = train(cfg, tmp_path / "sbx", progress=False)

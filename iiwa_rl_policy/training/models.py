@@ -29,7 +29,8 @@ def load_for_evaluation(model_path: Path):
                         "cannot know the sim/task settings it was trained with")
     from stable_baselines3.common.vec_env import DummyVecEnv
 
-    from iiwa_rl_policy.training.trainer import load_model, make_env
+    from iiwa_rl_policy.training.algorithms import load_model
+    from iiwa_rl_policy.training.trainer import make_env
 
     env = DummyVecEnv([lambda: make_env(cfg, cfg.num_stages)])  # SB3 needs an env to load a HER model
     try:
@@ -58,7 +59,7 @@ def evaluation_policy(model_path: Path):
             return load_actor(model_path, obs_dim).act, cfg
         except ModelFormatError as exc:
             raise UserError(str(exc)) from exc
-    from iiwa_rl_policy.training.trainer import predictor
+    from iiwa_rl_policy.training.algorithms import predictor
 
     model, cfg = load_for_evaluation(model_path)
     return predictor(model), cfg
