@@ -18,7 +18,8 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from iiwa_rl_policy.training.ros_env import RosReachEnv, curriculum_node_params  # noqa: E402
+from iiwa_rl_policy.training.ros_env import RosReachEnv  # noqa: E402
+from iiwa_rl_policy.training.ros_node_params import curriculum_node_params  # noqa: E402
 from iiwa_rl_sim.config import SimConfig, TaskConfig  # noqa: E402
 from iiwa_rl_sim.env import IiwaReachEnv  # noqa: E402
 

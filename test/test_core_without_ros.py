@@ -37,6 +37,7 @@ CORE_MODULES = [
     "iiwa_rl_policy.cli.cmd_up",
     "iiwa_rl_policy.cli.run_stats",
     "iiwa_rl_policy.fileio",
+    "iiwa_rl_policy.training.ros_node_params",
 ]
 
 SCRIPT = """

@@ -189,7 +189,7 @@ def test_the_sim_nodes_parameters_carry_every_physics_and_robot_setting():
     import dataclasses
 
     from iiwa_rl_policy.training.config import TrainConfig, profile_path
-    from iiwa_rl_policy.training.ros_env import UNTRANSPORTED, yaml_params
+    from iiwa_rl_policy.training.ros_node_params import UNTRANSPORTED, yaml_params
     from iiwa_rl_sim.config import ROBOT_TASK_FIELDS, task_config_from_params
     from iiwa_rl_sim.sim_params import SIM_NODE_PARAMS, SIM_PARAM_FIELDS, sim_config_from_params
 

@@ -109,11 +109,13 @@ def test_close_twice_and_child_gone(domain_id):
 
 
 def test_connects_to_a_running_sim_node_and_checks_its_parameters(stack, domain_id):
-    from iiwa_rl_policy.training.ros_env import RosReachEnv, RosTransportError, _params_yaml
+    from iiwa_rl_policy.training.ros_env import RosReachEnv
+    from iiwa_rl_policy.training.ros_errors import RosTransportError
+    from iiwa_rl_policy.training.ros_node_params import sim_params_yaml
     from iiwa_rl_sim.config import SimConfig
 
     params = stack.log_dir / "lockstep.yaml"
-    params.write_text(_params_yaml(SimConfig(), TaskConfig()))
+    params.write_text(sim_params_yaml(SimConfig(), TaskConfig()))
     stack.start("sim", params_file=params)
     env = RosReachEnv(start_sim=False, domain_id=domain_id)
     try:
@@ -146,7 +148,7 @@ def test_with_the_curriculum_node_outcomes_and_stage(stack, probe, domain_id):
     # node's latched stage has arrived); the probe waits for its own reader's match
     env = RosReachEnv(task_config=TaskConfig(max_episode_steps=5), curriculum_node=True, domain_id=domain_id)
     try:
-        assert env._outcome_pub.get_subscription_count() >= 1 and env._stage_seen
+        assert env._curriculum.outcome_pub.get_subscription_count() >= 1 and env._curriculum.stage_seen
         probe.wait_for(lambda: sub.get_publisher_count() >= 1, 30, "the curriculum node's /curriculum/episode writer")
         env.reset(seed=0)
         outcomes = []
@@ -173,7 +175,8 @@ def test_goals_from_the_curriculum_node_same_observations_as_in_process(domain_i
     (its generator, seeded, draws the same sequence here)."""
     from iiwa_rl_curriculum.episodes import EpisodeManager
     from iiwa_rl_curriculum.scheduler import CurriculumScheduler
-    from iiwa_rl_policy.training.ros_env import RosReachEnv, curriculum_node_params
+    from iiwa_rl_policy.training.ros_env import RosReachEnv
+    from iiwa_rl_policy.training.ros_node_params import curriculum_node_params
     from iiwa_rl_sim.config import SimConfig
     from iiwa_rl_sim.kinematics import home_ee_position
 
@@ -215,7 +218,9 @@ def test_goals_from_the_curriculum_node_same_observations_as_in_process(domain_i
 
 def test_a_trainer_stage_the_curriculum_node_does_not_share_is_refused(domain_id):
     """A scheduler that mirrors the node (``set_stage``) must agree with it at each reset."""
-    from iiwa_rl_policy.training.ros_env import RosReachEnv, RosTransportError, curriculum_node_params
+    from iiwa_rl_policy.training.ros_env import RosReachEnv
+    from iiwa_rl_policy.training.ros_errors import RosTransportError
+    from iiwa_rl_policy.training.ros_node_params import curriculum_node_params
     from iiwa_rl_sim.config import SimConfig
 
     sim, task = SimConfig(), TaskConfig(max_episode_steps=5)

@@ -45,31 +45,38 @@ trainer's scheduler also calls :meth:`set_stage` (its ``CurriculumWrapper`` sees
 outcomes, so it mirrors the node), a reset waits until the node's stage is the one set and
 raises :class:`RosTransportError` if they part. Without a curriculum node the stage is the
 env's own (``set_stage``, as with ``IiwaReachEnv``) and the sim node draws the goals.
+
+The env's parts, each in its own module: the nodes' parameters (:mod:`.ros_node_params`),
+the child processes (:mod:`.ros_children`), the lock-step RPC (:mod:`.ros_lockstep`), the
+parameter check (:mod:`.ros_param_check`) and the curriculum link (:mod:`.ros_curriculum`).
 """
 
 from __future__ import annotations
 
 import os
-import tempfile
 from collections import Counter
 from pathlib import Path
 from typing import Any, Callable, Protocol
 
 import numpy as np
 
-from iiwa_rl_sim.config import SimConfig, TaskConfig, params_from_task_config
-from iiwa_rl_sim.env_core import ReachEnvCore
-from iiwa_rl_sim.actuation import scale_action
-from iiwa_rl_sim.ros import dds, launcher
-from iiwa_rl_sim.lockstep_wire import (
-    MAX_SEED,
-    STATUS_REJECTED,
-    STATUS_RESET,
-    STATUS_STEPPED,
-    LockstepState,
-    ResetRequest,
+from iiwa_rl_policy.training.ros_children import start_node, tail
+from iiwa_rl_policy.training.ros_curriculum import CurriculumLink
+from iiwa_rl_policy.training.ros_errors import RosTransportError
+from iiwa_rl_policy.training.ros_lockstep import LockstepClient
+from iiwa_rl_policy.training.ros_node_params import (
+    curriculum_node_params,
+    node_yaml,
+    refuse_untransported,
+    sim_params_yaml,
+    yaml_params,
 )
-from iiwa_rl_sim.sim_params import params_from_sim_config
+from iiwa_rl_policy.training.ros_param_check import check_sim_parameters
+from iiwa_rl_sim.actuation import scale_action
+from iiwa_rl_sim.config import SimConfig, TaskConfig
+from iiwa_rl_sim.env_core import ReachEnvCore
+from iiwa_rl_sim.lockstep_wire import MAX_SEED, LockstepState, ResetRequest
+from iiwa_rl_sim.ros import dds, launcher
 
 
 #: Seconds between our node seeing the recorder's readers and the first request.
@@ -90,10 +97,6 @@ class TopicRecorder(Protocol):
     def size(self) -> int: ...  # bytes written
 
     def close(self) -> Any: ...
-
-
-class RosTransportError(RuntimeError):
-    """The sim node did not answer, answered out of order, or is out of sync."""
 
 
 class RosReachEnv(ReachEnvCore):
@@ -141,7 +144,7 @@ class RosReachEnv(ReachEnvCore):
     ) -> None:
         self._closed = True  # until the core is built (close() may run from __del__)
         super().__init__(sim_config, task_config, stage, terminate_on_success)
-        _refuse_untransported(self.sim_config, self.task_config)
+        refuse_untransported(self.sim_config, self.task_config)
         self.timeout = float(timeout)
         self.use_curriculum_node = bool(curriculum_node) or start_curriculum is not None
         if recorder is not None and not publish_topics:
@@ -157,13 +160,8 @@ class RosReachEnv(ReachEnvCore):
         self._ctx = None
         self._node = None
         self._executor = None
-        self._replies: list[LockstepState] = []
-        self._node_stage: int | None = None  # the curriculum node's, as last heard
-        self._stage_wanted: int | None = None  # set_stage's, when a trainer's scheduler mirrors the node
-        self._node_goal: np.ndarray | None = None
-        self._goals_heard = 0  # /curriculum/goal messages received
-        self._goals_taken = 0  # ... when the current episode took its goal
-        self._outcome_pending = False  # an outcome sent since the last reset: a new goal is due
+        self._lockstep: LockstepClient | None = None
+        self._curriculum: CurriculumLink | None = None  # with a curriculum node
         self._own_domain = False
 
         if domain_id is None:
@@ -175,19 +173,13 @@ class RosReachEnv(ReachEnvCore):
         self.domain_id = int(domain_id)
         try:
             if start_sim:
-                self._tmp = tempfile.TemporaryDirectory(prefix="iiwa-rl-rosenv-")
-                params = Path(self._tmp.name) / "sim_lockstep.yaml"
-                params.write_text(_params_yaml(self.sim_config, self.task_config, publish_topics))
-                log = log or Path(self._tmp.name) / "sim_node.log"
-                self.log_path = Path(log)
-                self._proc = launcher.start(launcher.node_command("sim", params_file=params), self.domain_id, log)
+                self._tmp, self.log_path, self._proc = start_node(
+                    "sim", sim_params_yaml(self.sim_config, self.task_config, publish_topics), self.domain_id,
+                    prefix="iiwa-rl-rosenv-", params_name="sim_lockstep.yaml", log_name="sim_node.log", log=log)
             if start_curriculum is not None:
-                self._tmp_c = tempfile.TemporaryDirectory(prefix="iiwa-rl-rosenv-curriculum-")
-                params = Path(self._tmp_c.name) / "curriculum.yaml"
-                params.write_text(_node_yaml("curriculum", start_curriculum))
-                self.curriculum_log_path = Path(self._tmp_c.name) / "curriculum_node.log"
-                self._curriculum_proc = launcher.start(launcher.node_command("curriculum", params_file=params),
-                                                       self.domain_id, self.curriculum_log_path)
+                self._tmp_c, self.curriculum_log_path, self._curriculum_proc = start_node(
+                    "curriculum", node_yaml("curriculum", start_curriculum), self.domain_id,
+                    prefix="iiwa-rl-rosenv-curriculum-", params_name="curriculum.yaml", log_name="curriculum_node.log")
             self._connect(startup_timeout)
         except BaseException:
             self.close()
@@ -198,22 +190,16 @@ class RosReachEnv(ReachEnvCore):
         import time
 
         import rclpy
-        from rclpy.qos import QoSProfile
         from rclpy.signals import SignalHandlerOptions
-        from std_msgs.msg import Bool, Float64MultiArray, Int32
 
         from iiwa_rl_sim.ros.node import make_executor
         from iiwa_rl_sim.ros.qos import LATCHED_QOS
 
         dds.apply_ros_environment(self.domain_id)
-        self._Float64MultiArray, self._Bool = Float64MultiArray, Bool
         self._ctx = rclpy.Context()
         rclpy.init(context=self._ctx, domain_id=self.domain_id, signal_handler_options=SignalHandlerOptions.NO)
         self._node = rclpy.create_node("ros_reach_env", context=self._ctx)
-        qos = QoSProfile(depth=10)
-        self._cmd_pub = self._node.create_publisher(Float64MultiArray, "effort_controller/commands", qos)
-        self._reset_pub = self._node.create_publisher(Float64MultiArray, "/sim/lockstep/reset", qos)
-        self._state_sub = self._node.create_subscription(Float64MultiArray, "/sim/lockstep/state", self._state_callback, qos)
+        self._lockstep = LockstepClient(self._node, self._sent, self.timeout, self._spin, self._sim_silence)
         self._samples: dict[str, dict[tuple[int, int], Any]] = {"js": {}, "ee": {}}
         self._js_sub = self._ee_sub = None
         if self.publish_topics:
@@ -232,12 +218,8 @@ class RosReachEnv(ReachEnvCore):
             self._PointStamped = PointStamped
             self._goal_pub = self._node.create_publisher(PointStamped, "/curriculum/goal", LATCHED_QOS)
         if self.use_curriculum_node:
-            from geometry_msgs.msg import PointStamped
-
-            self._outcome_pub = self._node.create_publisher(Bool, "/curriculum/outcome", 10)
-            self._stage_sub = self._node.create_subscription(Int32, "/curriculum/stage", self._stage_callback, LATCHED_QOS)
-            self._goal_sub = self._node.create_subscription(PointStamped, "/curriculum/goal", self._goal_callback,
-                                                            LATCHED_QOS)
+            self._curriculum = CurriculumLink(self._node, self.task.check_stage, self._sent, self.timeout, self._spin,
+                                              self._curriculum_alive)
         self._executor = make_executor("events", self._ctx)
         self._executor.add_node(self._node)
         if self._make_recorder is not None:
@@ -249,7 +231,7 @@ class RosReachEnv(ReachEnvCore):
                 raise RosTransportError(f"sim_node exited with status {self._proc.returncode}; see {self.log_path}")
             if self._curriculum_proc is not None and self._curriculum_proc.poll() is not None:
                 raise RosTransportError(f"curriculum_node exited with status {self._curriculum_proc.returncode}: "
-                                        + _tail(self.curriculum_log_path))
+                                        + tail(self.curriculum_log_path))
             if time.monotonic() > deadline:
                 missing = ("a lock-step sim_node" if not self._sim_connected()
                            else "the recorder subscribed to every topic" if not self._recorder_connected()
@@ -268,7 +250,7 @@ class RosReachEnv(ReachEnvCore):
             return True
         if self._recorder_seen is not None:
             return time.monotonic() - self._recorder_seen >= RECORDER_SETTLE_S
-        if self.recorder.subscribed(self._run_topics()) and self._cmd_pub.get_subscription_count() >= 2:
+        if self.recorder.subscribed(self._run_topics()) and self._lockstep.cmd_pub.get_subscription_count() >= 2:
             self._recorder_seen = time.monotonic()
         return False
 
@@ -292,13 +274,12 @@ class RosReachEnv(ReachEnvCore):
             n[topic] = samples
         if self.use_curriculum_node:  # the curriculum node's: one result per outcome, and what we heard
             n["/curriculum/episode"] = n.get("/curriculum/outcome", 0)
-            n["/curriculum/goal"] = self._goals_heard
+            n["/curriculum/goal"] = self._curriculum.goals_heard
         return n
 
     def _sim_connected(self) -> bool:
         topics = self._js_sub is None or (self._js_sub.get_publisher_count() and self._ee_sub.get_publisher_count())
-        return bool(self._cmd_pub.get_subscription_count() and self._reset_pub.get_subscription_count()
-                    and self._state_sub.get_publisher_count() and topics)
+        return bool(self._lockstep.connected() and topics)
 
     def _connected(self) -> bool:
         """Every endpoint matched before the first request, so no sample can be lost: our
@@ -308,56 +289,14 @@ class RosReachEnv(ReachEnvCore):
         outcomes (the writer had 0 subscribers)."""
         if not self._sim_connected() or not self._recorder_connected():
             return False
-        if not self.use_curriculum_node:
-            return True
-        return bool(self._outcome_pub.get_subscription_count() and self._stage_sub.get_publisher_count()
-                    and self._stage_seen and self._goals_heard)
+        return self._curriculum is None or self._curriculum.connected()
 
     def _check_remote_parameters(self, timeout: float) -> None:
-        """The sim node runs lock-step with our physics and goal boxes, and knows our readers.
-
-        The parameter round trip is also the handshake before the first request: matching
-        is one-sided, and our readers seeing the node's writers does not mean its writers
-        see our readers; a reply written before they do is lost (volatile QoS), and the
-        first reset then waits out ``timeout`` (CI, stop 22, under load). Our participant
-        announces its readers in order on one reliable discovery writer, and this client's
-        reply reader is announced after every reader of this env and its recorder, so a
-        reply from the node's parameter service means the node has matched all of them.
-        The request is read-only, so it is re-sent each second until one is answered
-        (:func:`iiwa_rl_sim.ros.node.call_until_answered`)."""
-        import time
-
-        from rcl_interfaces.srv import GetParameters
-
-        from iiwa_rl_sim.ros.node import call_until_answered
-
+        """The sim node runs lock-step with our physics and goal boxes, and knows our readers
+        (the handshake before the first request: :mod:`.ros_param_check`)."""
         expected = yaml_params(self.sim_config, self.task_config)
         expected["lockstep_topics"] = self.publish_topics
-        client = self._node.create_client(GetParameters, "/sim/get_parameters")
-        deadline = time.monotonic() + timeout
-        while not client.service_is_ready():
-            if time.monotonic() > deadline:
-                raise RosTransportError("the sim node's parameter service /sim/get_parameters did not appear")
-            self._executor.spin_once(timeout_sec=0.05)
-        names = list(expected)
-        reply = call_until_answered(client, lambda: GetParameters.Request(names=names), self._executor, deadline)
-        if reply is None:
-            raise RosTransportError("the sim node did not report its parameters")
-        from rclpy.parameter import parameter_value_to_python
-
-        values = [parameter_value_to_python(v) for v in reply.values]
-        wrong = []
-        for name, got in zip(names, values):
-            want = expected[name]
-            if isinstance(want, list):
-                same = isinstance(got, (list, tuple)) and len(got) == len(want) and all(float(a) == float(b) for a, b in zip(got, want))
-            else:
-                same = got == want
-            if not same:
-                wrong.append(f"{name}={got!r} (this env: {want!r})")
-        self._node.destroy_client(client)
-        if wrong:
-            raise RosTransportError("the running sim node does not match this env: " + ", ".join(wrong))
+        check_sim_parameters(self._node, self._executor, expected, timeout)
 
     def _js_callback(self, msg) -> None:
         self._keep("js", msg.header.stamp, (np.array(msg.position, dtype=np.float64),
@@ -396,97 +335,28 @@ class RosReachEnv(ReachEnvCore):
         q, qd = self._samples["js"][key]
         return q, qd, self._samples["ee"][key]
 
-    def _state_callback(self, msg) -> None:
-        self._sent["/sim/lockstep/state"] += 1
-        try:
-            self._replies.append(LockstepState.decode(msg.data))
-        except ValueError:
-            pass
-
-    def _stage_callback(self, msg) -> None:
-        try:
-            self._node_stage = self.task.check_stage(int(msg.data))
-        except ValueError:
-            pass
-        self._sent["/curriculum/stage"] += 1
-
-    @property
-    def _stage_seen(self) -> bool:
-        """The curriculum node's latched stage has arrived."""
-        return self._node_stage is not None
-
-    def _goal_callback(self, msg) -> None:
-        goal = np.array([msg.point.x, msg.point.y, msg.point.z], dtype=np.float64)
-        if np.all(np.isfinite(goal)):
-            self._node_goal = goal
-            self._goals_heard += 1
-
     def set_stage(self, stage: int) -> None:
         """As :meth:`IiwaReachEnv.set_stage`; with a curriculum node the next reset also
         waits until the node is at this stage (a trainer's scheduler mirrors the node)."""
         super().set_stage(stage)
         if self.use_curriculum_node:
-            self._stage_wanted = self.stage
-
-    def _curriculum_goal(self) -> np.ndarray:
-        """The goal (and stage) of the episode a reset starts, from the curriculum node:
-        after an outcome a goal newer than the last one taken, else the current one; with
-        a mirroring scheduler, once the node's stage is the one :meth:`set_stage` set."""
-        import time
-
-        need = self._goals_taken + 1 if self._outcome_pending else 1
-        deadline = time.monotonic() + self.timeout
-        for _ in range(10):  # pick up what has arrived (an advance by service, a new stage)
-            self._executor.spin_once(timeout_sec=0.0)
-        while self._goals_heard < need or (self._stage_wanted is not None and self._node_stage != self._stage_wanted):
-            if time.monotonic() > deadline:
-                if self._goals_heard < need:
-                    raise RosTransportError(f"the curriculum node sent no new goal within {self.timeout:g} s of the "
-                                            "episode's outcome" + self._curriculum_alive())
-                raise RosTransportError(f"the curriculum node is at stage {self._node_stage}, the trainer's "
-                                        f"scheduler at {self._stage_wanted}: they saw different outcomes")
-            self._executor.spin_once(timeout_sec=0.01)
-        self._goals_taken, self._outcome_pending = self._goals_heard, False
-        self.stage = self._node_stage
-        return self._node_goal.copy()
+            self._curriculum.stage_wanted = self.stage
 
     def _curriculum_alive(self) -> str:
         proc = self._curriculum_proc
         if proc is None or proc.poll() is None:
             return ""
-        return f" (it exited with status {proc.returncode}: {_tail(self.curriculum_log_path)})"
+        return f" (it exited with status {proc.returncode}: {tail(self.curriculum_log_path)})"
 
-    def _request(self, pub, data: list[float], accept) -> LockstepState:
-        """Publish ``data`` and wait for the first reply ``accept`` takes.
+    def _sim_silence(self) -> str:
+        """Why no reply came: the sim node's exit status and log, where it is ours."""
+        alive = self._proc is None or self._proc.poll() is None
+        return (f"sim_node did not answer within {self.timeout:g} s on DDS domain {self.domain_id}"
+                + ("" if alive else f" (it exited with status {self._proc.returncode})")
+                + ("" if self._proc is None else f"; its log: {tail(self.log_path)}"))
 
-        Never re-sent: the topics are reliable and our writers have matched the node's
-        readers before the first request (see ``_connect``), so nothing is lost; a resent
-        reset could land after the next step command (another topic) and reset mid-episode."""
-        import time
-
-        msg = self._Float64MultiArray()
-        msg.data = data
-        self._replies.clear()
-        pub.publish(msg)
-        topic = pub.topic_name
-        self._sent[topic] += 1
-        start = time.monotonic()
-        while True:
-            while self._replies:
-                reply = self._replies.pop(0)
-                verdict = accept(reply)
-                if verdict:
-                    self._replies.clear()
-                    return reply
-            now = time.monotonic()
-            if now - start > self.timeout:
-                alive = self._proc is None or self._proc.poll() is None
-                raise RosTransportError(
-                    f"sim_node did not answer within {self.timeout:g} s on DDS domain {self.domain_id}"
-                    + ("" if alive else f" (it exited with status {self._proc.returncode})")
-                    + ("" if self._proc is None else f"; its log: {_tail(self.log_path)}")
-                )
-            self._executor.spin_once(timeout_sec=0.01)
+    def _spin(self, timeout: float) -> None:
+        self._executor.spin_once(timeout_sec=timeout)
 
     # ------------------------------------------------------------------ transport: the sim node
     def _check_seed(self, seed: int | None) -> None:
@@ -495,13 +365,9 @@ class RosReachEnv(ReachEnvCore):
 
     def _physics_reset(self, seed: int | None, goal: np.ndarray | None):
         if self.use_curriculum_node:
-            node_goal = self._curriculum_goal()
+            node_goal, self.stage = self._curriculum.next_goal()
             goal = node_goal if goal is None else goal  # a goal given in options wins
-        request = ResetRequest(None if seed is None else int(seed), self.stage, goal)
-        state = self._request(
-            self._reset_pub, request.encode(),
-            lambda r: r.status == STATUS_RESET or _raise_rejected(r, "reset"),
-        )
+        state = self._lockstep.reset(ResetRequest(None if seed is None else int(seed), self.stage, goal))
         self._step_count = state.step
         if self._goal_pub is not None:
             self._publish_goal(state)
@@ -511,11 +377,7 @@ class RosReachEnv(ReachEnvCore):
     def _physics_step(self, action: np.ndarray):
         # the same arithmetic as IiwaSimulator.step_normalized, so the torques are equal bit for bit
         tau = scale_action(action, self.sim_config.torque_limit, self.judge.torque_scale)
-        expected = self._step_count + 1
-        state = self._request(
-            self._cmd_pub, tau.tolist(),
-            lambda r: (r.status == STATUS_STEPPED and r.step == expected) or _raise_rejected(r, "command"),
-        )
+        state = self._lockstep.step(tau, self._step_count + 1)
         self._step_count = state.step
         self.safety_stop = state.safety_stop
         self.last_state = state  # the lock-step reply (its effort: the torque that acted)
@@ -533,9 +395,7 @@ class RosReachEnv(ReachEnvCore):
 
     def _episode_end(self, done: bool, info: dict[str, Any]) -> None:
         if self.use_curriculum_node and done:
-            self._outcome_pub.publish(self._Bool(data=bool(info["is_success"])))
-            self._sent["/curriculum/outcome"] += 1
-            self._outcome_pending = True
+            self._curriculum.report_outcome(bool(info["is_success"]))
 
     def close(self) -> None:
         """Stop the sim node (if started here) and the ROS context; safe to call twice."""
@@ -582,83 +442,6 @@ class RosReachEnv(ReachEnvCore):
             self.close()
         except Exception:
             pass
-
-
-#: Settings the lock-step transport does not carry yet (the sim node does not draw them from
-#: its generator in the in-process env's order): an env with any of them away from its
-#: default is refused, never silently run without it. (Damping, gain and latency are sim
-#: node parameters, drawn by the node as the in-process simulator draws them.)
-UNTRANSPORTED: tuple[tuple[str, str], ...] = ()
-
-
-def _refuse_untransported(sim: SimConfig, task: TaskConfig) -> None:
-    from iiwa_rl_sim.config import ConfigError
-
-    defaults = {"sim": SimConfig(), "task": TaskConfig()}
-    given = {"sim": sim, "task": task}
-    bad = [f"{kind}.{name}" for kind, name in UNTRANSPORTED
-           if getattr(given[kind], name) != getattr(defaults[kind], name)]
-    if bad:
-        raise ConfigError(f"the ROS transport does not support {', '.join(bad)} yet; train in-process "
-                          "(--transport inprocess) or leave them at their defaults")
-
-
-def _raise_rejected(reply: LockstepState, what: str) -> bool:
-    if reply.status == STATUS_REJECTED:
-        raise RosTransportError(f"the sim node rejected the {what} (paused, or invalid); see its log")
-    return False
-
-
-def yaml_params(cfg: SimConfig, task: TaskConfig) -> dict:
-    """The sim node parameters that make it this env's lock-step server."""
-    params = params_from_sim_config(cfg)
-    params["mode"] = "lockstep"
-    params.update(params_from_task_config(task, ("goal_center", "stage_half_extents", "min_start_distance",
-                                                 "action_delay_range", "obs_noise_std")))
-    return params
-
-
-def _params_yaml(cfg: SimConfig, task: TaskConfig, publish_topics: bool = True) -> str:
-    params = yaml_params(cfg, task)
-    params["lockstep_topics"] = bool(publish_topics)
-    return _node_yaml("sim", params)
-
-
-def _node_yaml(node: str, params: dict[str, Any]) -> str:
-    import yaml
-
-    return yaml.safe_dump({node: {"ros__parameters": dict(params)}}, sort_keys=False)
-
-
-def _tail(log: Path, lines: int = 3) -> str:
-    try:
-        return " | ".join(log.read_text(errors="replace").strip().splitlines()[-lines:]) or "(no output)"
-    except OSError:
-        return "(no log)"
-
-
-def curriculum_node_params(sim: SimConfig, task: TaskConfig, seed: int, stage: int,
-                           scheduler: Any | None = None) -> dict[str, Any]:
-    """The parameters of the ``curriculum_node`` a training run over ROS starts: the run's
-    goal boxes, δ and time limit, ``judge: false`` (the env reports outcomes), no sim
-    resets of its own (lock-step resets carry its goal), goals stamped in sim time, and the
-    trainer's scheduler (``CurriculumScheduler``: window, threshold, stage and the outcomes
-    in its window, so a resumed run's node starts where the scheduler was); without one
-    (a baseline without curriculum) the fixed ``stage``. Goal generator seed: ``seed``, and
-    on a resume after ``n`` episodes ``seed + 1000003 n`` (mod 2^32): a fresh goal sequence
-    that does not repeat the first."""
-    params = params_from_task_config(task)
-    episodes = 0 if scheduler is None else int(scheduler.episodes)
-    params.update(
-        policy_hz=float(sim.policy_hz), home_pose=[float(x) for x in sim.home_pose],
-        judge=False, reset_sim=False, wait_for_commands=False, use_sim_time=True, hold_time=0.0,
-        seed=(int(seed) + 1_000_003 * episodes) % 2**32,  # the node's seed range [0, 2^32 - 1]
-        stage=int(stage if scheduler is None else scheduler.stage),
-        window=100 if scheduler is None else int(scheduler.window),
-        threshold=0.8 if scheduler is None else float(scheduler.threshold),
-        window_outcomes="" if scheduler is None else "".join("1" if o else "0" for o in scheduler.window_outcomes),
-    )
-    return params
 
 
 def make_ros_env_factory(start_curriculum: bool = True, **kwargs: Any):
