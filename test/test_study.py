@@ -13,7 +13,9 @@ import numpy as np
 import pytest
 import yaml
 
-from iiwa_rl_policy.study.runner import Study, StudyError, plan, run_study, status
+from iiwa_rl_policy.study.run_state import status
+from iiwa_rl_policy.study.runner import plan, run_study
+from iiwa_rl_policy.study.spec import Study, StudyError
 
 #: every run tiny: 200 steps, evaluations and checkpoints every 100
 TINY = {
@@ -170,7 +172,7 @@ def test_ray_two_nodes_a_lost_worker_and_its_run_resumes_on_the_head(tmp_path):
     import psutil
     from ray.cluster_utils import Cluster
 
-    from iiwa_rl_policy.study.runner import LOCK
+    from iiwa_rl_policy.study.locks import LOCK
 
     groups = [{"name": "A", "algo": "sac-her", "profile": "default", "seeds": [1]},
               {"name": "B", "algo": "sac-her", "profile": "default", "seeds": [2]}]
@@ -329,7 +331,9 @@ def test_robustness_cli_json(tiny_model, tmp_path):
 
 def test_local_backend_counts_runs_of_another_process(tmp_path):
     """A run trained by another process holds one of the K slots until it ends."""
-    from iiwa_rl_policy.study.runner import LOCK, LocalBackend, RunSpec
+    from iiwa_rl_policy.study.backends import LocalBackend
+    from iiwa_rl_policy.study.locks import LOCK
+    from iiwa_rl_policy.study.spec import RunSpec
 
     other = tmp_path / "other"
     other.mkdir()

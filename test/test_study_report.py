@@ -17,7 +17,7 @@ import yaml
 from conftest import REPO
 from iiwa_rl_policy.study import report as R
 from iiwa_rl_policy.study import stats as S
-from iiwa_rl_policy.study.runner import Study
+from iiwa_rl_policy.study.spec import Study
 
 FREQ, STEPS = 10_000, 100_000
 

@@ -26,7 +26,8 @@ OMP_NUM_THREADS=1 MKL_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1 setsid nohup "$VENV/b
 import dataclasses, sys, time
 import torch
 torch.set_num_threads(1)
-from iiwa_rl_policy.study.runner import Study, run_robustness
+from iiwa_rl_policy.study.robustness_runs import run_robustness
+from iiwa_rl_policy.study.spec import Study
 root, groups = sys.argv[1], tuple(sys.argv[2:])
 study = Study.load(f"{root}/study.yaml")
 unknown = [g for g in groups if g not in {x.name for x in study.groups}]

@@ -22,7 +22,9 @@ def default_jobs() -> int:
 
 
 def cmd_study_run(args: argparse.Namespace) -> int:
-    from iiwa_rl_policy.study.runner import Study, StudyError, run_robustness, run_study
+    from iiwa_rl_policy.study.robustness_runs import run_robustness
+    from iiwa_rl_policy.study.runner import run_study
+    from iiwa_rl_policy.study.spec import Study, StudyError
 
     if args.jobs is not None and args.jobs < 1:
         raise UserError(f"--jobs must be >= 1, got {args.jobs}")
@@ -52,7 +54,8 @@ def cmd_study_run(args: argparse.Namespace) -> int:
 def cmd_study_robustness(args: argparse.Namespace) -> int:
     """The robustness suite alone, on the runs finished so far (results newer than their
     model are kept): a study that spans sessions gets each run's figures as it finishes."""
-    from iiwa_rl_policy.study.runner import Study, StudyError, run_robustness
+    from iiwa_rl_policy.study.robustness_runs import run_robustness
+    from iiwa_rl_policy.study.spec import Study, StudyError
 
     try:
         study = Study.load(args.study)
@@ -75,7 +78,8 @@ def _fmt_eta(s: float | None) -> str:
 
 
 def cmd_study_status(args: argparse.Namespace) -> int:
-    from iiwa_rl_policy.study.runner import Study, StudyError, status
+    from iiwa_rl_policy.study.run_state import status
+    from iiwa_rl_policy.study.spec import Study, StudyError
 
     root = Path(args.dir)
     stored = root / "study.yaml"

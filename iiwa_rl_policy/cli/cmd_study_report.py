@@ -43,7 +43,7 @@ def study_file(args: argparse.Namespace) -> Path:
 
 
 def cmd_study_report(args: argparse.Namespace) -> int:
-    from iiwa_rl_policy.study.runner import Study, StudyError
+    from iiwa_rl_policy.study.spec import Study, StudyError
     from iiwa_rl_policy.study.writer import write_report
 
     study_dir = Path(args.dir)

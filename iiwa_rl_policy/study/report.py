@@ -1,6 +1,6 @@
 """The numbers of a study report: Table 3, the statistics, the robustness summary.
 
-Reads a study directory (the layout of :mod:`iiwa_rl_policy.study.runner`) and returns plain dicts
+Reads a study directory (the layout of :mod:`iiwa_rl_policy.study.spec`) and returns plain dicts
 (written as ``table3.json``, ``stats.json``, ``robustness.json``) plus their Markdown.
 
 Every run of the study is accounted for. A run is *complete* when it has an evaluation
@@ -32,7 +32,7 @@ import yaml
 
 from iiwa_rl_policy.training.metrics import convergence_step, final_success
 from iiwa_rl_policy.study import stats as S
-from iiwa_rl_policy.study.runner import Group, RunSpec, Study, robustness_path, spec_of
+from iiwa_rl_policy.study.spec import Group, RunSpec, Study, robustness_path, spec_of
 from iiwa_rl_policy.training.config import EvalConfig
 
 #: Evaluations averaged for final success and final return (the paper's last five).

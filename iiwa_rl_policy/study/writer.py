@@ -12,7 +12,7 @@ from pathlib import Path
 from iiwa_rl_policy.fileio import atomic_write_json
 from iiwa_rl_policy.study import report as R
 from iiwa_rl_policy.study import stats as S
-from iiwa_rl_policy.study.runner import Study
+from iiwa_rl_policy.study.spec import Study
 
 FILES = {
     "table3_md": "table3.md",
