@@ -15,8 +15,12 @@ import scipy.stats
 import yaml
 
 from conftest import REPO
-from iiwa_rl_policy.study import report as R
 from iiwa_rl_policy.study import stats as S
+from iiwa_rl_policy.study.aggregate import study_stats, table3
+from iiwa_rl_policy.study.markdown import robustness_markdown, table3_markdown
+from iiwa_rl_policy.study.paper_numbers import PAPER_FIG6, paper_fig6
+from iiwa_rl_policy.study.robustness_summary import mass_scale, robustness_summary
+from iiwa_rl_policy.study.run_records import load_run, load_runs
 from iiwa_rl_policy.study.spec import Study
 
 FREQ, STEPS = 10_000, 100_000
@@ -113,9 +117,9 @@ def study(study_path) -> Study:
 
 
 def _report(study, study_dir):
-    runs = R.load_runs(study, study_dir)
-    table = R.table3(study, study_dir, runs, seed=0, resamples=2000)
-    stats = R.study_stats(study, table, runs, seed=0, resamples=2000)
+    runs = load_runs(study, study_dir)
+    table = table3(study, study_dir, runs, seed=0, resamples=2000)
+    stats = study_stats(study, table, runs, seed=0, resamples=2000)
     return runs, table, {g["name"]: g for g in table["groups"]}, stats
 
 
@@ -168,14 +172,14 @@ def test_trainer_time_is_summed_over_the_complete_runs_and_shown(study, study_di
     # with the incomplete Cur 3 (6 evaluations); missing 13 and mismatched 14 are not counted
     assert c["all"] == {"runs": 7, "timed": 7, "train_time_s": 5 * 3600.0 + 4320.0 + 2160.0}
     assert c["per_group"]["Slow"]["train_time_s"] == 7920.0
-    md = R.table3_markdown(table, stats)
+    md = table3_markdown(table, stats)
     assert "Trainer time: 6.20 h over the 6 complete runs; 6.80 h with the incomplete ones" in md
     assert next(line for line in md.splitlines() if line.startswith("| Slow | 22 |")).endswith("| 1.20 |")
 
 
 def test_markdown_shows_ours_the_papers_and_every_run_not_used(study, study_dir):
     _, table, _, stats = _report(study, study_dir)
-    md = R.table3_markdown(table, stats, "iiwa-rl study report X")
+    md = table3_markdown(table, stats, "iiwa-rl study report X")
     cur_row = next(line for line in md.splitlines() if line.startswith("| Cur "))
     assert "91.5 ± 9.2" in cur_row and "84.8 ± 11.0" in cur_row and "2 of 2" in cur_row
     assert "50,000 [" in cur_row and "2 of 3; 3 incomplete: step 60,000 of 100,000" in cur_row
@@ -190,10 +194,10 @@ def test_a_run_without_evaluations_yet_is_incomplete(tmp_path):
     study = Study.from_dict({**STUDY, "groups": STUDY["groups"][:1], "comparisons": [], "robustness": None})
     run = tmp_path / "default" / "curriculum-sac-her" / "seed1"
     run.mkdir(parents=True)
-    rec = R.load_run(study.groups[0], 1, tmp_path, STEPS)
+    rec = load_run(study.groups[0], 1, tmp_path, STEPS)
     assert rec.status == "incomplete" and "step 0 of 100,000" in rec.note
     (run / "evaluations.json").write_text("{not json")
-    rec = R.load_run(study.groups[0], 1, tmp_path, STEPS)
+    rec = load_run(study.groups[0], 1, tmp_path, STEPS)
     assert rec.status == "unreadable" and not rec.complete
 
 
@@ -203,7 +207,7 @@ def test_a_gap_in_the_evaluations_is_incomplete(tmp_path):
     data = json.loads((run / "evaluations.json").read_text())
     del data["evaluations"][4]  # no evaluation at 50,000
     (run / "evaluations.json").write_text(json.dumps(data))
-    rec = R.load_run(group, 1, tmp_path, STEPS)
+    rec = load_run(group, 1, tmp_path, STEPS)
     assert rec.status == "incomplete" and "no evaluation at step 50,000" in rec.note
 
 
@@ -290,8 +294,8 @@ def test_stratified_bootstrap_resamples_within_each_task():
 
 # ---------------------------------------------------------------------- robustness
 def test_robustness_summary_over_the_complete_runs_models(study, study_dir):
-    runs = R.load_runs(study, study_dir)
-    rob = R.robustness_summary(study, study_dir, runs)
+    runs = load_runs(study, study_dir)
+    rob = robustness_summary(study, study_dir, runs)
     status = {m["seed"]: m["status"] for m in rob["models"]}
     assert status == {1: "used", 2: "used", 3: "excluded"}
     assert "training run incomplete" in next(m["note"] for m in rob["models"] if m["seed"] == 3)
@@ -317,7 +321,7 @@ def test_robustness_groups_are_summarized_apart_never_pooled(study_path, study_d
     study = Study.from_dict(data)
     _robustness(study_dir, 11, 0.5, 0.2, algo="sac-her", group="Base")
     _robustness(study_dir, 12, 0.3, 0.4, algo="sac-her", group="Base")
-    rob = R.robustness_summary(study, study_dir, R.load_runs(study, study_dir))
+    rob = robustness_summary(study, study_dir, load_runs(study, study_dir))
     assert rob["primary"] == "Cur" and rob["groups"] == ["Cur", "Base"]
     # the top level (Fig. 6, the paper's column) is the primary group's alone
     nominal = next(c for c in rob["conditions"] if c["name"] == "nominal")
@@ -331,7 +335,7 @@ def test_robustness_groups_are_summarized_apart_never_pooled(study_path, study_d
     status = {m["label"]: m["status"] for m in rob["models"] if m["group"] == "Base"}
     assert status == {"Base seed 11": "used", "Base seed 12": "used", "Base seed 13": "missing",
                       "Base seed 14": "missing"}
-    md = R.robustness_markdown(rob)
+    md = robustness_markdown(rob)
     row = next(line for line in md.splitlines() if line.startswith("| nominal |") and "/" in line)
     assert "40.0 ± 14.1 / 0.300 ± 0.141" in row and row.count("/") == 2
     from iiwa_rl_policy.study import figures
@@ -343,7 +347,7 @@ def test_robustness_groups_are_summarized_apart_never_pooled(study_path, study_d
 
 def test_robustness_with_other_episodes_is_excluded(study, study_dir):
     _robustness(study_dir, 2, 0.8, 0.9, episodes=30)
-    rob = R.robustness_summary(study, study_dir, R.load_runs(study, study_dir))
+    rob = robustness_summary(study, study_dir, load_runs(study, study_dir))
     m2 = next(m for m in rob["models"] if m["seed"] == 2)
     assert m2["status"] == "excluded" and "episodes=30" in m2["note"]
 
@@ -355,8 +359,8 @@ def test_condition_names_match_the_papers():
                       ("low_friction", "low friction"), ("mass_x1.5", "mass ×1.5"), ("mass ×0.5", "mass ×0.5"),
                       ("mass_x1.5_friction_x2.0", "mass ×1.5 + friction ×2.0"),
                       ("Mass ×1.5 + friction ×2", "mass ×1.5 + friction ×2.0")]:
-        assert R.paper_fig6(name)[0] == key, name
-    assert R.paper_fig6("damping_x0.3") is None and R.paper_fig6("mass_x1.25") is None
+        assert paper_fig6(name)[0] == key, name
+    assert paper_fig6("damping_x0.3") is None and paper_fig6("mass_x1.25") is None
 
 
 # ---------------------------------------------------------------------- the command and files
@@ -419,7 +423,7 @@ def test_figures_with_no_robustness_results_are_not_written(study, tmp_path):
 def test_fig3_renders_the_scripted_reacher_without_a_model(study, study_dir, tmp_path):
     from iiwa_rl_policy.study import figures, render
 
-    runs = R.load_runs(study, study_dir)
+    runs = load_runs(study, study_dir)
     assert render.choose_model(runs, ["Cur"]) is None  # no best_model.zip in the synthetic runs
     t0 = time.monotonic()
     frames = render.render_task(None)
@@ -439,7 +443,9 @@ class Block:
         if name.split('.')[0] in ('pybullet', 'matplotlib', 'torch', 'rclpy'):
             raise ImportError(name + ' is blocked in this test')
 sys.meta_path.insert(0, Block())
-import iiwa_rl_policy.study.report, iiwa_rl_policy.study.stats, iiwa_rl_policy.training.metrics
+import iiwa_rl_policy.study.paper_numbers, iiwa_rl_policy.study.run_records, iiwa_rl_policy.study.aggregate
+import iiwa_rl_policy.study.robustness_summary, iiwa_rl_policy.study.markdown
+import iiwa_rl_policy.study.stats, iiwa_rl_policy.training.metrics
 print('PURE-OK')
 """
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60, env=subprocess_env)
@@ -456,7 +462,7 @@ def test_fig3_uses_a_best_model_of_the_study_when_there_is_one(study, study_dir,
     run = study_dir / "default" / "curriculum-sac-her" / "seed2"
     for name in ("best_model.zip", "best_model.config.yaml"):
         shutil.copy(bundled / name, run / name)
-    runs = R.load_runs(study, study_dir)
+    runs = load_runs(study, study_dir)
     info = _fig3(study, runs, tmp_path / "fig3.png")
     assert info["used"] == ["Cur seed 2"] and "best_model.zip of Cur seed 2" in info["note"]
     assert _png(tmp_path / "fig3.png")
@@ -466,7 +472,7 @@ def test_every_paper_condition_of_the_runner_has_the_papers_number():
     from iiwa_rl_policy.study.robustness import CONDITIONS
 
     paper = [c.name for c in CONDITIONS if c.family == "paper"]
-    assert all(R.paper_fig6(n) for n in paper), paper
-    assert {R.paper_fig6(n)[0] for n in paper} == set(R.PAPER_FIG6)
+    assert all(paper_fig6(n) for n in paper), paper
+    assert {paper_fig6(n)[0] for n in paper} == set(PAPER_FIG6)
     sweep = [c for c in CONDITIONS if c.family == "mass_sweep"]
-    assert all(R.mass_scale({"name": c.name, "family": c.family}) is not None for c in sweep)
+    assert all(mass_scale({"name": c.name, "family": c.family}) is not None for c in sweep)

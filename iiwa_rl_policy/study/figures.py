@@ -1,9 +1,11 @@
 """The study's figures (matplotlib, Agg backend: no display needed).
 
-Each function draws from the dicts of :mod:`iiwa_rl_policy.study.report`, writes one PNG
-and returns what it used — ``{"file", "used", "not_used", "note"}`` — so the report can
-say, per figure, which runs or models it shows. Only complete runs enter a mean or a
-band; incomplete runs are drawn apart (dotted, outside the mean) and named.
+Each function draws from the dicts of :mod:`iiwa_rl_policy.study.aggregate` and
+:mod:`iiwa_rl_policy.study.robustness_summary` (or the runs of
+:mod:`iiwa_rl_policy.study.run_records`), writes one PNG and returns what it used —
+``{"file", "used", "not_used", "note"}`` — so the report can say, per figure, which runs
+or models it shows. Only complete runs enter a mean or a band; incomplete runs are drawn
+apart (dotted, outside the mean) and named.
 """
 
 from __future__ import annotations
@@ -21,7 +23,9 @@ from matplotlib import patches as mpatches  # noqa: E402
 from matplotlib import ticker as mticker  # noqa: E402
 import numpy as np  # noqa: E402
 
-from iiwa_rl_policy.study.report import PAPER_MASS_PLATEAU_PCT, RunRecord, groups_with_results, paper_fig6  # noqa: E402
+from iiwa_rl_policy.study.paper_numbers import PAPER_MASS_PLATEAU_PCT, paper_fig6  # noqa: E402
+from iiwa_rl_policy.study.robustness_summary import groups_with_results  # noqa: E402
+from iiwa_rl_policy.study.run_records import RunRecord  # noqa: E402
 
 #: One colour and line style per group, in the study's order (the paper: blue, grey, red).
 COLORS = ["tab:blue", "dimgrey", "tab:red", "tab:orange", "tab:purple", "tab:green", "tab:brown", "tab:cyan"]

@@ -14,7 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
-from iiwa_rl_policy.study.report import RunRecord
+from iiwa_rl_policy.study.run_records import RunRecord
 
 
 @dataclass

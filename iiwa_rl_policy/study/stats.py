@@ -38,6 +38,11 @@ def sample_std(values: Sequence[float]) -> float | None:
     return float(np.std(x, ddof=1)) if x.size >= 2 else None
 
 
+def mean_std(values: Sequence[float]) -> dict:
+    """``{"mean", "std", "n"}`` of ``values``: the mean (None if empty) and the sample std (:func:`sample_std`)."""
+    return {"mean": float(np.mean(values)) if values else None, "std": sample_std(values), "n": len(values)}
+
+
 def percentile_ci(samples: np.ndarray, level: float = 0.95) -> tuple[float, float]:
     """The ``(1 − level)/2`` and ``(1 + level)/2`` percentiles of bootstrap replicates."""
     lo, hi = np.percentile(samples, [50 * (1 - level), 50 * (1 + level)])
@@ -163,6 +168,7 @@ __all__ = [
     "iqm",
     "iqm_with_ci",
     "mann_whitney_greater",
+    "mean_std",
     "percentile_ci",
     "relative_reduction",
     "rng_for",

@@ -10,7 +10,10 @@ from __future__ import annotations
 from pathlib import Path
 
 from iiwa_rl_policy.fileio import atomic_write_json
-from iiwa_rl_policy.study import report as R
+from iiwa_rl_policy.study.aggregate import study_stats, table3
+from iiwa_rl_policy.study.markdown import robustness_markdown, table3_markdown
+from iiwa_rl_policy.study.robustness_summary import robustness_summary
+from iiwa_rl_policy.study.run_records import RunRecord, load_runs
 from iiwa_rl_policy.study import stats as S
 from iiwa_rl_policy.study.spec import Study
 
@@ -53,14 +56,14 @@ def write_report(study: Study, study_dir: Path, out: Path, seed: int = 0, resamp
 
     study_dir, out = Path(study_dir), Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    runs = R.load_runs(study, study_dir)
-    table = R.table3(study, study_dir, runs, seed, resamples, study_file)
-    stats = R.study_stats(study, table, runs, seed, resamples)
-    rob = R.robustness_summary(study, study_dir, runs)
+    runs = load_runs(study, study_dir)
+    table = table3(study, study_dir, runs, seed, resamples, study_file)
+    stats = study_stats(study, table, runs, seed, resamples)
+    rob = robustness_summary(study, study_dir, runs)
     atomic_write_json(out / FILES["table3_json"], table, ensure_ascii=False, newline=True)
     atomic_write_json(out / FILES["stats"], stats, ensure_ascii=False, newline=True)
     atomic_write_json(out / FILES["robustness"], rob, ensure_ascii=False, newline=True)
-    (out / FILES["table3_md"]).write_text(R.table3_markdown(table, stats, command))
+    (out / FILES["table3_md"]).write_text(table3_markdown(table, stats, command))
 
     made: dict[str, dict] = {}
     made["fig4"] = figures.learning_curves([(g.name, runs[g.name]) for g in study.groups], study.steps,
@@ -93,7 +96,7 @@ def write_report(study: Study, study_dir: Path, out: Path, seed: int = 0, resamp
     return manifest
 
 
-def _fig3(study: Study, runs: dict[str, list[R.RunRecord]], path: Path) -> dict:
+def _fig3(study: Study, runs: dict[str, list[RunRecord]], path: Path) -> dict:
     """Fig. 3 from a best model of the study (the robustness groups first), else the
     scripted reacher; a model that fails to load falls back to the reacher, and says so."""
     from iiwa_rl_policy.errors import UserError
@@ -162,7 +165,7 @@ def readme(study: Study, table: dict, rob: dict, manifest: dict) -> str:
         "",
     ]
     lines += [f"- {x}" for x in manifest["runs_not_used"]] or ["None."]
-    lines += ["", R.robustness_markdown(rob).rstrip(), "",
+    lines += ["", robustness_markdown(rob).rstrip(), "",
               "Regenerate with the command above; the numbers are deterministic for a given seed."]
     return "\n".join(lines) + "\n"
 
