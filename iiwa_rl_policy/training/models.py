@@ -14,8 +14,8 @@ def load_for_evaluation(model_path: Path):
 
     SB3's loader reads every member (and unpickles ``data``: only for files you trust), so
     the zip is checked first as a whole: sound directory, no member over
-    ``actor.MAX_MEMBER_BYTES``, all of them under ``actor.MAX_ZIP_BYTES``."""
-    from iiwa_rl_policy.actor import ModelFormatError, open_model_zip
+    ``model_zip.MAX_MEMBER_BYTES``, all of them under ``model_zip.MAX_ZIP_BYTES``."""
+    from iiwa_rl_policy.model_zip import ModelFormatError, open_model_zip
 
     if not model_path.is_file():
         raise UserError(f"model file not found: {model_path}")
@@ -29,7 +29,8 @@ def load_for_evaluation(model_path: Path):
                         "cannot know the sim/task settings it was trained with")
     from stable_baselines3.common.vec_env import DummyVecEnv
 
-    from iiwa_rl_policy.training.trainer import load_model, make_env
+    from iiwa_rl_policy.training.algorithms import load_model
+    from iiwa_rl_policy.training.trainer import make_env
 
     env = DummyVecEnv([lambda: make_env(cfg, cfg.num_stages)])  # SB3 needs an env to load a HER model
     try:
@@ -43,7 +44,8 @@ def load_for_evaluation(model_path: Path):
 def evaluation_policy(model_path: Path):
     """(obs -> action, TrainConfig). SAC models run through the safe actor (the policy
     node's loader: weights only, nothing unpickled); DDPG models through SB3."""
-    from iiwa_rl_policy.actor import ModelFormatError, load_actor
+    from iiwa_rl_policy.actor import load_actor
+    from iiwa_rl_policy.model_zip import ModelFormatError
 
     if not model_path.is_file():
         raise UserError(f"model file not found: {model_path}")
@@ -57,7 +59,7 @@ def evaluation_policy(model_path: Path):
             return load_actor(model_path, obs_dim).act, cfg
         except ModelFormatError as exc:
             raise UserError(str(exc)) from exc
-    from iiwa_rl_policy.training.trainer import predictor
+    from iiwa_rl_policy.training.algorithms import predictor
 
     model, cfg = load_for_evaluation(model_path)
     return predictor(model), cfg
