@@ -106,9 +106,17 @@ QUICK_MODULES = frozenset({
 PROCESS_FIXTURES = frozenset({"stack", "probe", "domain_id", "bin_dir", "subprocess_env", "tiny_model", "stack_bag"})
 
 
+#: Tests that share a resource beyond a DDS domain run on one xdist worker, one at a time
+#: (``--dist loadgroup``): the Ray clusters (each a head and workers of its own, heavy to start).
+SERIAL_GROUPS = {"ray": lambda item: "ray" in item.name}
+
+
 def pytest_collection_modifyitems(config, items):
     quick = pytest.mark.quick
     for item in items:
+        for group, member in SERIAL_GROUPS.items():
+            if member(item):
+                item.add_marker(pytest.mark.xdist_group(group))
         module = item.module.__name__.rsplit(".", 1)[-1] if item.module is not None else ""
         if module in QUICK_MODULES and item.get_closest_marker("slow") is None \
                 and not PROCESS_FIXTURES & set(getattr(item, "fixturenames", ())):

@@ -174,7 +174,8 @@ class RosReachEnv(ReachEnvCore):
         try:
             if start_sim:
                 self._tmp, self.log_path, self._proc = start_node(
-                    "sim", sim_params_yaml(self.sim_config, self.task_config, publish_topics), self.domain_id,
+                    "sim", sim_params_yaml(self.sim_config, self.task_config, publish_topics,
+                                           markers=recorder is not None), self.domain_id,
                     prefix="iiwa-rl-rosenv-", params_name="sim_lockstep.yaml", log_name="sim_node.log", log=log)
             if start_curriculum is not None:
                 self._tmp_c, self.curriculum_log_path, self._curriculum_proc = start_node(

@@ -41,10 +41,13 @@ def yaml_params(cfg: SimConfig, task: TaskConfig) -> dict:
     return params
 
 
-def sim_params_yaml(cfg: SimConfig, task: TaskConfig, publish_topics: bool = True) -> str:
-    """The lock-step sim node's parameter file (:func:`yaml_params`, ``lockstep_topics``)."""
+def sim_params_yaml(cfg: SimConfig, task: TaskConfig, publish_topics: bool = True, markers: bool = False) -> str:
+    """The lock-step sim node's parameter file (:func:`yaml_params`, ``lockstep_topics``; the
+    viewer's markers only with ``markers``: a recorded run has them, a bare training run
+    spends nothing on them — in lock-step sim time runs many times faster than real time)."""
     params = yaml_params(cfg, task)
     params["lockstep_topics"] = bool(publish_topics)
+    params["marker_rate"] = 30.0 if markers else 0.0
     return node_yaml("sim", params)
 
 
