@@ -254,12 +254,13 @@ class Actuator:
         if cfg.damping_rate and mass_matrix is not None:
             tau = tau - cfg.damping_rate * (mass_matrix(q) @ qd)
         if self.limits_effort:
+            held = None  # joints whose torque the model limiter changed
             if cfg.model_limiter_horizon and mass_matrix is not None:
                 v_lo, v_hi = velocity_bounds(q, self.max_velocity, self.soft_lower, self.soft_upper, cfg.k_position)
                 jac = ee_jacobian(q) if (ee_jacobian is not None and self.ee_limit is not None) else None
                 limited = model_limited(tau, qd, mass_matrix(q), v_lo, v_hi, cfg.model_limiter_horizon, jac,
                                         self.ee_limit)
-                self.limited_steps += int(np.sum(limited != tau))  # joint-steps whose torque it changed
+                held = limited != tau
                 tau = limited
             if cfg.ee_speed_limit is not None and ee_jacobian is not None and cfg.ee_speed_gain > 0:
                 jac = ee_jacobian(q)
@@ -271,8 +272,8 @@ class Actuator:
             e_lo, e_hi = effort_bounds(q, qd, self.max_velocity, self.max_effort, self.soft_lower, self.soft_upper,
                                        cfg.k_position, self.k_velocity)
             bounded = np.minimum(np.maximum(tau, e_lo), e_hi)
-            self.last_limited = bounded != tau
-            self.limited_steps += int(self.last_limited.sum())
+            self.last_limited = bounded != tau if held is None else (bounded != tau) | held
+            self.limited_steps += int(self.last_limited.sum())  # joint-steps either limiter changed, once each
             tau = bounded
         if not self.unit_gain:
             tau = self.gain * tau

@@ -71,18 +71,43 @@ def probe(domain_id):
     p.close()
 
 
+def _made_once(tmp_path_factory, name: str, make) -> Path:
+    """``make(path)`` run once per test session, whatever the number of xdist workers: the
+    first worker to take the lock makes the file in the session's shared temp root, the
+    others wait for it and use it."""
+    import fcntl
+
+    root = tmp_path_factory.getbasetemp()
+    if os.environ.get("PYTEST_XDIST_WORKER"):
+        root = root.parent  # shared by the session's workers
+    path = root / "shared" / name
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with open(path.parent / f"{name}.lock", "w") as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)
+        if not path.exists():
+            tmp = path.with_name(f"{name}.tmp{os.getpid()}{path.suffix}")
+            make(tmp)
+            os.replace(tmp, path)
+    return path
+
+
 @pytest.fixture(scope="session")
 def tiny_model(tmp_path_factory) -> Path:
     """A small SB3 SAC ("MultiInputPolicy", IiwaReachEnv, [64, 64], 200 steps) saved to a zip."""
-    from stable_baselines3 import SAC
 
-    path = tmp_path_factory.mktemp("model") / "tiny_sac.zip"
-    env = IiwaReachEnv()
-    model = SAC("MultiInputPolicy", env, learning_starts=50, buffer_size=1000, batch_size=32,
-                policy_kwargs=dict(net_arch=[64, 64]), seed=0, device="cpu")
-    model.learn(200)
-    model.save(path)
-    env.close()
+    def make(path: Path) -> None:
+        from stable_baselines3 import SAC
+
+        env = IiwaReachEnv()
+        model = SAC("MultiInputPolicy", env, learning_starts=50, buffer_size=1000, batch_size=32,
+                    policy_kwargs=dict(net_arch=[64, 64]), seed=0, device="cpu")
+        model.learn(200)
+        model.save(path)
+        env.close()
+
+    shared = _made_once(tmp_path_factory, "tiny_sac.zip", make)
+    path = tmp_path_factory.mktemp("model") / "tiny_sac.zip"  # each worker its own copy (tests write beside it)
+    path.write_bytes(shared.read_bytes())
     return path
 
 
@@ -91,7 +116,7 @@ def zip_bomb(tmp_path_factory) -> Path:
     """A ~4.7 MB zip whose ``policy.pth`` inflates to 1 GiB of zeros (see zipbombs.py)."""
     from zipbombs import make_zip_bomb
 
-    return make_zip_bomb(tmp_path_factory.mktemp("bomb") / "bomb.zip")
+    return _made_once(tmp_path_factory, "bomb.zip", make_zip_bomb)
 
 
 # ---------------------------------------------------------------------- the quick tier
