@@ -249,13 +249,17 @@ def test_run_on_from_stage_switches_termination():
     env.close()
 
 
-@pytest.mark.parametrize("path", sorted((REPO / "config" / "train").glob("**/*.yaml")),
-                         ids=lambda p: str(p.relative_to(REPO / "config" / "train").with_suffix("")))
+@pytest.mark.parametrize("path", sorted([*(REPO / "config" / "train").glob("*.yaml"),
+                                          *(REPO / "experiments").glob("*/*.yaml")]),
+                         ids=lambda p: str(p.relative_to(REPO).with_suffix("")))
 def test_every_shipped_training_profile_is_valid(path):
+    """Every profile and every experiment's candidate loads and validates."""
     cfg = TrainConfig.load(path)
     cfg.sim_config(), cfg.task_config()
     assert cfg.evaluation.episodes == 30  # the paper's protocol, every profile
-    if path.stem.startswith("fast"):  # the fast profile's budget: 20k steps, evaluated every 2k
+    if path.parent.name == "deploy_rest":  # the at-rest screening's budget
+        assert cfg.steps == 100_000 and cfg.evaluation.freq == 10_000
+    elif path.stem.startswith("fast"):  # the fast profile's budget: 20k steps, evaluated every 2k
         assert cfg.steps == 20_000 and cfg.evaluation.freq == 2_000
     elif path.stem == "deploy":  # the budget its seeds were trained to (deploy_j, --steps 150000)
         assert cfg.steps == 150_000 and cfg.evaluation.freq == 10_000
