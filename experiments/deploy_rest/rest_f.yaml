@@ -1,4 +1,7 @@
-# At-rest candidate f: rest_e with the effort limiter made coupled and model-based (sim.model_limiter_horizon):
+# At-rest candidate f. Result (seed 601, SBX, 100k steps, 2,459 s with other runs beside it): Stage 3 from
+# ~30k; best evaluation (90k) 0.83 first touch, 0 of 30 stopped, hold 0.21, final distance median 0.31 m, settled
+# EE 0.25 m/s; the last (100k) 0.63 / 8 stopped / 0.20 / 0.32 m. It touches the goal and leaves: far from the
+# at-rest targets. What it is: rest_e with the effort limiter made coupled and model-based (sim.model_limiter_horizon):
 # the acceleration a command asks of the nominal arm model, a = M^-1 tau, is clamped so that no joint's speed
 # leaves its soft bounds (0.8 of the R820's) within 12.5 ms (3 physics steps), and the joint speeds that follow
 # are scaled down until the EE is within its 0.8 x 0.45 m/s; then ros2_control's per-joint limits as before.
