@@ -26,4 +26,11 @@ for ev in "$DIR"/*/*/seed*/evaluations.json; do
     [ -f "$run.log" ] && tail -n 40 "$run.log" > "$OUT/runs/$rel/log_tail.txt"
 done
 if [ -d "$DIR/robustness" ]; then mkdir -p "$OUT/runs/robustness" && cp -r "$DIR/robustness/." "$OUT/runs/robustness/"; fi
+# provenance stays, this machine's folders do not: the checkout's, the snapshot's (IIWA_RL_SNAPSHOT) and the
+# study venv's (IIWA_RL_STUDY_VENV) absolute prefixes become relative
+ROOT=$(pwd)
+VENV=${IIWA_RL_STUDY_VENV:-/nonexistent}
+find "$OUT/runs" -type f \( -name '*.json' -o -name '*.txt' -o -name '*.log' \) -print0 | xargs -0 -r sed -i -E \
+    -e "s#${ROOT}/##g" -e "s#${VENV}/bin/##g" -e "s#${VENV}/lib/python3\.[0-9]+/site-packages/#<venv>/site-packages/#g" \
+    -e "s#${IIWA_RL_SNAPSHOT:-/nonexistent}/##g"
 echo "kept $(find "$OUT/runs" -name evaluations.json | wc -l) runs in $OUT/runs"
