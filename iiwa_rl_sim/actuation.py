@@ -233,7 +233,8 @@ class Actuator:
         """The torque the motors apply on the next physics step (N·m, (7,)), from the
         command in force and the measured state ``q``, ``qd``; ``gravity(q)`` is the
         nominal gravity torque (with ``gravity_compensation``), ``ee_jacobian(q)`` the
-        EE's linear Jacobian (3, 7) (with ``ee_speed_limit`` and the limiter on). ``q`` and
+        EE's linear Jacobian (3, 7) (with ``ee_speed_limit`` and the limiter on),
+        ``mass_matrix(q)`` the nominal mass matrix (with ``damping_rate`` or the model limiter). ``q`` and
         ``qd`` may be None where nothing reads them (no limiter, gravity compensation or
         monitor: the paper's chain, command and clip)."""
         cfg = self.config
@@ -249,21 +250,25 @@ class Actuator:
             if share != 1.0:
                 tau = share * tau + (1.0 - share) * self.previous
         self.since_command += 1
+        # the model's matrices at q, each computed once per physics step whoever reads it
+        model_limits = self.limits_effort and bool(cfg.model_limiter_horizon) and mass_matrix is not None
+        mass = mass_matrix(q) if mass_matrix is not None and (cfg.damping_rate or model_limits) else None
+        jac = None
+        if self.limits_effort and ee_jacobian is not None and self.ee_limit is not None \
+                and (model_limits or cfg.ee_speed_gain > 0):
+            jac = ee_jacobian(q)
         if self.damping is not None:
             tau = tau - self.damping * qd
-        if cfg.damping_rate and mass_matrix is not None:
-            tau = tau - cfg.damping_rate * (mass_matrix(q) @ qd)
+        if cfg.damping_rate and mass is not None:
+            tau = tau - cfg.damping_rate * (mass @ qd)
         if self.limits_effort:
             held = None  # joints whose torque the model limiter changed
-            if cfg.model_limiter_horizon and mass_matrix is not None:
+            if model_limits:
                 v_lo, v_hi = velocity_bounds(q, self.max_velocity, self.soft_lower, self.soft_upper, cfg.k_position)
-                jac = ee_jacobian(q) if (ee_jacobian is not None and self.ee_limit is not None) else None
-                limited = model_limited(tau, qd, mass_matrix(q), v_lo, v_hi, cfg.model_limiter_horizon, jac,
-                                        self.ee_limit)
+                limited = model_limited(tau, qd, mass, v_lo, v_hi, cfg.model_limiter_horizon, jac, self.ee_limit)
                 held = limited != tau
                 tau = limited
-            if cfg.ee_speed_limit is not None and ee_jacobian is not None and cfg.ee_speed_gain > 0:
-                jac = ee_jacobian(q)
+            if jac is not None and cfg.ee_speed_gain > 0:
                 v = jac @ qd
                 speed = float(np.linalg.norm(v))
                 if speed > self.ee_limit:
