@@ -3,7 +3,7 @@
 * :func:`robot_description`: the URDF the simulator loads (``kuka_iiwa/model.urdf`` of
   ``pybullet_data``) with every mesh path made an absolute ``file://`` URI, so RViz,
   Foxglove or ``robot_state_publisher`` resolve them from any working directory.
-* :func:`arm_markers`, :func:`goal_marker`, :class:`Trail`: what a viewer draws without TF,
+* :func:`arm_markers`, :func:`goal_marker`, :func:`trail_marker`: what a viewer draws without TF,
   in one fixed frame — each link's mesh at its pose (:func:`iiwa_rl_sim.kinematics.link_frames`,
   the URDF's chain), the goal ball of radius δ coloured by the episode's outcome so far, and
   the EE's trail. They are plain data (:class:`MarkerSpec`); the sim node turns them into
@@ -15,7 +15,6 @@ Units: m, rad.
 from __future__ import annotations
 
 import functools
-from collections import deque
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Sequence
@@ -124,21 +123,11 @@ def goal_marker(goal: Sequence[float], radius: float, outcome: str) -> MarkerSpe
                       color=OUTCOME_COLORS[outcome])
 
 
-class Trail:
-    """The EE's recent positions (at most ``length``), cleared at each new goal."""
-
-    def __init__(self, length: int = 600) -> None:
-        self.points: deque[tuple[float, float, float]] = deque(maxlen=int(length))
-
-    def add(self, ee: Sequence[float]) -> None:
-        self.points.append(tuple(float(x) for x in ee))
-
-    def clear(self) -> None:
-        self.points.clear()
-
-    def marker(self, width: float = 0.006) -> MarkerSpec:
-        return MarkerSpec(NS_TRAIL, 0, "line_strip", scale=(width, 0.0, 0.0), color=TRAIL_COLOR,
-                          points=list(self.points))
+def trail_marker(points: Sequence[Sequence[float]] = (), width: float = 0.006) -> MarkerSpec:
+    """The EE's trail: a line strip through ``points`` (m, (N, 3)); the sim node fills in
+    its own cached point messages instead."""
+    return MarkerSpec(NS_TRAIL, 0, "line_strip", scale=(width, 0.0, 0.0), color=TRAIL_COLOR,
+                      points=[tuple(float(x) for x in pt) for pt in points])
 
 
 class GoalOutcome:
@@ -169,5 +158,5 @@ class GoalOutcome:
         return self.state
 
 
-__all__ = ["GoalOutcome", "LinkVisual", "MarkerSpec", "NS_ARM", "NS_GOAL", "NS_TRAIL", "OUTCOME_COLORS", "Trail",
-           "arm_markers", "goal_marker", "link_visuals", "robot_description", "urdf_path"]
+__all__ = ["GoalOutcome", "LinkVisual", "MarkerSpec", "NS_ARM", "NS_GOAL", "NS_TRAIL", "OUTCOME_COLORS",
+           "arm_markers", "goal_marker", "link_visuals", "robot_description", "trail_marker", "urdf_path"]

@@ -69,7 +69,7 @@ from iiwa_rl_sim.command_gate import CommandError, CommandGate, LogThrottle
 from iiwa_rl_sim.lockstep import LockstepSim, safety_status
 from iiwa_rl_sim.lockstep_wire import STATE_FIELDS, parse_reset_request, split_stamp
 from iiwa_rl_sim.pacing import RealTimePacer
-from iiwa_rl_sim.robot_model import GoalOutcome, Trail, arm_markers, goal_marker, robot_description
+from iiwa_rl_sim.robot_model import GoalOutcome, arm_markers, goal_marker, robot_description, trail_marker
 from iiwa_rl_sim.sim_params import SIM_NODE_PARAMS, SIM_PARAM_FIELDS, sim_config_from_params
 from iiwa_rl_sim.simulator import IiwaSimulator
 from iiwa_rl_sim.task import ReachTask
@@ -129,8 +129,7 @@ class SimNode(Node):
         self.marker_period = 1.0 / rate if rate > 0 else None
         self._next_marker = 0.0
         self.outcome = GoalOutcome(self.get_parameter("distance_threshold").value)
-        self.trail = Trail(300)  # 10 s at 30 Hz
-        self._trail_points = collections.deque(maxlen=300)  # the same points as messages, built once each
+        self._trail_points = collections.deque(maxlen=300)  # the EE trail: 10 s at 30 Hz, each point built once
         if self.marker_period is not None:
             self.marker_pub = self.create_publisher(MarkerArray, "/visualization_marker_array", 10)
             self.create_subscription(PointStamped, "/curriculum/goal", self.goal_callback, EPISODE_QOS)
@@ -336,19 +335,16 @@ class SimNode(Node):
     def goal_callback(self, msg: PointStamped) -> None:
         """Free run: the curriculum's goal of the episode (lock-step: the sim's own)."""
         if self.lockstep is None and self.outcome.set_goal((msg.point.x, msg.point.y, msg.point.z)):
-            self.trail.clear()
             self._trail_points.clear()
 
     def publish_markers(self, q: np.ndarray, ee: np.ndarray, stamp: tuple[int, int]) -> None:
         """The links at ``q``, the goal ball coloured by the outcome so far, the EE trail:
         one MarkerArray stamped as the joint state it was drawn from."""
         if self.lockstep is not None and self.outcome.set_goal(self.lockstep.goal):
-            self.trail.clear()
             self._trail_points.clear()
-        self.trail.add(ee)
         self._trail_points.append(Point(x=float(ee[0]), y=float(ee[1]), z=float(ee[2])))
         state = self.outcome.update(ee, self.sim.safety_stop is not None)
-        specs = arm_markers(q) + [self.trail.marker()]
+        specs = arm_markers(q) + [trail_marker()]
         if self.outcome.goal is not None:
             specs.append(goal_marker(self.outcome.goal, self.outcome.radius, state))
         msg = MarkerArray()
