@@ -10,7 +10,7 @@ from __future__ import annotations
 import argparse
 import datetime as _dt
 
-from iiwa_rl_policy.cli.common import UserError, _opt, _print_json, print_reach_figures
+from iiwa_rl_policy.cli.common import UserError, _opt, _print_json, decoded_messages, header_stamp, print_reach_figures
 
 
 def _fmt_time(ns: int) -> str:
@@ -106,18 +106,13 @@ def _decoded(path: str):
     """The recorded samples, goals, episode results, safety stops and the sim's last safety
     counters (``/diagnostics`` "sim: safety") of a stack bag (rclpy decodes)."""
     import numpy as np
-    from rclpy.serialization import deserialize_message
 
-    from iiwa_rl_policy import bag
-    from iiwa_rl_policy.bag.ros import message_class
     from iiwa_rl_policy.training import recorded
     from iiwa_rl_curriculum.episodes import EpisodeResult
 
-    stamp = lambda h: h.stamp.sec + h.stamp.nanosec * 1e-9  # noqa: E731
-    ee, js, goals, results, classes, stops, counters = [], [], [], [], {}, [], {}
-    for m in bag.read_messages(path, FIGURE_TOPICS):
-        cls = classes.get(m.type) or classes.setdefault(m.type, message_class(m.type))
-        msg = deserialize_message(m.data, cls)
+    stamp = header_stamp
+    ee, js, goals, results, stops, counters = [], [], [], [], [], {}
+    for m, msg in decoded_messages(path, FIGURE_TOPICS):
         if m.topic == "/ee_position":
             ee.append((m.log_time_ns, stamp(msg.header), (msg.point.x, msg.point.y, msg.point.z)))
         elif m.topic == "/joint_states":

@@ -12,7 +12,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from iiwa_rl_policy.cli.common import UserError
+from iiwa_rl_policy.cli.common import UserError, decoded_messages, header_stamp
 from iiwa_rl_sim.params import ParamSpec, cli_type
 
 FPS = ParamSpec("fps", "float", 15.0, "(0, 60]", "frames/s")
@@ -23,17 +23,12 @@ FORMATS = (".gif", ".mp4")
 
 def _decode(path: str):
     import numpy as np
-    from rclpy.serialization import deserialize_message
 
-    from iiwa_rl_policy import bag
-    from iiwa_rl_policy.bag.ros import message_class
     from iiwa_rl_policy.training import recorded
 
-    stamp = lambda h: h.stamp.sec + h.stamp.nanosec * 1e-9  # noqa: E731
-    joints, ee, goals, stops, classes = [], {}, [], [], {}
-    for m in bag.read_messages(path, RENDER_TOPICS):
-        cls = classes.get(m.type) or classes.setdefault(m.type, message_class(m.type))
-        msg = deserialize_message(m.data, cls)
+    stamp = header_stamp
+    joints, ee, goals, stops = [], {}, [], []
+    for m, msg in decoded_messages(path, RENDER_TOPICS):
         if m.topic == "/joint_states":
             if len(msg.position) == 7:
                 joints.append((m.log_time_ns, stamp(msg.header), np.array(msg.position)))

@@ -113,3 +113,22 @@ def default_model() -> Path | None:
     from iiwa_rl_sim.paths import bundled_model
 
     return bundled_model()
+
+
+def decoded_messages(path: str, topics: Sequence[str]):
+    """``(bag message, decoded ROS message)`` of ``topics`` in a bag, in log-time order (rclpy
+    decodes; one message class per type). Raises :class:`iiwa_rl_policy.bag.BagError`."""
+    from rclpy.serialization import deserialize_message
+
+    from iiwa_rl_policy import bag
+    from iiwa_rl_policy.bag.ros import message_class
+
+    classes: dict = {}
+    for m in bag.read_messages(path, topics):
+        cls = classes.get(m.type) or classes.setdefault(m.type, message_class(m.type))
+        yield m, deserialize_message(m.data, cls)
+
+
+def header_stamp(header) -> float:
+    """A ROS header's stamp in seconds."""
+    return header.stamp.sec + header.stamp.nanosec * 1e-9
