@@ -173,7 +173,9 @@ def test_lockstep_publishes_markers_of_its_own_goal(stack, probe):
     cmd = probe.node.create_publisher(Float64MultiArray, "effort_controller/commands", 10)
     reset = probe.node.create_publisher(Float64MultiArray, "/sim/lockstep/reset", 10)
     stack.start("sim", {"mode": "lockstep", "marker_rate": 60.0})
-    probe.wait_for(lambda: cmd.get_subscription_count() and reset.get_subscription_count(), 60, "lock-step sim up")
+    probe.wait_for(lambda: cmd.get_subscription_count() and reset.get_subscription_count()
+                   and probe.node.count_publishers("/sim/lockstep/state")
+                   and probe.node.count_publishers("/visualization_marker_array"), 60, "lock-step sim up, both ways")
     reset.publish(Float64MultiArray(data=ResetRequest(seed=9, stage=3).encode()))
     probe.wait_for(lambda: replies, 10, "reset reply")
     goal = replies[-1].goal
