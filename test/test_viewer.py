@@ -148,7 +148,21 @@ def test_render_writes_a_clip_whose_frames_move_and_show_the_goal(stack_bag, tmp
         return int(((np.abs(chroma - rgb / rgb.sum()).max(axis=2) < 0.04) & (total[..., 0] > 90)).sum())
 
     assert max(shows(f, "reached") for f in frames) > 5 and max(shows(f, "pending") for f in frames) > 5
-    assert shows(frames[0], "reached") == 0  # before any goal: no ball
+    # each frame shows the ball of its own outcome only: the bag's outcome per frame, as the CLI decodes it
+    # (whether the recorder caught the arm before its first goal depends on start-up timing)
+    from iiwa_rl_policy.cli.cmd_render import _decode
+    from iiwa_rl_policy.training.recorded import frames_of
+
+    planned = frames_of(*_decode(str(stack_bag)), 10.0, 0.05)
+    assert len(planned) == len(frames)
+    for f, image in zip(planned, frames):
+        if f.goal is None:
+            assert shows(image, "reached") == 0 and shows(image, "pending") == 0
+        elif f.outcome == "pending":
+            assert shows(image, "reached") == 0
+        elif f.outcome == "reached":
+            assert shows(image, "pending") == 0
+    assert {"pending", "reached"} <= {f.outcome for f in planned}
 
 
 def test_render_bad_input_is_one_line(stack_bag, tmp_path):

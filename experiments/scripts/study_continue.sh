@@ -18,7 +18,7 @@ DIR=${2:-runs/paper}
 JOBS=${3:-2}
 SNAP=${IIWA_RL_SNAPSHOT:?set IIWA_RL_SNAPSHOT to the snapshot worktree (made at IIWA_RL_SNAPSHOT_REV if missing)}
 REV=${IIWA_RL_SNAPSHOT_REV:-HEAD}
-VENV=${IIWA_RL_STUDY_VENV:?set IIWA_RL_STUDY_VENV to the snapshot's virtual environment}
+VENV=${IIWA_RL_STUDY_VENV:?set IIWA_RL_STUDY_VENV to the virtual environment of the snapshot}
 NAME=$(basename "$DIR")
 if [ ! -d "$DIR" ] && [ -d "results/$NAME/runs" ]; then
     mkdir -p "$DIR" && cp -r "results/$NAME/runs/." "$DIR/"

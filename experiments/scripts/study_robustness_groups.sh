@@ -16,7 +16,7 @@ cd "$(dirname "$0")/../.."
 if [ $# -lt 2 ]; then echo "usage: $0 DIR GROUP [GROUP ...]" >&2; exit 2; fi
 DIR=$(cd "$1" && pwd); shift
 SNAP=${IIWA_RL_SNAPSHOT:?set IIWA_RL_SNAPSHOT to the snapshot worktree (made at IIWA_RL_SNAPSHOT_REV if missing)}
-VENV=${IIWA_RL_STUDY_VENV:?set IIWA_RL_STUDY_VENV to the snapshot's virtual environment}
+VENV=${IIWA_RL_STUDY_VENV:?set IIWA_RL_STUDY_VENV to the virtual environment of the snapshot}
 [ -f "$DIR/study.yaml" ] || { echo "$DIR is not a study directory (no study.yaml)" >&2; exit 2; }
 [ -x "$VENV/bin/python" ] && [ -d "$SNAP" ] || { echo "no snapshot install ($SNAP, $VENV): run experiments/scripts/study_continue.sh first" >&2; exit 2; }
 SLUG=$(echo "$1" | tr -c 'A-Za-z0-9\n' '-' | tr 'A-Z' 'a-z')
