@@ -30,7 +30,6 @@ from pathlib import Path
 import numpy as np
 
 from iiwa_rl_policy.action_grid import ActionGrid, SamplePairer
-from iiwa_rl_policy.actor import load_actor, model_sim_config, model_task_config
 from iiwa_rl_policy.model_zip import ModelFormatError
 from iiwa_rl_sim.actuation import scale_action
 from iiwa_rl_policy.policy_params import BUNDLED_MODEL, POLICY_NODE_PARAMS
@@ -85,7 +84,9 @@ class PolicyNode(Node):
             model = g("model") or str(bundled_model() or BUNDLED_MODEL)
             if not Path(model).is_file():
                 raise ModelFormatError(f"model file not found: {model} (pass --model PATH, or -p policy:=scripted)")
-            import torch
+            import torch  # here, not at the top: a scripted node (or a bad parameter) starts 1.3 s faster
+
+            from iiwa_rl_policy.actor import load_actor, model_sim_config, model_task_config
 
             torch.set_num_threads(int(g("torch_threads")))
             task, task_source = model_task_config(model)

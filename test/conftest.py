@@ -8,6 +8,11 @@ from pathlib import Path
 
 import pytest
 
+# One intra-op thread in the tests and every process they start, as the CLI and the trainer use
+# (set before torch loads): two threads beside a busy core made the 200-step tiny_model 86 times slower.
+for _var in ("OMP_NUM_THREADS", "MKL_NUM_THREADS", "OPENBLAS_NUM_THREADS"):
+    os.environ.setdefault(_var, "1")
+
 REPO = Path(__file__).resolve().parents[1]
 if str(REPO) not in sys.path:
     sys.path.insert(0, str(REPO))
@@ -146,3 +151,30 @@ def pytest_collection_modifyitems(config, items):
         if module in QUICK_MODULES and item.get_closest_marker("slow") is None \
                 and not PROCESS_FIXTURES & set(getattr(item, "fixturenames", ())):
             item.add_marker(quick)
+
+
+# ---------------------------------------------------------------------- wall-clock tests alone
+@pytest.fixture(autouse=True)
+def _timing_tests_run_alone(request, tmp_path_factory):
+    """On xdist workers a ``timing`` test runs while no other test of the session does (its
+    bounds are sized for load 4 on 2 cores, not for three other workers' node processes beside
+    it): every test holds a shared lock while it runs, a timing test the exclusive one. A
+    turnstile, held by a timing test while it waits for the running tests to end, keeps new
+    ones from starting meanwhile (flock alone would let shared holders starve it)."""
+    if not os.environ.get("PYTEST_XDIST_WORKER"):
+        yield
+        return
+    import fcntl
+
+    root = tmp_path_factory.getbasetemp().parent  # shared by the session's workers
+    timing = request.node.get_closest_marker("timing") is not None
+    with open(root / "timing.turnstile", "a") as gate, open(root / "timing.lock", "a") as lock:
+        fcntl.flock(gate, fcntl.LOCK_EX)
+        try:
+            fcntl.flock(lock, fcntl.LOCK_EX if timing else fcntl.LOCK_SH)
+        finally:
+            fcntl.flock(gate, fcntl.LOCK_UN)
+        try:
+            yield
+        finally:
+            fcntl.flock(lock, fcntl.LOCK_UN)
