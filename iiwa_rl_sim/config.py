@@ -349,6 +349,10 @@ class TaskConfig:
             it, and the stop stays terminal for every relabelled goal). Without it an
             early stop *saves* the −1 of every step it cuts off; −1/(1 − γ) (= 100 at
             γ 0.99) prices it as never reaching. 0 = off.
+        limiter_penalty: κ ≥ 0 — each step earns −κ × the share of its joint-physics-steps
+            on which the effort limiter bounded the commanded torque (goal-independent: HER
+            keeps it): the policy is asked to stay inside the limits itself, the limiter
+            being a safety net, not the controller. 0 = off.
     """
 
     goal_center: tuple[float, float, float] = GOAL_CENTER
@@ -369,6 +373,7 @@ class TaskConfig:
     action_delay_range: tuple[int, int] = (0, 0)
     obs_history: int = 0
     safety_stop_penalty: float = 0.0
+    limiter_penalty: float = 0.0
 
     def __post_init__(self) -> None:
         _check(isinstance(self.obs_history, (int, np.integer)) and not isinstance(self.obs_history, bool)
@@ -410,6 +415,9 @@ class TaskConfig:
         _check(isinstance(self.safety_stop_penalty, (int, float)) and not isinstance(self.safety_stop_penalty, bool)
                and math.isfinite(self.safety_stop_penalty) and self.safety_stop_penalty >= 0,
                f"safety_stop_penalty must be a finite number >= 0, got {self.safety_stop_penalty!r}")
+        _check(isinstance(self.limiter_penalty, (int, float)) and not isinstance(self.limiter_penalty, bool)
+               and math.isfinite(self.limiter_penalty) and self.limiter_penalty >= 0,
+               f"limiter_penalty must be a finite number >= 0, got {self.limiter_penalty!r}")
         _check(math.isfinite(self.goal_speed_ref) and self.goal_speed_ref >= 0,
                f"goal_speed_ref must be a finite speed >= 0 m/s (0: off), got {self.goal_speed_ref!r}")
         _check(math.isfinite(self.goal_distance_ref) and self.goal_distance_ref >= 0,

@@ -73,11 +73,13 @@ class IiwaReachEnv(ReachEnvCore):
         self.sim.set_action_delay(self.action_delay)  # the actuator applies a_{t-d}
         dynamics = {"mass_scale": self.sim.dynamics.mass_scale.copy(),
                     "lateral_friction": self.sim.dynamics.lateral_friction}
+        self.limited_joint_steps = self.sim.limited_steps
         return goal, dynamics, self._state()
 
     def _physics_step(self, action: np.ndarray):
         self.sim.step_normalized(action, self.judge.torque_scale)
         self.safety_stop = self.sim.safety_stop
+        self.limited_joint_steps = self.sim.limited_steps
         return self._state()
 
     def _state(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

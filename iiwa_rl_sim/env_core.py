@@ -234,6 +234,9 @@ class ReachEnvCore(gym.Env):
         #: the episode's safety stop (an :class:`~iiwa_rl_sim.actuation.SafetyStop`), set by
         #: the transport after each step; None while the monitor has seen no violation
         self.safety_stop = None
+        #: joint-physics-steps on which the effort limiter bounded the torque, a running count
+        #: the transport sets after each step (for ``limiter_penalty``)
+        self.limited_joint_steps = 0
 
     # ------------------------------------------------------------------ API
     def set_stage(self, stage: int) -> None:
@@ -270,10 +273,17 @@ class ReachEnvCore(gym.Env):
 
     def step(self, action: np.ndarray):
         a = check_action(action)
+        limited_before = self.limited_joint_steps
         q, qd, ee = self._physics_step(a)
         prev = self.judge.take(a)
         obs = self._observe(q, qd, ee)
         reward, terminated, truncated, info = self.judge.judge(obs, a, prev, self.terminate_on_success, self.stage)
+        if self.task_config.limiter_penalty:  # goal-independent, carried in info["penalty"] like the rest
+            share = (self.limited_joint_steps - limited_before) / (NUM_JOINTS * self.sim_config.substeps)
+            cost = self.task_config.limiter_penalty * share
+            reward -= cost
+            info["penalty"] -= cost
+            info["limited_share"] = share
         if self.safety_stop is not None:  # the robot's safety controller stopped the arm: a failure
             info["is_success"] = False
             info["safety_stop"] = self.safety_stop.describe()

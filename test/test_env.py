@@ -307,3 +307,34 @@ def test_bad_history_setting_is_a_clear_error():
         TaskConfig(obs_history=-1)
     with pytest.raises(ConfigError, match="obs_history"):
         TaskConfig(obs_history=1.5)
+
+
+def test_limiter_penalty_prices_the_share_of_limited_joint_steps():
+    """``limiter_penalty`` κ: each step costs κ × (joint-physics-steps the effort limiter
+    bounded in it) / (7 × substeps) more, carried in ``info["penalty"]``; same physics."""
+    from iiwa_rl_policy.training.config import TrainConfig, profile_path
+
+    cfg = TrainConfig.load(profile_path("deploy"))
+    sim, task = cfg.sim_config(), cfg.task_config().replace(max_episode_steps=100)
+    envs = [IiwaReachEnv(sim, task.replace(limiter_penalty=k), stage=3, terminate_on_success=False) for k in (0.0, 2.0)]
+    rng = np.random.default_rng(5)
+    shares = []
+    try:
+        for e in envs:
+            e.reset(seed=8)
+        for t in range(100):
+            act = np.sign(rng.uniform(-1, 1, 7)) if t > 20 else rng.uniform(-0.2, 0.2, 7)
+            before = envs[1].sim.limited_steps
+            (oa, ra, _, _, ia), (ob, rb, tb, trb, ib) = (e.step(act) for e in envs)
+            np.testing.assert_array_equal(oa["achieved_goal"], ob["achieved_goal"])  # the penalty changes no physics
+            share = (envs[1].sim.limited_steps - before) / (7 * sim.substeps)
+            assert "limited_share" not in ia and ib["limited_share"] == share
+            assert rb == pytest.approx(ra - 2.0 * share, abs=1e-9)
+            assert ib["penalty"] == pytest.approx(ia["penalty"] - 2.0 * share, abs=1e-9)
+            shares.append(share)
+            if tb or trb:
+                break
+    finally:
+        for e in envs:
+            e.close()
+    assert 0 < max(shares) <= 1 and min(shares) == 0  # gentle steps are free, bang-bang ones are not

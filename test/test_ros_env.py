@@ -311,11 +311,11 @@ def test_deploy_physics_over_ros_same_torques_and_safety_stops(domain_id):
 
     cfg = TrainConfig.load(profile_path("deploy"))
     sim = cfg.sim_config()
-    task = cfg.task_config().replace(max_episode_steps=80, action_delay_range=(0, 2))
+    task = cfg.task_config().replace(max_episode_steps=80, action_delay_range=(0, 2), limiter_penalty=1.5)
     local = IiwaReachEnv(sim, task, stage=3, terminate_on_success=False)
     remote = RosReachEnv(sim, task, stage=3, terminate_on_success=False, domain_id=domain_id)
     rng = np.random.default_rng(12)
-    stops, worst_tau = 0, 0.0
+    stops, worst_tau, limited = 0, 0.0, 0
     try:
         a, _ = local.reset(seed=4)
         b, _ = remote.reset(seed=4)
@@ -326,12 +326,14 @@ def test_deploy_physics_over_ros_same_torques_and_safety_stops(domain_id):
             assert np.abs(_flat(a) - _flat(b)).max() <= 1e-9
             worst_tau = max(worst_tau, float(np.abs(local.sim.applied_torque - remote.last_state.effort).max()))
             assert (ra, ta, tra, ia.get("safety_stop")) == (rb, tb, trb, ib.get("safety_stop"))
+            assert ia["limited_share"] == ib["limited_share"]  # the limiter penalty's share, from the node's counter
+            limited += ia["limited_share"] > 0
             if ta or tra:
                 stops += "safety_stop" in ia
                 local.reset(), remote.reset()
     finally:
         local.close(), remote.close()
-    assert worst_tau == 0.0 and stops >= 1
+    assert worst_tau == 0.0 and stops >= 1 and limited >= 10
 
 
 def test_training_over_ros_recorded_and_replayed_like_a_deployment(tmp_path, subprocess_env):

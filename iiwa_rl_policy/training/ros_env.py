@@ -370,6 +370,7 @@ class RosReachEnv(ReachEnvCore):
             goal = node_goal if goal is None else goal  # a goal given in options wins
         state = self._lockstep.reset(ResetRequest(None if seed is None else int(seed), self.stage, goal))
         self._step_count = state.step
+        self.limited_joint_steps = state.limited_steps
         if self._goal_pub is not None:
             self._publish_goal(state)
         dynamics = {"mass_scale": state.mass_scale.copy(), "lateral_friction": state.lateral_friction}
@@ -381,6 +382,7 @@ class RosReachEnv(ReachEnvCore):
         state = self._lockstep.step(tau, self._step_count + 1)
         self._step_count = state.step
         self.safety_stop = state.safety_stop
+        self.limited_joint_steps = state.limited_steps
         self.last_state = state  # the lock-step reply (its effort: the torque that acted)
         return self._public_state(state)
 
