@@ -24,6 +24,8 @@ for ev in "$DIR"/*/*/seed*/evaluations.json; do
         [ -f "$run/$f" ] && cp "$run/$f" "$OUT/runs/$rel/$f"
     done
     [ -f "$run.log" ] && tail -n 40 "$run.log" > "$OUT/runs/$rel/log_tail.txt"
+    # SB3 writes the absolute TensorBoard folder into the model's data: made relative (weights untouched)
+    [ -f "$OUT/runs/$rel/best_model.zip" ] && python3 experiments/scripts/strip_model_paths.py "$OUT/runs/$rel/best_model.zip"
 done
 if [ -d "$DIR/robustness" ]; then mkdir -p "$OUT/runs/robustness" && cp -r "$DIR/robustness/." "$OUT/runs/robustness/"; fi
 # provenance stays, this machine's folders do not: the checkout's, the snapshot's (IIWA_RL_SNAPSHOT) and the
