@@ -54,9 +54,9 @@ def test_frames_follow_goals_outcomes_and_stops():
 
 @pytest.fixture(scope="module")
 def stack_bag(tmp_path_factory):
-    """A two-episode Stage-1 run of the scripted controller, each held 0.5 s at the goal, recorded."""
+    """A two-episode Stage-1 run of the scripted controller, each held 1 s at the goal, recorded."""
     tmp = tmp_path_factory.mktemp("viewer")
-    out = subprocess.run([IIWA_RL, "up", "--scripted", "--episodes", "2", "--stage", "1", "--seed", "3", "--hold", "0.5",
+    out = subprocess.run([IIWA_RL, "up", "--scripted", "--episodes", "2", "--stage", "1", "--seed", "3", "--hold", "1.0",
                           "--record", str(tmp / "bag"), "--log-dir", str(tmp / "logs")],
                          capture_output=True, text=True, timeout=240)
     assert out.returncode == 0, out.stdout + out.stderr
@@ -89,8 +89,9 @@ def test_the_bag_holds_the_description_and_markers_that_match_pybullet(stack_bag
     got = _read(stack_bag, ("/robot_description", "/visualization_marker_array", "/joint_states", "/curriculum/goal"))
     assert [m.data for m in got["/robot_description"]] == [robot_description()]
     arrays, joints = got["/visualization_marker_array"], {_stamp(m.header): m for m in got["/joint_states"]}
-    assert len(arrays) >= 60, len(arrays)  # 30 Hz of sim time over the run's seconds
     stamps = [_stamp(a.markers[0].header) for a in arrays]
+    span = max(joints) - min(joints)  # the sim time the bag holds (how much depends on start-up timing)
+    assert span >= 2.0 and len(arrays) >= 30 * span - 2, (len(arrays), span)  # 30 Hz of sim time throughout
     gaps = np.diff(stamps)
     assert np.all(gaps > 0) and np.median(gaps) == pytest.approx(1 / 30, abs=1 / 240 + 1e-9)
     goals = {tuple(np.round([g.point.x, g.point.y, g.point.z], 9)) for g in got["/curriculum/goal"]}
@@ -133,7 +134,7 @@ def test_render_writes_a_clip_whose_frames_move_and_show_the_goal(stack_bag, tmp
     assert out.returncode == 0, out.stdout + out.stderr
     assert out.stdout.startswith(f"wrote {clip}:")
     im = Image.open(clip)
-    assert im.n_frames >= 20
+    assert im.n_frames >= 20  # 10 fps over >= 2 s of sim time (two 1 s holds)
     frames = []
     for k in range(im.n_frames):
         im.seek(k)
