@@ -1,4 +1,6 @@
-# At-rest candidate g (screening: result pending). What it is: rest_f + task.limiter_penalty 1.0, each step
+# At-rest candidate g. Result (seed 601, SBX, 100k steps, ~11 min beside a study run): last evaluation 0.80 first
+# touch, 1 of 30 stopped, hold 0.29, final distance median 0.155 m, settled EE 0.18 m/s, limiter share 0.77
+# (0.93-0.99 until 80k); best (60k) 0.73 / 2 / 0.32 / 0.26 m. Better than rest_f, far from the targets. What it is: rest_f + task.limiter_penalty 1.0, each step
 # costs the share of its joint-physics-steps on which the effort limiter bounded the torque (0..1).
 # Why: rest_f's best model lets the limiter be its controller: |a| ~ 1 on every step, the EE at the model
 # limiter's Cartesian bound (0.36 m/s), the limiter bounding 0.84 of the joint-steps (4 Stage-3 episodes,
