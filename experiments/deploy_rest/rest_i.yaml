@@ -1,4 +1,6 @@
-# At-rest candidate i (screening: result pending). What it is: rest_g with the in-ball cost twice as strict:
+# At-rest candidate i. Result (seed 601, SBX, 80k of 100k when the session ended): rejected; best (70k) 0.60 first touch,
+# 8 of 30 stopped, hold 0.24, 0.216 m; 12-17 of 30 stopped at 20-40k; limiter share 0.89-0.97.
+# What it is: rest_g with the in-ball cost twice as strict:
 # v_ref 0.05 m/s (was 0.1) and the cap at 1.0 (was 0.5), so moving through the ball at speed earns as little
 # as being outside it, and only slowing down inside pays.
 #   iiwa-rl train --config experiments/deploy_rest/rest_i.yaml --seed 601 --out runs/deploy_rest/rest_i/seed601
