@@ -46,6 +46,12 @@ def _check(cond: bool, msg: str) -> None:
         raise ConfigError(msg)
 
 
+def _check_cost(name: str, value) -> None:
+    """A penalty weight: a finite number >= 0 (not a bool)."""
+    _check(isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value) and value >= 0,
+           f"{name} must be a finite number >= 0, got {value!r}")
+
+
 @dataclass(frozen=True)
 class SimConfig:
     """Physics settings of :class:`iiwa_rl_sim.simulator.IiwaSimulator`.
@@ -412,12 +418,8 @@ class TaskConfig:
         _check(self.velocity_scale > 0, "velocity_scale must be > 0")
         _check(self.action_rate_penalty >= 0, "action_rate_penalty must be >= 0")
         _check(self.joint_velocity_penalty >= 0, "joint_velocity_penalty must be >= 0")
-        _check(isinstance(self.safety_stop_penalty, (int, float)) and not isinstance(self.safety_stop_penalty, bool)
-               and math.isfinite(self.safety_stop_penalty) and self.safety_stop_penalty >= 0,
-               f"safety_stop_penalty must be a finite number >= 0, got {self.safety_stop_penalty!r}")
-        _check(isinstance(self.limiter_penalty, (int, float)) and not isinstance(self.limiter_penalty, bool)
-               and math.isfinite(self.limiter_penalty) and self.limiter_penalty >= 0,
-               f"limiter_penalty must be a finite number >= 0, got {self.limiter_penalty!r}")
+        _check_cost("safety_stop_penalty", self.safety_stop_penalty)
+        _check_cost("limiter_penalty", self.limiter_penalty)
         _check(math.isfinite(self.goal_speed_ref) and self.goal_speed_ref >= 0,
                f"goal_speed_ref must be a finite speed >= 0 m/s (0: off), got {self.goal_speed_ref!r}")
         _check(math.isfinite(self.goal_distance_ref) and self.goal_distance_ref >= 0,
