@@ -8,11 +8,6 @@ from pathlib import Path
 
 import pytest
 
-# One intra-op thread in the tests and every process they start, as the CLI and the trainer use
-# (set before torch loads): two threads beside a busy core made the 200-step tiny_model 86 times slower.
-for _var in ("OMP_NUM_THREADS", "MKL_NUM_THREADS", "OPENBLAS_NUM_THREADS"):
-    os.environ.setdefault(_var, "1")
-
 REPO = Path(__file__).resolve().parents[1]
 if str(REPO) not in sys.path:
     sys.path.insert(0, str(REPO))
@@ -22,6 +17,12 @@ if str(REPO) not in sys.path:
 # A test of an installed layout sets PYTHONPATH itself (test_package).
 if str(REPO) not in os.environ.get("PYTHONPATH", "").split(os.pathsep):
     os.environ["PYTHONPATH"] = os.pathsep.join(p for p in (str(REPO), os.environ.get("PYTHONPATH", "")) if p)
+
+from iiwa_rl_policy.threads import one_thread_default  # noqa: E402
+
+# one intra-op thread in the tests and every process they start, as the CLI and the trainer use
+# (before torch loads)
+one_thread_default()
 
 import iiwa_rl_sim  # noqa: E402,F401  (registers IiwaReach-v0)
 from iiwa_rl_sim.env import IiwaReachEnv  # noqa: E402

@@ -78,3 +78,26 @@ def test_core_imports_and_runs_without_rclpy(subprocess_env):
     )
     assert out.returncode == 0, out.stderr
     assert "CORE-OK" in out.stdout
+
+
+THREADS_SCRIPT = """
+import os, sys
+import iiwa_rl_policy.cli.main  # the entry point sets the default before any subcommand loads torch
+assert 'torch' not in sys.modules, 'the CLI entry point imported torch'
+from iiwa_rl_policy.study.train_process import run_training  # noqa: F401 (a study's trainer env)
+from iiwa_rl_policy.threads import THREAD_ENV
+print(','.join(os.environ[v] for v in THREAD_ENV))
+"""
+
+
+def test_one_thread_by_default_and_the_users_setting_kept(subprocess_env):
+    """``iiwa-rl`` runs torch and BLAS on one thread unless the environment chose a number."""
+    def threads(**env):
+        base = {k: v for k, v in subprocess_env.items() if k not in ("OMP_NUM_THREADS", "MKL_NUM_THREADS", "OPENBLAS_NUM_THREADS")}
+        out = subprocess.run([sys.executable, "-c", THREADS_SCRIPT], capture_output=True, text=True,
+                             timeout=120, env={**base, **env})
+        assert out.returncode == 0, out.stderr
+        return out.stdout.strip()
+
+    assert threads() == "1,1,1"
+    assert threads(OMP_NUM_THREADS="3") == "3,1,1"

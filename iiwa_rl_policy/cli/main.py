@@ -11,15 +11,14 @@ from __future__ import annotations
 
 import argparse
 import importlib
-import os
 import sys
 from typing import Sequence
 
-# One intra-op thread unless the user's environment says otherwise (before anything imports
-# torch; the nodes `up` starts inherit it): the networks are small, and a second thread beside a
-# busy core made a 200-step SAC run 86 times slower here (73.6 s against 0.85 s).
-for _var in ("OMP_NUM_THREADS", "MKL_NUM_THREADS", "OPENBLAS_NUM_THREADS"):
-    os.environ.setdefault(_var, "1")
+from iiwa_rl_policy.threads import one_thread_default
+
+# one thread unless the user's environment says otherwise, before anything imports torch (the
+# nodes `up` starts inherit it)
+one_thread_default()
 
 from iiwa_rl_policy.cli.common import OneLineParser, UserError  # noqa: E402
 

@@ -15,7 +15,8 @@ from typing import Any, Callable
 
 from iiwa_rl_policy.study.locks import lock_owner
 from iiwa_rl_policy.study.spec import RunSpec, StudyError
-from iiwa_rl_policy.study.train_process import THREAD_ENV, NodeLost, run_training
+from iiwa_rl_policy.study.train_process import NodeLost, run_training
+from iiwa_rl_policy.threads import THREAD_ENV
 
 
 class LocalBackend:

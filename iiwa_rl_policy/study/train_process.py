@@ -21,9 +21,8 @@ from typing import Callable
 from iiwa_rl_policy.study.ledger import ledger_add
 from iiwa_rl_policy.study.locks import LOCK, lock_pid
 from iiwa_rl_policy.study.run_state import has_checkpoint
+from iiwa_rl_policy.threads import THREAD_ENV
 
-#: One thread per run (the project's rule: a second thread only fights the run on the other core).
-THREAD_ENV = {"OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1"}
 
 
 def _die_with_parent() -> None:  # pragma: no cover - runs in the child between fork and exec
@@ -95,4 +94,4 @@ def run_training(argv: list[str], run_dir: str, log: str, root: str | None = Non
                 pass
 
 
-__all__ = ["THREAD_ENV", "NodeLost", "run_training"]
+__all__ = ["NodeLost", "run_training"]
