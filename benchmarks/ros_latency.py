@@ -10,7 +10,7 @@
    DDS hops included), p50/p99; plus the node's own loop latency from /diagnostics.
 3. Both again with a busy-loop process pinned to keep one core at 100 % (bounded).
 
-Goals (SPEC): 240 Hz held, p99 jitter <= 1 ms idle, policy latency p99 <= 1 ms. Prints figures.
+Goals (the design's): 240 Hz held, p99 jitter <= 1 ms idle, policy latency p99 <= 1 ms. Prints figures.
 """
 
 from __future__ import annotations

@@ -1,6 +1,6 @@
 <?xml version="1.0" encoding="UTF-8"?>
 <!--
-  Fast DDS profile that keeps all DDS traffic on this host (iiwa_rl, SPEC §4).
+  Fast DDS profile that keeps all DDS traffic on this host (iiwa_rl; docs/ros.md).
 
   - builtin transports off; only shared memory and UDPv4 bound to 127.0.0.1;
   - discovery by unicast to 127.0.0.1 (initial peers), no multicast locators;

@@ -1,6 +1,6 @@
 """Typed, validated settings of the simulator and the reaching task.
 
-Every choice the paper leaves open (SPEC §3) is a named field here with its unit;
+Every choice the paper leaves open (docs/FIDELITY.md) is a named field here with its unit;
 ``docs/FIDELITY.md`` gives the measurement behind each default. Two presets exist:
 :meth:`SimConfig.paper` (the paper's choices, PyBullet's behaviour where the paper is
 silent) and the default constructor (the measured, improved choices).

@@ -1,7 +1,7 @@
 """The KUKA LBR iiwa in PyBullet under joint torque control — the one simulator class.
 
 The training env, the ROS sim node and every tool use this class, so the PyBullet traps
-of SPEC §3 are handled once, here:
+of docs/FIDELITY.md are handled once, here:
 
 * each instance owns its own PyBullet client (DIRECT unless ``gui=True``); no call ever
   goes to the global default connection;

@@ -42,7 +42,7 @@ def profile(name: str) -> TrainConfig:
 
 # ---------------------------------------------------------------------- the formula
 def test_effort_bounds_are_ros2_controls_soft_limits():
-    """The SPEC's formula by hand, on one joint: inside every limit the bounds leave room
+    """ros2_control's formula (docs/FIDELITY.md) by hand, on one joint: inside every limit the bounds leave room
     both ways; at the speed limit no effort drives it faster; past it the bound brakes
     (−k_v · excess); near the soft position limit the speed bound shrinks to k_p · room."""
     vmax, emax, lo, hi, kp, kv = np.array([1.0]), np.array([50.0]), np.array([-1.0]), np.array([1.0]), 10.0, np.array([20.0])

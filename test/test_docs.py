@@ -62,3 +62,19 @@ def test_every_relative_link_of_the_other_docs_exists():
     broken = {str(md.relative_to(REPO)): b for md in _prose() if md.name != "README.md" or md.parent != REPO
               for b in [_broken_links(md)] if b}
     assert not broken, f"links to files that do not exist: {broken}"
+
+
+#: References a reader of the repository cannot follow: the design card's sections (not in the
+#: tree) and the tracker's issue numbers; the tree points at its own files instead.
+_UNFOLLOWABLE = re.compile(r"SPEC §|SPEC's|\(SPEC\)|issue #\d+|issues? \d+\b")
+
+
+def test_no_references_a_reader_cannot_follow():
+    tracked = subprocess.run(["git", "ls-files"], cwd=REPO, capture_output=True, text=True, check=True).stdout.split()
+    text_files = [REPO / f for f in tracked
+                  if f.endswith((".py", ".md", ".yaml", ".yml", ".sh", ".xml", ".cfg", ".ini", ".txt", ".toml"))
+                  and "/runs/" not in f]
+    found = [f"{p.relative_to(REPO)}:{n}" for p in text_files if p.is_file()
+             for n, line in enumerate(p.read_text(errors="replace").splitlines(), 1)
+             if _UNFOLLOWABLE.search(line) and p.name != "test_docs.py"]
+    assert not found, f"references to the design card's sections or to issue numbers: {found[:10]}"

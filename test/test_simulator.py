@@ -18,7 +18,7 @@ def _max_speed_at_zero_torque(cfg: SimConfig, steps: int = 480) -> np.ndarray:
 
 def test_joint7_damping_instability_gone_and_reproducible():
     # The URDF's damping 0.5 (with PyBullet's 100 rad/s cap) drives joint 7 to the cap
-    # at zero torque: the explicit-integration instability of SPEC §3 ...
+    # at zero torque: the explicit-integration instability of docs/FIDELITY.md ...
     bad = _max_speed_at_zero_torque(SimConfig(joint_damping=0.5, max_joint_velocity=100.0))
     assert bad[6] > 99.0
     # ... and our settings remove it: joint 7 stays far below the cap while the arm falls.

@@ -211,7 +211,7 @@ def test_evaluate_json_on_the_bundled_model():
 
 
 def test_the_bundled_model_is_the_deploy_model_on_the_honest_simulator():
-    """``iiwa-rl up``'s default is the deploy model (issue #11): its physics is the deploy
+    """``iiwa-rl up``'s default is the deploy model: its physics is the deploy
     profile's (R820 limits as torque and a safety monitor, Cartesian limit, compensation).
     Trained when the simulator clamped the joint speeds, it is stopped by the monitor on the
     honest one — the documented baseline (docs/FIDELITY.md): every held-out episode here."""

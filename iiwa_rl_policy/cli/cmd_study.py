@@ -144,7 +144,7 @@ def cmd_robustness(args: argparse.Namespace) -> int:
 
 
 def cmd_deploy_check(args: argparse.Namespace) -> int:
-    """The deploy targets (issue #11) on one model: exit 0 if it meets every one, 1 if not."""
+    """The deploy targets (docs/training.md) on one model: exit 0 if it meets every one, 1 if not."""
     from iiwa_rl_policy.study import targets
     from iiwa_rl_policy.study.robustness import DEPLOY_CONDITIONS, evaluate_condition
     from iiwa_rl_policy.training.models import evaluation_policy

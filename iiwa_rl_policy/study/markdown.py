@@ -108,7 +108,7 @@ def table3_markdown(table: dict, stats: dict | None = None, command: str | None 
         f"'Converged'), CI by percentile bootstrap ({b['resamples']:,} resamples, seed {b['seed']}). "
         f"Average return: per run the mean of the last {LAST} evaluations' mean return; mean ± sample std over runs. "
         "The paper's numbers are for its own settings, which the `paper` profile follows; `default` is our "
-        "measured profile (SPEC §3).",
+        "measured profile (docs/FIDELITY.md).",
         "",
         "## Per run",
         "",

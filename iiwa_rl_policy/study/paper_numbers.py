@@ -12,7 +12,7 @@ import re
 from typing import Any
 
 #: Table 3 and §3.3 of the paper, by algorithm (the paper's own settings: our ``paper``
-#: profile follows them, ``default`` departs from them where SPEC §3 measured a reason).
+#: profile follows them, ``default`` departs from them where docs/FIDELITY.md measured a reason).
 PAPER_TABLE3: dict[str, dict[str, Any]] = {
     "curriculum-sac-her": {
         "row": "Ours (Curriculum-SAC-HER)",
@@ -41,7 +41,7 @@ PAPER_TABLE3: dict[str, dict[str, Any]] = {
     },
 }
 PAPER_NO_ROW = {
-    "ddpg-her": "no such group in the paper (SPEC §7's DDPG + HER ablation)",
+    "ddpg-her": "no such group in the paper (an added ablation: DDPG + HER)",
 }
 
 #: The paper's comparisons (§3.3, conclusions), by (algo a, algo b).

@@ -112,7 +112,7 @@ def _named(name: str) -> Condition:
     return next(c for c in CONDITIONS if c.name == name)
 
 
-#: The conditions of the deploy targets (issue #11; ``iiwa-rl deploy-check``), family
+#: The conditions of the deploy targets (docs/training.md; ``iiwa-rl deploy-check``), family
 #: ``deploy``, not in the default suite: the model's own randomized physics with one factor
 #: *fixed*. Unlike the paper's ``mass_x0.5`` (which halves the training range), the mass
 #: conditions set every link to ×0.5 / ×1.5 of the URDF's mass, the ends of the payload

@@ -1,4 +1,4 @@
-"""The deploy targets (issue #11) and the check of a model's figures against them.
+"""The deploy targets (docs/training.md) and the check of a model's figures against them.
 
 A model for the real LBR iiwa must, on held-out Stage-3 episodes with termination off and
 its own (randomized) physics:

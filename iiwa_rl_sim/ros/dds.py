@@ -1,6 +1,6 @@
 """Keep DDS on this host: the environment every iiwa_rl process runs ROS 2 under.
 
-Fast DDS multicasts discovery on every interface by default (SPEC §4). Every node, tool and
+Fast DDS multicasts discovery on every interface by default (docs/ros.md). Every node, tool and
 test therefore runs with
 
 - ``ROS_AUTOMATIC_DISCOVERY_RANGE`` = ``DISCOVERY_RANGE`` (see there: ``SYSTEM_DEFAULT``, so

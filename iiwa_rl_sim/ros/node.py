@@ -2,7 +2,7 @@
 the stop flag, declaring and checking parameters from a node's table
 (:mod:`iiwa_rl_sim.params`). The QoS profiles are in :mod:`iiwa_rl_sim.ros.qos`.
 
-Executors follow SPEC §4: ``rclpy.experimental.EventsExecutor`` (default) or
+Executors (docs/ros.md): ``rclpy.experimental.EventsExecutor`` (default) or
 ``SingleThreadedExecutor``, driven by a ``spin_once`` loop (an EventsExecutor ``spin()``
 stopped from another thread hung here); never ``MultiThreadedExecutor``.
 """
@@ -132,7 +132,7 @@ def parameter_exception_text(exc: ParameterException) -> str:
 
 def make_executor(kind: str, context=None):
     """``events`` (rclpy.experimental.EventsExecutor, default) or ``single``
-    (SingleThreadedExecutor); never MultiThreadedExecutor (it starves here, SPEC §4)."""
+    (SingleThreadedExecutor); never MultiThreadedExecutor (it starves here, docs/ros.md)."""
     if kind == "events":
         from rclpy.experimental import EventsExecutor
 
