@@ -1,5 +1,6 @@
-# At-rest candidate h. Result (seed 601, SBX, 90k of 100k when the session ended, ~19 min beside rest_i): 90k eval
+# At-rest candidate h. Result (seed 601, SBX; 90k, then resumed to 160k: 1,552 s in all beside a study run): 90k eval
 # 0.77 first touch, 0 of 30 stopped, hold 0.45, final distance median 0.113 m, settled EE 0.165 m/s, limiter share 0.54.
+# 160k: 0.80 / 1 of 30 stopped / hold 0.55 / final median 0.066 m / settled 0.136 m/s / limiter share 0.51 (best, 120k: 0.87, hold 0.50, 0.071 m).
 # What it is: rest_g with the limiter penalty at 3.0: a step on
 # which the limiter bounds every joint costs 3, three times leaving the ball.
 #   iiwa-rl train --config experiments/deploy_rest/rest_h.yaml --seed 601 --out runs/deploy_rest/rest_h/seed601
