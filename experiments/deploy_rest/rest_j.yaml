@@ -1,4 +1,5 @@
-# At-rest candidate j. Result: pending (seed 601, SBX, 100k).
+# At-rest candidate j. Result (seed 601, SBX, stopped at 70k, ≈ 9 min): rejected — never left Stage 1 (0 of the
+# first 125 episodes in the ball at their end, the run-on outcome); 70k eval 0.00 first touch, 2 of 30 stopped.
 # What it is: rest_h (limiter penalty 3.0) with run-on from Stage 1: no training episode ends at
 # the first touch, so the policy learns what to do after it (stay) from the first stage on,
 # not only in Stage 3; the curriculum still advances on first-touch success.
