@@ -66,6 +66,23 @@ def test_episodes_are_cut_by_goal_and_result_and_read_on_the_policy_grid():
     assert out.limiter_share_run is None and out.figures.safety_stops == 0
 
 
+def test_samples_of_the_neighbouring_episodes_inside_the_window_are_left_out():
+    """A result received late lets the next episode's first samples (the arm at home after
+    the reset) into the window, a goal received early the previous episode's last: the
+    reset's jump cuts them off, so the hold counts this episode's samples only."""
+    g, home = np.array([0.5, 0, 0.5]), np.array([0.0, 0.0, 1.2])
+    before = _samples(95, 3, lambda k: g + [0.0, 0.4, 0.0])  # the previous episode's end (receive times after the goal)
+    ep = _samples(100, 40, lambda k: g + [0.2 - 0.01 * min(k, 20), 0, 0])  # reaches at sample 15, stays
+    after = _samples(140, 4, lambda k: home)  # the next episode, back home, before the late result
+    before = [recorded.Sample(100 * MS - 1 + k, x.stamp, x.ee, x.qd, x.tau) for k, x in enumerate(before)]
+    window = sorted(before + ep + after, key=lambda x: x.log_ns)
+    assert recorded.between_resets(window) == ep
+    assert recorded.between_resets(ep) == ep  # no reset inside: every sample kept
+    out = recorded.figures(window, [recorded.Goal(99 * MS, g)], [recorded.Result(150 * MS, True, 1.0)],
+                           0.05, 240.0, 60.0, np.array(IIWA14_R820_VELOCITY_LIMITS))
+    assert out.figures.hold_fraction == 1.0 and out.figures.mean_steps_to_reach == 4
+
+
 def test_samples_pair_by_sim_stamp():
     ee = [(10, 0.5, (1, 2, 3)), (11, 0.6, (4, 5, 6)), (12, 0.7, (7, 8, 9))]
     js = [(13, 0.5, np.ones(7), np.zeros(7)), (9, 0.7, 2 * np.ones(7), np.zeros(7))]  # 0.6 lost

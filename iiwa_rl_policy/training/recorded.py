@@ -9,8 +9,9 @@ the curriculum node's episodes), not the in-process env.
 Episodes: one per ``/curriculum/goal`` that a ``/curriculum/episode`` result closes; its
 samples are the ``/ee_position`` + ``/joint_states`` pairs (same sim-time stamp) received
 between the two (receive times; the curriculum node resets the sim before it publishes a
-goal). The samples run at the sim rate (240 Hz); the figures that :func:`summarize`
-defines per policy step use every ``sim_hz / policy_hz``-th sample from the episode's first
+goal), less any samples of a neighbouring episode that arrived inside that window: a reset
+moves the EE farther in one sim tick than any motion can (:func:`between_resets`). The
+samples run at the sim rate (240 Hz); the figures that :func:`summarize` defines per policy step use every ``sim_hz / policy_hz``-th sample from the episode's first
 (the policy's grid up to a phase), and the peaks are also given over every sample. A goal
 with no result (the bag ended first) is left out and counted.
 
@@ -118,9 +119,32 @@ def segment(samples: list[Sample], goals: list[Goal], results: list[Result]) -> 
         j = si
         while j < len(samples) and samples[j].log_ns < r.log_ns:
             j += 1
-        episodes.append((g, r, samples[si:j]))
+        episodes.append((g, r, between_resets(samples[si:j])))
         si = j
     return episodes, missing
+
+
+#: An EE move between two consecutive sim ticks that no motion makes (5 cm in 1/240 s is
+#: 12 m/s, over 25 times the arm's Cartesian limit): only a reset moves the arm like that.
+RESET_JUMP = 0.05
+
+
+def between_resets(samples: list[Sample], jump: float = RESET_JUMP) -> list[Sample]:
+    """The one episode in a receive-time window: the longest run of samples (in sim-stamp
+    order) with no EE jump over ``jump`` m between consecutive ones. A result received late
+    lets the next episode's first samples (the arm back home after the reset) into the
+    window, a goal received early the last of the previous one; a reset between them is a
+    jump, and the episode is the longest piece."""
+    if len(samples) < 2:
+        return samples
+    ordered = sorted(samples, key=lambda x: x.stamp)
+    cuts = [k for k in range(1, len(ordered)) if np.linalg.norm(ordered[k].ee - ordered[k - 1].ee) > jump]
+    if not cuts:
+        return samples
+    bounds = [0, *cuts, len(ordered)]
+    a, b = max(zip(bounds, bounds[1:]), key=lambda ab: ab[1] - ab[0])
+    kept = {id(x) for x in ordered[a:b]}
+    return [x for x in samples if id(x) in kept]
 
 
 def record_of(goal: Goal, samples: list[Sample], step: int, stop: str | None = None) -> EpisodeRecord:
