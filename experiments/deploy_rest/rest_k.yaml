@@ -1,4 +1,5 @@
-# At-rest candidate k. Result: pending (seed 601, SBX, 100k).
+# At-rest candidate k. Result (seed 601, SBX, 100k, 676 s beside a study run): 0.83 first touch, 1 of 30 stopped, hold 0.25,
+# final distance median 0.094 m / p95 0.215 m, settled EE 0.093 m/s, limiter share 0.37 (Stage 3 only from 71.6k).
 # What it is: rest_h (limiter penalty 3.0) with success only after 0.5 s inside the ball
 # (success_dwell_steps 30): in Stages 1-2 a training episode ends when the arm has stayed 30
 # consecutive steps within 5 cm, not at the first touch, so it learns to stay from the first
