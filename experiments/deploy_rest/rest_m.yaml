@@ -1,4 +1,5 @@
-# At-rest candidate m. Result: pending (seed 601, SBX, 100k).
+# At-rest candidate m. Result (seed 601, SBX, 100k, 583 s beside a study run): rejected — 0.80 first touch, 3 of 30
+# stopped (2-6 at every evaluation), hold 0.39, final median 0.107 m, settled 0.168 m/s, limiter share 0.63.
 # What it is: rest_h (limiter penalty 3.0) with the controller's model-based damping at
 # ζ = 40/s (rest_h: 20/s): a constant torque settles at half the joint speed, so a full
 # command rarely needs the limiter, and the torque jitter near the goal moves the EE half as
