@@ -329,6 +329,8 @@ class TaskConfig:
             within δ at distance d costs (d / d_ref)² more, inside the same cap, so the step
             cost inside is −min(cap, (v / v_ref)² + (d / d_ref)²) (0 = off). Goal-dependent
             like ``goal_speed_ref``: HER recomputes it for a relabelled goal.
+        goal_distance_power: p of that term, (d / d_ref)^p (2: the quadratic bowl; 1: a
+            cone, whose pull toward the goal does not fade near it).
         prev_action_in_obs: append a_{t−1} (7) to ``observation`` (needed for the
             action-rate penalty to be Markov).
         torque_scale: N·m per unit action, one per joint (7), or None: ``max_torque`` on
@@ -372,6 +374,7 @@ class TaskConfig:
     goal_speed_ref: float = 0.0
     goal_speed_cap: float = 1.0
     goal_distance_ref: float = 0.0
+    goal_distance_power: float = 2.0
     prev_action_in_obs: bool = False
     success_dwell_steps: int = 1
     torque_scale: tuple[float, ...] | None = None
@@ -424,6 +427,9 @@ class TaskConfig:
                f"goal_speed_ref must be a finite speed >= 0 m/s (0: off), got {self.goal_speed_ref!r}")
         _check(math.isfinite(self.goal_distance_ref) and self.goal_distance_ref >= 0,
                f"goal_distance_ref must be a finite distance >= 0 m (0: off), got {self.goal_distance_ref!r}")
+        _check(isinstance(self.goal_distance_power, (int, float)) and not isinstance(self.goal_distance_power, bool)
+               and math.isfinite(self.goal_distance_power) and 0.5 <= self.goal_distance_power <= 4,
+               f"goal_distance_power must be a number in [0.5, 4], got {self.goal_distance_power!r}")
         _check(math.isfinite(self.goal_speed_cap) and self.goal_speed_cap > 0,
                f"goal_speed_cap must be a finite cost > 0 per step, got {self.goal_speed_cap!r}")
         _check(

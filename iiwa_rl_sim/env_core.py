@@ -41,8 +41,8 @@ def step_penalty(task_config: TaskConfig, action: np.ndarray, prev_action: np.nd
 
 def goal_speed_cost(task_config: TaskConfig, policy_hz: float, prev_achieved: np.ndarray, achieved: np.ndarray,
                     in_goal: np.ndarray, desired: np.ndarray | None = None) -> np.ndarray:
-    """The cost of a step that ends within δ (≤ 0; 0 outside): −min(c, (v / v_ref)² + (d / d_ref)²)
-    with ``task_config.goal_speed_ref`` v_ref, ``goal_distance_ref`` d_ref (each term off at
+    """The cost of a step that ends within δ (≤ 0; 0 outside): −min(c, (v / v_ref)² + (d / d_ref)^p)
+    with ``task_config.goal_speed_ref`` v_ref, ``goal_distance_ref`` d_ref, ``goal_distance_power`` p (each term off at
     0), ``goal_speed_cap`` c, v = ‖achieved − prev_achieved‖ · policy_hz the EE's speed over
     the step and d = ‖achieved − desired‖; vectorized over the leading axes, float32 like
     the sparse reward. The one definition the env's step reward and HER's relabelled
@@ -60,7 +60,8 @@ def goal_speed_cost(task_config: TaskConfig, policy_hz: float, prev_achieved: np
         if desired is None:
             raise ValueError("goal_distance_ref needs the desired goal")
         off = achieved - np.asarray(desired, dtype=np.float64)
-        cost = cost + np.sum(off * off, axis=-1) / task_config.goal_distance_ref ** 2
+        d = np.sqrt(np.sum(off * off, axis=-1))
+        cost = cost + (d / task_config.goal_distance_ref) ** task_config.goal_distance_power
     cost = np.minimum(task_config.goal_speed_cap, cost)
     return -np.where(in_goal, cost, 0.0).astype(np.float32)
 

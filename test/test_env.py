@@ -338,3 +338,26 @@ def test_limiter_penalty_prices_the_share_of_limited_joint_steps():
         for e in envs:
             e.close()
     assert 0 < max(shares) <= 1 and min(shares) == 0  # gentle steps are free, bang-bang ones are not
+
+
+def test_the_precision_term_inside_the_ball_is_a_bowl_or_a_cone():
+    """``goal_distance_ref`` d_ref with ``goal_distance_power`` p: a still step ending d from
+    the goal inside δ costs min(cap, (d/d_ref)^p); outside δ nothing is added; the speed term
+    shares the cap; a power outside [0.5, 4] is refused."""
+    from iiwa_rl_sim.env_core import goal_speed_cost
+
+    goal = np.zeros(3)
+    d = np.array([0.0, 0.01, 0.02, 0.04, 0.06])
+    at = np.stack([d, np.zeros_like(d), np.zeros_like(d)], axis=1)
+    inside = d <= 0.05
+    for p, expected in ((2.0, [0.0, 0.04, 0.16, 0.64, 0.0]), (1.0, [0.0, 0.2, 0.4, 0.8, 0.0])):
+        task = TaskConfig(goal_distance_ref=0.05, goal_distance_power=p, goal_speed_cap=1.0)
+        got = goal_speed_cost(task, 60.0, at, at, inside, goal)  # still: prev == now
+        np.testing.assert_allclose(-got, expected, atol=1e-6)
+    # the default power is the quadratic bowl; the speed term (0.5 m/s over the step) joins inside the cap
+    moving = goal_speed_cost(TaskConfig(goal_distance_ref=0.05, goal_speed_ref=1.0, goal_speed_cap=0.5),
+                             60.0, at - [0.5 / 60.0, 0, 0], at, inside, goal)
+    np.testing.assert_allclose(-moving, [0.25, 0.29, 0.41, 0.5, 0.0], atol=1e-6)
+    for bad in (0.0, 5.0, float("nan"), True):
+        with pytest.raises(ConfigError, match="goal_distance_power"):
+            TaskConfig(goal_distance_power=bad)
