@@ -1,7 +1,8 @@
 # At-rest candidate p. Result: pending (seed 601, SBX, 100k).
 # What it is: rest_n's learner (lr 1e-3, γ 0.95, two updates per step: the fastest
-# screen so far) with rest_o's precision cone inside the ball ((d / 0.1 m)^1 under a cap of
-# 1.0), so the pull toward the goal does not fade near it.
+# screen so far) with a precision cone inside the ball, (d / 0.1 m)^1 under a cap of 1.0
+# (task.goal_distance_power 1; rest_n: (d / 0.05 m)² under 0.5, flat from 3.5 cm out and
+# fading near the goal), so the pull toward the goal is 0.1 per cm everywhere inside it.
 #   iiwa-rl train --config experiments/deploy_rest/rest_p.yaml --seed 601 --out runs/deploy_rest/rest_p/seed601
 algo: curriculum-sac-her
 profile: default
