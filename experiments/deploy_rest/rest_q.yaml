@@ -1,5 +1,5 @@
 # At-rest candidate q. Result: pending (seed 601, SBX, 100k).
-# What it is: rest_p with γ 0.98 (rest_p: 0.95): rest_n's misses are goals it stalls short
+# What it is: rest_n with γ 0.98 (rest_n: 0.95): rest_n's misses are goals it stalls short
 # of, 10–26 cm away at a few cm/s: at γ 0.95 (a 20-step horizon) a goal 150 steps off at
 # such a speed is worth nothing more than missing it; γ 0.98 looks 50 steps ahead.
 #   iiwa-rl train --config experiments/deploy_rest/rest_q.yaml --seed 601 --out runs/deploy_rest/rest_q/seed601
@@ -35,10 +35,9 @@ task:
   action_delay_range: [0, 1]
   safety_stop_penalty: 100.0
   goal_speed_ref: 0.1
-  goal_distance_ref: 0.1     # rest_n: 0.05
-  goal_distance_power: 1.0   # rest_n: 2 (the default)
-  goal_speed_cap: 1.0       # rest_n: 0.5
+  goal_distance_ref: 0.05
+  goal_speed_cap: 0.5
   limiter_penalty: 3.0   # -1 x the share of joint-physics-steps the effort limiter bounded, per step
 run_on_from_stage: 3
-sac: {learning_starts: 1000, learning_rate: 1.0e-3, gamma: 0.98, gradient_steps: 2, rollout_actor: numpy}   # rest_p: gamma 0.95
+sac: {learning_starts: 1000, learning_rate: 1.0e-3, gamma: 0.98, gradient_steps: 2, rollout_actor: numpy}   # rest_n: gamma 0.95
 evaluation: {best_by: control}
