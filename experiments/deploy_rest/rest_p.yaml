@@ -1,4 +1,5 @@
-# At-rest candidate p. Result: pending (seed 601, SBX, 100k).
+# At-rest candidate p. Result (seed 601, SBX, stopped at 60k): rejected — 60k eval 0.57 first touch, 7 of 30 stopped,
+# hold 0.25, final median 0.379 m, limiter share 0.67 (rest_n at 60k: 0.57 / 0 / 0.62 / 0.189 m / 0.22).
 # What it is: rest_n's learner (lr 1e-3, γ 0.95, two updates per step: the fastest
 # screen so far) with a precision cone inside the ball, (d / 0.1 m)^1 under a cap of 1.0
 # (task.goal_distance_power 1; rest_n: (d / 0.05 m)² under 0.5, flat from 3.5 cm out and
