@@ -351,48 +351,60 @@ def test_local_backend_counts_runs_of_another_process(tmp_path):
 
 def test_deploy_targets_check_on_known_figures():
     """Each target met or missed exactly at its bound; a missing figure misses; every
-    perturbed condition is judged by its hold and its safety stops."""
+    perturbed condition is judged by its hold, its final distance and its safety stops."""
     from types import SimpleNamespace
 
-    from iiwa_rl_policy.study.targets import NOMINAL_TARGETS, ROBUST_HOLD, check
+    from iiwa_rl_policy.study.targets import NOMINAL_TARGETS, ROBUST_FINAL_DISTANCE, ROBUST_HOLD, check
 
-    good = dict(success_rate=0.98, dwell_success_rate=0.95, hold_fraction=0.95, chatter_max=0.05,
-                mean_ee_speed_at_reach=0.5, speed_limit_ratio=1.0, torque_limit_ratio=1.0, safety_stops=0)
-    verdicts = check({"nominal": SimpleNamespace(**good),
-                      "mass_at_0.5": SimpleNamespace(hold_fraction=ROBUST_HOLD, safety_stops=0)})
-    assert [v.target for v in verdicts] == [t.name for t in NOMINAL_TARGETS] + ["hold", "safety_stops"]
+    good = dict(success_rate=0.98, dwell_success_rate=0.95, hold_fraction=0.97, ee_speed_settled=0.05,
+                final_distance_median=0.01, final_distance_p95=0.025, chatter_max=0.05, mean_ee_speed_at_reach=0.5,
+                speed_limit_ratio=1.0, torque_limit_ratio=1.0, limiter_share=0.05, safety_stops=0)
+    robust = dict(hold_fraction=ROBUST_HOLD, final_distance_median=ROBUST_FINAL_DISTANCE, safety_stops=0)
+    verdicts = check({"nominal": SimpleNamespace(**good), "mass_at_0.5": SimpleNamespace(**robust)})
+    assert [v.target for v in verdicts] == [t.name for t in NOMINAL_TARGETS] + ["hold", "final_distance", "safety_stops"]
     assert all(v.met for v in verdicts), [v for v in verdicts if not v.met]
     for field, worse in [("success_rate", 0.97), ("dwell_success_rate", 0.94), ("hold_fraction", None),
+                         ("ee_speed_settled", 0.051), ("final_distance_median", 0.0101), ("final_distance_p95", 0.026),
                          ("chatter_max", 0.051), ("mean_ee_speed_at_reach", 0.51), ("speed_limit_ratio", 1.01),
-                         ("torque_limit_ratio", float("nan")), ("safety_stops", 1)]:
+                         ("torque_limit_ratio", float("nan")), ("limiter_share", 0.051), ("safety_stops", 1)]:
         missed = [v for v in check({"nominal": SimpleNamespace(**{**good, field: worse})}) if not v.met]
         assert len(missed) == 1 and missed[0].value != missed[0].bound, (field, missed)
     delay = [v for v in check({"nominal": SimpleNamespace(**good),
-                               "action_delay_1": SimpleNamespace(hold_fraction=0.18, safety_stops=2)})
+                               "action_delay_1": SimpleNamespace(hold_fraction=0.18, final_distance_median=0.3,
+                                                                 safety_stops=2)})
              if v.condition == "action_delay_1"]
-    assert [(v.target, v.met, v.value) for v in delay] == [("hold", False, 0.18), ("safety_stops", False, 2.0)]
-    assert delay[0].bound == ROBUST_HOLD
+    assert [(v.target, v.met, v.value) for v in delay] == [("hold", False, 0.18), ("final_distance", False, 0.3),
+                                                           ("safety_stops", False, 2.0)]
+    assert delay[0].bound == ROBUST_HOLD and delay[1].bound == ROBUST_FINAL_DISTANCE
     with pytest.raises(ValueError, match="nominal"):
         check({"mass_at_0.5": SimpleNamespace(hold_fraction=1.0)})
 
 
 def test_deploy_conditions_fix_one_factor_of_the_models_own_physics():
     """``deploy`` is selected by name only; its mass conditions fix every link at ×0.5 / ×1.5
-    of the URDF's mass (not half the training range), the rest keep the model's own ranges."""
+    / ×2.0 of the URDF's mass (not half the training range), the gains at ×0.7 / ×1.3, the
+    delay at one and two steps; the observation noise doubles the model's own; the rest keep
+    the model's own ranges."""
     from iiwa_rl_policy.study.robustness import CONDITIONS, DEPLOY_CONDITIONS, select
     from iiwa_rl_policy.training.config import TrainConfig
 
     assert select(["deploy"]) == list(DEPLOY_CONDITIONS) and select(["mass_at_0.5"]) == [DEPLOY_CONDITIONS[1]]
     assert select(None) == list(CONDITIONS) and not {"mass_at_0.5", "mass_at_1.5"} & {c.name for c in CONDITIONS}
-    assert [c.name for c in DEPLOY_CONDITIONS] == ["nominal", "mass_at_0.5", "mass_at_1.5", "action_delay_1",
-                                                   "latency_0_3ms", "obs_noise", "gain_x0.8", "gain_x1.2"]
+    assert [c.name for c in DEPLOY_CONDITIONS] == ["nominal", "mass_at_0.5", "mass_at_1.5", "mass_at_2", "action_delay_1",
+                                                   "action_delay_2", "latency_0_5ms", "obs_noise_x2", "gain_at_0.7",
+                                                   "gain_at_1.3"]
     cfg = TrainConfig.from_dict({"sim": {"mass_scale_range": [0.5, 1.5], "mass_scale_per_link": True,
-                                         "actuator_gain_range": [0.8, 1.2]}})
+                                         "actuator_gain_range": [0.8, 1.2]}, "task": {"obs_noise_std": [0.01, 0.08]}})
     by = {c.name: c.configs(cfg.sim_config(), cfg.task_config()) for c in DEPLOY_CONDITIONS}
     assert by["mass_at_0.5"][0].mass_scale_range == (0.5, 0.5) and by["mass_at_1.5"][0].mass_scale_range == (1.5, 1.5)
+    assert by["mass_at_2"][0].mass_scale_range == (2.0, 2.0)
     assert by["mass_at_0.5"][0].actuator_gain_range == (0.8, 1.2)  # the other randomization stays on
-    assert by["gain_x0.8"][0].actuator_gain_range == (0.8, 0.8) and by["gain_x0.8"][0].mass_scale_range == (0.5, 1.5)
-    assert by["action_delay_1"][1].action_delay_range == (1, 1)
+    assert by["gain_at_0.7"][0].actuator_gain_range == (0.7, 0.7) and by["gain_at_0.7"][0].mass_scale_range == (0.5, 1.5)
+    assert by["gain_at_1.3"][0].actuator_gain_range == (1.3, 1.3)
+    assert by["action_delay_1"][1].action_delay_range == (1, 1) and by["action_delay_2"][1].action_delay_range == (2, 2)
+    assert by["latency_0_5ms"][0].latency_range == (0.0, 0.005)
+    assert by["obs_noise_x2"][1].obs_noise_std == (0.02, 0.16)  # twice the model's own, at least twice (0.01, 0.05)
+    assert by["nominal"][1].obs_noise_std == (0.01, 0.08)
 
 
 def test_deploy_check_cli(tiny_model, tmp_path):
@@ -407,7 +419,7 @@ def test_deploy_check_cli(tiny_model, tmp_path):
     data = json.loads(out.stdout)
     assert [c["name"] for c in data["conditions"]][:3] == ["nominal", "mass_at_0.5", "mass_at_1.5"]
     assert data["conditions"][1]["sim"] == {"mass_scale_range": [0.5, 0.5]}
-    assert len(data["targets"]) == 8 + 7 * 2 and data["met"] is False  # nominal 8; hold and stops per condition
+    assert len(data["targets"]) == 12 + 9 * 3 and data["met"] is False  # nominal 12; hold, distance, stops per condition
     assert not data["targets"][0]["met"]  # first-touch success of a 200-step model
     text = subprocess.run(cli, capture_output=True, text=True)
     assert text.returncode == 1 and text.stdout.strip().splitlines()[-1].endswith("deploy targets"), text.stdout

@@ -115,19 +115,33 @@ def _named(name: str) -> Condition:
 #: The conditions of the deploy targets (docs/training.md; ``iiwa-rl deploy-check``), family
 #: ``deploy``, not in the default suite: the model's own randomized physics with one factor
 #: *fixed*. Unlike the paper's ``mass_x0.5`` (which halves the training range), the mass
-#: conditions set every link to ×0.5 / ×1.5 of the URDF's mass, the ends of the payload
-#: range a deploy model is trained on.
+#: conditions set every link to ×0.5 / ×1.5 / ×2.0 of the URDF's mass (×2.0: a payload past
+#: the range a deploy model is trained on); the action delay is fixed at one and at two
+#: policy steps; the observation noise is twice the model's own (at least twice the paper's
+#: future-work σ 0.01 rad / 0.05 rad/s).
+def _fixed_mass(f: float) -> Condition:
+    return Condition(f"mass_at_{f:g}", "deploy", sim=lambda s: {"mass_scale_range": (f, f)},
+                     label=f"every link's mass ×{f:g} (fixed)", factor=f)
+
+
+def _fixed_gain(g: float) -> Condition:
+    return Condition(f"gain_at_{g:g}", "deploy", sim=lambda s: {"actuator_gain_range": (g, g)},
+                     label=f"actuator gain ×{g:g} (fixed)")
+
+
 DEPLOY_CONDITIONS: tuple[Condition, ...] = (
     _named("nominal"),
-    Condition("mass_at_0.5", "deploy", sim=lambda s: {"mass_scale_range": (0.5, 0.5)},
-              label="every link's mass ×0.5 (fixed)", factor=0.5),
-    Condition("mass_at_1.5", "deploy", sim=lambda s: {"mass_scale_range": (1.5, 1.5)},
-              label="every link's mass ×1.5 (fixed)", factor=1.5),
+    _fixed_mass(0.5),
+    _fixed_mass(1.5),
+    _fixed_mass(2.0),
     _named("action_delay_1"),
-    _named("latency_0_3ms"),
-    _named("obs_noise"),
-    _named("gain_x0.8"),
-    _named("gain_x1.2"),
+    Condition("action_delay_2", "deploy", task=lambda t: {"action_delay_range": (2, 2)}, label="action delay 2 steps"),
+    Condition("latency_0_5ms", "deploy", sim=lambda s: {"latency_range": (0.0, 0.005)}, label="latency U[0, 5] ms"),
+    Condition("obs_noise_x2", "deploy",
+              task=lambda t: {"obs_noise_std": tuple(2.0 * max(own, paper) for own, paper in zip(t.obs_noise_std, (0.01, 0.05)))},
+              label="observation noise ×2 (σ twice the model's own, at least 0.02 rad / 0.1 rad/s)"),
+    _fixed_gain(0.7),
+    _fixed_gain(1.3),
 )
 
 
