@@ -1,5 +1,6 @@
 # At-rest candidate n. Result (seed 601, SBX, 100k, 1,075 s beside a study run): 0.83 first touch, 1 of 30 stopped,
-# hold 0.79, final distance median 0.041 m (p95 0.44), settled EE 0.028 m/s, limiter share 0.02, peak speed 0.90 of the limit.
+# hold 0.79, final distance median 0.041 m (p95 0.44), settled EE 0.028 m/s, limiter share 0.02, peak speed 0.90 of the limit;
+# resumed to 160k (1,931 s in all): 0.93 / 0 of 30 / hold 0.75 / 0.042 m (p95 0.41) / 0.035 m/s / 0.02.
 # What it is: rest_h (limiter penalty 3.0) with the fast profile's learner settings on the
 # paper's [256, 256] networks: learning rate 1e-3, γ 0.95 (a 20-step horizon: staying in the
 # ball is a local decision), two updates per env step, the NumPy rollout actor.
