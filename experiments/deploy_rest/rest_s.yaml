@@ -4,10 +4,9 @@
 # the range together (×0.5: first touch 0.27; ×2.0: 15 of 30 stopped), a corner per-link draws
 # rarely reach; the controller compensates the nominal gravity only, so the policy must learn
 # to carry up to twice the arm's weight itself.
-# The controller alone under the stress command (limiter_probe.py rest_s.yaml 200,1,1): 7 of 10 stopped (rest_n: 0 of 10): a light arm outruns the
+# The controller alone under the stress command (limiter_probe.py rest_s.yaml 200,1,1): 7 of 10 stopped (rest_f..rest_n: 0 of 10): a light arm outruns the
 # limiter, which predicts with the nominal masses.
 #   iiwa-rl train --config experiments/deploy_rest/rest_s.yaml --seed 601 --out runs/deploy_rest/rest_s/seed601
-#   iiwa-rl train --config experiments/deploy_rest/rest_n.yaml --seed 601 --out runs/deploy_rest/rest_n/seed601
 algo: curriculum-sac-her
 profile: default
 steps: 100000
