@@ -1,4 +1,5 @@
-# At-rest candidate q. Result: pending (seed 601, SBX, 100k).
+# At-rest candidate q. Result (seed 601, SBX, stopped at 70k, 1,374 s): rejected — 70k eval 0.70 first touch, 3 of 30
+# stopped (1-5 at every evaluation), hold 0.48, final median 0.36 m, limiter share 0.78.
 # What it is: rest_n with γ 0.98 (rest_n: 0.95): rest_n's misses are goals it stalls short
 # of, 10–26 cm away at a few cm/s: at γ 0.95 (a 20-step horizon) a goal 150 steps off at
 # such a speed is worth nothing more than missing it; γ 0.98 looks 50 steps ahead.
