@@ -1,4 +1,5 @@
-# At-rest candidate r. Result: pending (seed 601, SBX, 100k).
+# At-rest candidate r. Result (seed 601, SBX, 100k, 2,021 s beside two runs): 0.77 first touch, 1 of 30 stopped, hold 0.77,
+# final distance median 0.033 m (p95 0.35), settled EE 0.038 m/s, limiter share 0.04 — not better than rest_n.
 # What it is: rest_n with the precision term as a cone that fits rest_n's cap: (d / 0.1 m)^1
 # (task.goal_distance_power 1), which reaches the cap of 0.5 only at the ball's edge, so the
 # pull toward the goal is 0.05 per cm everywhere inside it (rest_n's (d / 0.05 m)² is flat
