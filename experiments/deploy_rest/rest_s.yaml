@@ -1,4 +1,5 @@
-# At-rest candidate s. Result: pending (seed 601, SBX, 100k).
+# At-rest candidate s. Result (seed 601, SBX, stopped at 60k, 1,084 s): rejected — 6-16 of 30 stopped at every evaluation;
+# 60k: 0.60 first touch, hold 0.34, final median 0.34 m, limiter share 0.76.
 # What it is: rest_n with one mass scale for the whole arm drawn in [0.5, 2.1] (rest_n: each
 # link's own in [0.5, 1.5]): rest_n's held-out check broke where every link sat at one end of
 # the range together (×0.5: first touch 0.27; ×2.0: 15 of 30 stopped), a corner per-link draws
