@@ -46,10 +46,14 @@ def _check(cond: bool, msg: str) -> None:
         raise ConfigError(msg)
 
 
+def _finite_number(value) -> bool:
+    """An int or float (not a bool) that is finite."""
+    return isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value)
+
+
 def _check_cost(name: str, value) -> None:
     """A penalty weight: a finite number >= 0 (not a bool)."""
-    _check(isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value) and value >= 0,
-           f"{name} must be a finite number >= 0, got {value!r}")
+    _check(_finite_number(value) and value >= 0, f"{name} must be a finite number >= 0, got {value!r}")
 
 
 @dataclass(frozen=True)
@@ -427,8 +431,7 @@ class TaskConfig:
                f"goal_speed_ref must be a finite speed >= 0 m/s (0: off), got {self.goal_speed_ref!r}")
         _check(math.isfinite(self.goal_distance_ref) and self.goal_distance_ref >= 0,
                f"goal_distance_ref must be a finite distance >= 0 m (0: off), got {self.goal_distance_ref!r}")
-        _check(isinstance(self.goal_distance_power, (int, float)) and not isinstance(self.goal_distance_power, bool)
-               and math.isfinite(self.goal_distance_power) and 0.5 <= self.goal_distance_power <= 4,
+        _check(_finite_number(self.goal_distance_power) and 0.5 <= self.goal_distance_power <= 4,
                f"goal_distance_power must be a number in [0.5, 4], got {self.goal_distance_power!r}")
         _check(math.isfinite(self.goal_speed_cap) and self.goal_speed_cap > 0,
                f"goal_speed_cap must be a finite cost > 0 per step, got {self.goal_speed_cap!r}")

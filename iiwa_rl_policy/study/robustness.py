@@ -79,6 +79,9 @@ def _goal_box(f: float) -> Callable[[TaskConfig], dict[str, Any]]:
 
 MASS_SWEEP = (0.25, 0.5, 0.75, 1.0, 1.25, 1.5, 2.0, 2.5, 3.0)
 
+#: The paper's future-work encoder noise, (σ rad, σ rad/s).
+PAPER_OBS_NOISE = (0.01, 0.05)
+
 CONDITIONS: tuple[Condition, ...] = (
     Condition("nominal", "paper", label="nominal"),
     Condition("friction_x2.0", "paper", sim=_friction(2.0), label="contact friction ×2.0 (high)"),
@@ -99,7 +102,7 @@ CONDITIONS: tuple[Condition, ...] = (
     Condition("gain_x0.8", "future", sim=lambda s: {"actuator_gain_range": (0.8, 0.8)}, label="actuator gain ×0.8"),
     Condition("gain_x1.2", "future", sim=lambda s: {"actuator_gain_range": (1.2, 1.2)}, label="actuator gain ×1.2"),
     Condition("latency_0_3ms", "future", sim=lambda s: {"latency_range": (0.0, 0.003)}, label="latency U[0, 3] ms"),
-    Condition("obs_noise", "future", task=lambda t: {"obs_noise_std": (0.01, 0.05)},
+    Condition("obs_noise", "future", task=lambda t: {"obs_noise_std": PAPER_OBS_NOISE},
               label="observation noise σ 0.01 rad / 0.05 rad/s"),
     Condition("action_delay_1", "future", task=lambda t: {"action_delay_range": (1, 1)}, label="action delay 1 step"),
     Condition("goal_box_x1.2", "future", task=_goal_box(1.2), label="goal box ×1.2"),
@@ -112,13 +115,6 @@ def _named(name: str) -> Condition:
     return next(c for c in CONDITIONS if c.name == name)
 
 
-#: The conditions of the deploy targets (docs/training.md; ``iiwa-rl deploy-check``), family
-#: ``deploy``, not in the default suite: the model's own randomized physics with one factor
-#: *fixed*. Unlike the paper's ``mass_x0.5`` (which halves the training range), the mass
-#: conditions set every link to ×0.5 / ×1.5 / ×2.0 of the URDF's mass (×2.0: a payload past
-#: the range a deploy model is trained on); the action delay is fixed at one and at two
-#: policy steps; the observation noise is twice the model's own (at least twice the paper's
-#: future-work σ 0.01 rad / 0.05 rad/s).
 def _fixed_mass(f: float) -> Condition:
     return Condition(f"mass_at_{f:g}", "deploy", sim=lambda s: {"mass_scale_range": (f, f)},
                      label=f"every link's mass ×{f:g} (fixed)", factor=f)
@@ -129,6 +125,13 @@ def _fixed_gain(g: float) -> Condition:
                      label=f"actuator gain ×{g:g} (fixed)")
 
 
+#: The conditions of the deploy targets (docs/training.md; ``iiwa-rl deploy-check``), family
+#: ``deploy``, not in the default suite: the model's own randomized physics with one factor
+#: *fixed*. Unlike the paper's ``mass_x0.5`` (which halves the training range), the mass
+#: conditions set every link to ×0.5 / ×1.5 / ×2.0 of the URDF's mass (×2.0: a payload past
+#: the range a deploy model is trained on); the action delay is fixed at one and at two
+#: policy steps; the observation noise is twice the model's own (at least twice the paper's
+#: future-work σ 0.01 rad / 0.05 rad/s).
 DEPLOY_CONDITIONS: tuple[Condition, ...] = (
     _named("nominal"),
     _fixed_mass(0.5),
@@ -138,7 +141,7 @@ DEPLOY_CONDITIONS: tuple[Condition, ...] = (
     Condition("action_delay_2", "deploy", task=lambda t: {"action_delay_range": (2, 2)}, label="action delay 2 steps"),
     Condition("latency_0_5ms", "deploy", sim=lambda s: {"latency_range": (0.0, 0.005)}, label="latency U[0, 5] ms"),
     Condition("obs_noise_x2", "deploy",
-              task=lambda t: {"obs_noise_std": tuple(2.0 * max(own, paper) for own, paper in zip(t.obs_noise_std, (0.01, 0.05)))},
+              task=lambda t: {"obs_noise_std": tuple(2.0 * max(own, paper) for own, paper in zip(t.obs_noise_std, PAPER_OBS_NOISE))},
               label="observation noise ×2 (σ twice the model's own, at least 0.02 rad / 0.1 rad/s)"),
     _fixed_gain(0.7),
     _fixed_gain(1.3),

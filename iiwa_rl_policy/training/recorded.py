@@ -11,8 +11,9 @@ samples are the ``/ee_position`` + ``/joint_states`` pairs (same sim-time stamp)
 between the two (receive times; the curriculum node resets the sim before it publishes a
 goal), less any samples of a neighbouring episode that arrived inside that window: a reset
 moves the EE farther in one sim tick than any motion can (:func:`between_resets`). The
-samples run at the sim rate (240 Hz); the figures that :func:`summarize` defines per policy step use every ``sim_hz / policy_hz``-th sample from the episode's first
-(the policy's grid up to a phase), and the peaks are also given over every sample. A goal
+samples run at the sim rate (240 Hz); the figures that :func:`summarize` defines per policy
+step use every ``sim_hz / policy_hz``-th sample from the episode's first (the policy's grid
+up to a phase), and the peaks are also given over every sample. A goal
 with no result (the bag ended first) is left out and counted.
 
 Pure core: no rclpy; the CLI decodes the messages (``iiwa-rl bag-figures``).
