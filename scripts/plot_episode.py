@@ -1,16 +1,19 @@
 #!/usr/bin/env python3
-"""Plot one episode of each recorded bag: joint velocities and EE-goal distance.
+"""Plot one episode of each recorded bag: distance, EE speed, each joint's speed against its limit.
 
-Reads bags written by ``iiwa-rl up --record DIR`` (``/joint_states``, ``/ee_position``,
-``/curriculum/goal``, ``/curriculum/episode``), cuts out episode N of each (between the
-end of episode N-1 and the end of episode N, by receive time), and draws one column per
-bag: joint velocities (rad/s) over sim time, and the EE-goal distance (m) with the
-0.05 m success radius. Prints per episode: time to the first reach, peak joint speed,
-velocity reversals above 1 rad/s per joint, and the share of samples after the reach
-within 0.05 m. Record with ``--hold S`` so the episode runs on after the reach.
+Reads bags written by ``iiwa-rl up --record DIR`` and cuts out episode N of each the way
+``iiwa-rl bag-figures`` does (goal to result, the neighbouring episodes' samples left out).
+Draws one column per bag, over sim time: the EE-goal distance (log, the 5 cm success radius
+and the 1 cm precision target), the EE speed over each policy step (the 0.05 m/s at-rest
+target and the 0.45 m/s Cartesian limit), and each joint's |q̇| as a share of the LBR iiwa 14
+R820's speed limit (1.0 the limit, 1.1 where the safety monitor stops the arm). Prints per
+episode: the first touch and the EE speed there, the settled EE speed (mean from 1 s after
+the first touch), the final distance, the hold (share of policy steps within 5 cm after the
+first touch), each joint's peak speed against its limit, and the safety stop if any. Record
+with ``--hold S`` so the episode runs on after the first touch.
 
 Usage:
-    python scripts/plot_episode.py --bag BAG1 --label bang-bang --bag BAG2 --label smooth \
+    python scripts/plot_episode.py --bag BAG1 --label deploy --bag BAG2 --label at-rest \
         --episode 1 --out docs/figures/episode.png
 """
 
@@ -22,65 +25,58 @@ from pathlib import Path
 
 import numpy as np
 
-
-def load_episode(bag: Path, episode: int) -> dict:
-    from geometry_msgs.msg import PointStamped
-    from rclpy.serialization import deserialize_message
-    from sensor_msgs.msg import JointState
-    from std_msgs.msg import Float64MultiArray
-
-    from iiwa_rl_policy.bag.reader import read_messages
-
-    topics = ["/joint_states", "/ee_position", "/curriculum/goal", "/curriculum/episode"]
-    ends, msgs = [], []
-    for m in read_messages(bag, topics):
-        msgs.append(m)
-        if m.topic == "/curriculum/episode":
-            ends.append((m.log_time_ns, list(deserialize_message(m.data, Float64MultiArray).data)))
-    if len(ends) < episode:
-        raise SystemExit(f"{bag}: only {len(ends)} episodes recorded, asked for episode {episode}")
-    t_lo = ends[episode - 2][0] if episode > 1 else 0
-    t_hi, result = ends[episode - 1]
-    # the episode starts when its goal is published (the curriculum node resets the sim first)
-    goal, t_start = None, t_lo
-    for m in msgs:
-        if m.topic == "/curriculum/goal" and m.log_time_ns <= t_hi:
-            p = deserialize_message(m.data, PointStamped).point
-            goal, t_start = np.array([p.x, p.y, p.z]), m.log_time_ns  # the latest goal before the end
-    t, qd, dist_t, dist = [], [], [], []
-    for m in msgs:
-        if not t_start < m.log_time_ns <= t_hi:
-            continue
-        if m.topic == "/joint_states":
-            js = deserialize_message(m.data, JointState)
-            t.append(js.header.stamp.sec + js.header.stamp.nanosec * 1e-9)
-            qd.append(list(js.velocity))
-        elif m.topic == "/ee_position" and goal is not None:
-            ps = deserialize_message(m.data, PointStamped)
-            dist_t.append(ps.header.stamp.sec + ps.header.stamp.nanosec * 1e-9)
-            dist.append(float(np.linalg.norm(np.array([ps.point.x, ps.point.y, ps.point.z]) - goal)))
-    if not t or not dist:
-        raise SystemExit(f"{bag}: episode {episode} has no /joint_states or /ee_position samples")
-    t, qd, dist_t, dist = np.array(t), np.array(qd), np.array(dist_t), np.array(dist)
-    order = np.argsort(t, kind="stable")
-    t, qd = t[order], qd[order]
-    order = np.argsort(dist_t, kind="stable")
-    dist_t, dist = dist_t[order], dist[order]
-    t0 = dist_t[0]
-    return {"t": t - t0, "qd": qd, "dist_t": dist_t - t0, "dist": dist, "result": result}
+SUCCESS_RADIUS = 0.05  # m
+PRECISION = 0.01  # m, the at-rest target for the final distance
+SETTLED_SPEED = 0.05  # m/s
+CARTESIAN_LIMIT = 0.45  # m/s, the deploy controller's
+SETTLE_AFTER = 1.0  # s after the first touch
+MONITOR = 1.1  # the safety monitor's factor on the speed limit
 
 
-def describe(label: str, ep: dict, threshold: float = 0.05) -> str:
-    inside = ep["dist"] <= threshold
-    first = int(np.argmax(inside)) if inside.any() else None
-    qd = ep["qd"]
-    a, b = qd[:-1], qd[1:]
-    flips = ((a * b < 0) & (np.abs(a) > 1.0) & (np.abs(b) > 1.0)).sum(axis=0)
-    reach = f"{ep['dist_t'][first]:.3f} s" if first is not None else "never"
-    hold = f"{inside[first + 1:].mean():.3f}" if first is not None and first + 1 < len(inside) else "n/a"
-    return (f"{label}: {len(ep['t'])} joint-state samples over {ep['t'][-1]:.2f} s; first reach {reach}; "
-            f"peak joint speed {np.abs(qd).max():.2f} rad/s; reversals above 1 rad/s per joint "
-            f"{flips.tolist()}; share within 0.05 m after the reach {hold}")
+def load_episode(bag: Path, episode: int, sim_hz: float = 240.0, policy_hz: float = 60.0) -> dict:
+    """Episode ``episode`` (1-based) of ``bag``: times, distances and EE speeds on the policy
+    grid, and every sample's joint speeds as shares of the R820's limits."""
+    from iiwa_rl_policy.cli.cmd_bag import decode_figure_topics
+    from iiwa_rl_policy.training import recorded
+    from iiwa_rl_sim.config import IIWA14_R820_VELOCITY_LIMITS
+
+    samples, goals, results, stops, _ = decode_figure_topics(str(bag))
+    episodes, _ = recorded.segment(samples, goals, results)
+    if len(episodes) < episode:
+        raise SystemExit(f"{bag}: {len(episodes)} complete episodes recorded, asked for episode {episode}")
+    goal, result, ep = episodes[episode - 1]
+    if len(ep) < 2:
+        raise SystemExit(f"{bag}: episode {episode} has fewer than two samples")
+    ep = sorted(ep, key=lambda x: x.stamp)
+    step = max(1, int(round(sim_hz / policy_hz)))
+    grid = ep[::step]
+    ee = np.array([x.ee for x in grid])
+    t0 = ep[0].stamp
+    stop = next((s.description for s in stops if goal.log_ns < s.log_ns <= result.log_ns), None)
+    return {
+        "t": np.array([x.stamp for x in grid]) - t0,
+        "dist": np.linalg.norm(ee - goal.position, axis=1),
+        "speed": np.r_[0.0, np.linalg.norm(np.diff(ee, axis=0), axis=1) * policy_hz],
+        "t_all": np.array([x.stamp for x in ep]) - t0,
+        "ratio": np.abs(np.array([x.qd for x in ep])) / np.array(IIWA14_R820_VELOCITY_LIMITS),
+        "stop": stop,
+        "node_success": result.success,
+    }
+
+
+def describe(label: str, ep: dict) -> str:
+    inside = ep["dist"] <= SUCCESS_RADIUS
+    peaks = " ".join(f"{r:.2f}" for r in ep["ratio"].max(axis=0))
+    tail = (f"final distance {ep['dist'][-1]:.3f} m; peak |q̇| / R820 limit per joint {peaks}; "
+            f"safety stop: {ep['stop'] or 'none'}")
+    if not inside.any():
+        return f"{label}: no touch in {ep['t'][-1]:.2f} s; {tail}"
+    k = int(np.argmax(inside))
+    settled = ep["t"] >= ep["t"][k] + SETTLE_AFTER
+    settled_speed = f"{ep['speed'][settled].mean():.3f} m/s" if settled.any() else "n/a (episode too short)"
+    hold = f"{inside[k + 1:].mean():.3f}" if k + 1 < len(inside) else "n/a"
+    return (f"{label}: first touch at {ep['t'][k]:.2f} s, EE {ep['speed'][k]:.2f} m/s there; settled EE speed "
+            f"{settled_speed}; hold {hold}; {tail}")
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -95,33 +91,48 @@ def main(argv: list[str] | None = None) -> int:
         ap.error("give one --label per --bag")
     if args.episode < 1:
         ap.error("--episode must be >= 1")
+    for b in args.bag:
+        if not b.exists():
+            ap.error(f"no bag at {b}")
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
     eps = [load_episode(b, args.episode) for b in args.bag]
-    fig, axes = plt.subplots(2, len(eps), figsize=(6.5 * len(eps), 6), sharex="col", squeeze=False)
-    vmax = max(np.abs(e["qd"]).max() for e in eps) * 1.05
+    fig, axes = plt.subplots(3, len(eps), figsize=(6.5 * len(eps), 8.5), sharex="col", squeeze=False)
+    ratio_top = max(1.25, max(float(e["ratio"].max()) for e in eps) * 1.05)
+    speed_top = max(0.5, max(float(e["speed"].max()) for e in eps) * 1.05)
     for col, (label, ep) in enumerate(zip(labels, eps)):
         print(describe(label, ep))
         ax = axes[0, col]
-        for j in range(ep["qd"].shape[1]):
-            ax.plot(ep["t"], ep["qd"][:, j], lw=0.8, label=f"joint {j + 1}")
-        ax.set_ylim(-vmax, vmax)
-        ax.set_title(f"{label}: joint velocities")
-        ax.set_ylabel("rad/s")
-        ax.grid(alpha=0.3)
-        if col == 0:
-            ax.legend(fontsize=7, ncol=4, loc="upper right")
-        ax = axes[1, col]
-        ax.plot(ep["dist_t"], ep["dist"], color="k", lw=1.0)
-        ax.axhline(0.05, color="tab:red", ls="--", lw=0.8, label="success radius 0.05 m")
+        ax.plot(ep["t"], np.maximum(ep["dist"], 1e-4), color="k", lw=1.0)
+        ax.axhline(SUCCESS_RADIUS, color="tab:red", ls="--", lw=0.8, label="success radius 5 cm")
+        ax.axhline(PRECISION, color="tab:green", ls=":", lw=0.8, label="precision target 1 cm")
         ax.set_yscale("log")
-        ax.set_xlabel("sim time since the episode's first sample, s")
+        ax.set_title(label + (f" (safety stop)" if ep["stop"] else ""))
         ax.set_ylabel("EE-goal distance, m")
         ax.legend(fontsize=7)
         ax.grid(alpha=0.3, which="both")
+        ax = axes[1, col]
+        ax.plot(ep["t"], ep["speed"], color="tab:blue", lw=1.0)
+        ax.axhline(CARTESIAN_LIMIT, color="tab:red", ls="--", lw=0.8, label="Cartesian limit 0.45 m/s")
+        ax.axhline(SETTLED_SPEED, color="tab:green", ls=":", lw=0.8, label="at rest 0.05 m/s")
+        ax.set_ylim(0, speed_top)
+        ax.set_ylabel("EE speed, m/s")
+        ax.legend(fontsize=7)
+        ax.grid(alpha=0.3)
+        ax = axes[2, col]
+        for j in range(ep["ratio"].shape[1]):
+            ax.plot(ep["t_all"], ep["ratio"][:, j], lw=0.8, label=f"joint {j + 1}")
+        ax.axhline(1.0, color="tab:red", ls="--", lw=0.8)
+        ax.axhline(MONITOR, color="tab:red", ls="-", lw=0.8)
+        ax.set_ylim(0, ratio_top)
+        ax.set_ylabel("|q̇| / R820 limit (1.1: safety stop)")
+        ax.set_xlabel("sim time since the episode's first sample, s")
+        ax.grid(alpha=0.3)
+        if col == 0:
+            ax.legend(fontsize=7, ncol=4, loc="upper right")
     fig.tight_layout()
     args.out.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(args.out, dpi=110)

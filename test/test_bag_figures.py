@@ -117,6 +117,15 @@ def test_figures_of_a_recorded_stack_run_match_the_curriculum_nodes(tmp_path):
     text = subprocess.run(CLI + ["bag-figures", str(tmp_path / "bag")], capture_output=True, text=True,
                           timeout=120).stdout
     assert "4 episodes" in text and "x the R820's limit at most" in text
+    # the episode figure reads the same bag and cuts the same episode
+    png = tmp_path / "episode.png"
+    plot = subprocess.run([sys.executable, str(Path(__file__).parents[1] / "scripts" / "plot_episode.py"),
+                           "--bag", str(tmp_path / "bag"), "--label", "scripted", "--episode", "2", "--out", str(png)],
+                          capture_output=True, text=True, timeout=120)
+    assert plot.returncode == 0, plot.stderr
+    assert png.stat().st_size > 10_000 and plot.stdout.startswith("scripted: "), plot.stdout
+    assert ("first touch at" in plot.stdout) == (said[1] == "SUCCESS"), (said, plot.stdout)
+    assert "peak |q̇| / R820 limit per joint" in plot.stdout and "safety stop: none" in plot.stdout
 
 
 def test_bag_figures_refuses_a_bag_without_episodes_in_one_line(tmp_path):

@@ -102,7 +102,7 @@ FIGURE_TOPICS = ("/ee_position", "/joint_states", "/curriculum/goal", "/curricul
                  "/diagnostics")
 
 
-def _decoded(path: str):
+def decode_figure_topics(path: str):
     """The recorded samples, goals, episode results, safety stops and the sim's last safety
     counters (``/diagnostics`` "sim: safety") of a stack bag (rclpy decodes)."""
     import numpy as np
@@ -154,7 +154,7 @@ def cmd_bag_figures(args: argparse.Namespace) -> int:
     if dwell < 1:
         raise UserError(f"--dwell-steps must be >= 1, got {dwell}")
     try:
-        samples, goals, results, stops, counters = _decoded(args.bag)
+        samples, goals, results, stops, counters = decode_figure_topics(args.bag)
         out = recorded.figures(samples, goals, results, task.distance_threshold, sim.physics_hz, sim.policy_hz,
                                np.array(sim.velocity_limits), dwell, stops, counters)
     except bag.BagError as exc:
