@@ -145,20 +145,24 @@ def test_no_code_path_writes_the_arms_state_outside_reset(monkeypatch):
 
 def test_pybullets_speed_cap_never_binds_on_the_deploy_profile():
     """The deploy profile's limits are torque and a monitor: PyBullet's own solver cap
-    (max_joint_velocity, 10 rad/s) is above anything they allow and is never hit, even under
-    a bang-bang command the monitor stops."""
+    (max_joint_velocity, 10 rad/s) is above anything they allow and is never hit under a
+    bang-bang command: the controller holds it inside the limits (no stop), and with the
+    whole arm at half its mass (which its model-based limiter cannot hold) the monitor stops
+    the arm before the solver's cap is reached."""
     cfg = profile("deploy")
-    env = IiwaReachEnv(cfg.sim_config(), cfg.task_config(), stage=3, terminate_on_success=False)
-    try:
-        for ep in range(3):
-            env.reset(seed=ep)
-            for t in range(200):
-                _, _, terminated, _, _ = env.step(np.full(7, 1.0 if t % 30 < 15 else -1.0))
-                if terminated:
-                    break
-        assert env.sim.solver_cap_hits == 0 and env.sim.safety_stops >= 1
-    finally:
-        env.close()
+    light = cfg.sim_config().replace(mass_scale_range=(0.5, 0.5), mass_scale_per_link=False)
+    for sim, stopped in ((cfg.sim_config(), False), (light, True)):
+        env = IiwaReachEnv(sim, cfg.task_config(), stage=3, terminate_on_success=False)
+        try:
+            for ep in range(3):
+                env.reset(seed=ep)
+                for t in range(200):
+                    _, _, terminated, _, _ = env.step(np.full(7, 1.0 if t % 30 < 15 else -1.0))
+                    if terminated:
+                        break
+            assert env.sim.solver_cap_hits == 0 and (env.sim.safety_stops >= 1) == stopped, env.sim.safety_stops
+        finally:
+            env.close()
 
 
 # ---------------------------------------------------------------------- physical consistency

@@ -110,10 +110,12 @@ def test_summarize_peaks_against_the_real_arms_limits():
 
 
 def test_evaluate_reports_safety_stops_and_the_limiter_under_the_deploy_settings():
-    """Real PyBullet: a bang-bang policy on the deploy profile's physics (R820 limits as
-    torque, the safety monitor on) is stopped by the monitor — the episode ends there, a
-    failure, the reason names the joint — and the limiter's share is counted; with the
-    monitor off the same policy runs on, far past the real limits (nothing clamps a speed)."""
+    """Real PyBullet: a bang-bang policy on the deploy profile's limits with ros2_control's
+    per-joint effort limiter (R820 limits as torque, the safety monitor on) is stopped by the
+    monitor — the episode ends there, a failure, the reason names the joint — and the
+    limiter's share is counted; with the monitor off the same policy runs on, far past the
+    real limits (nothing clamps a speed); the deploy profile's own controller (the coupled,
+    model-based limiter and damping) holds the same commands inside them, limiter bound."""
     from iiwa_rl_policy.training.config import TrainConfig, profile_path
     from iiwa_rl_policy.training.evaluation import evaluate
     from iiwa_rl_sim.env import IiwaReachEnv
@@ -132,10 +134,13 @@ def test_evaluate_reports_safety_stops_and_the_limiter_under_the_deploy_settings
         finally:
             env.close()
 
-    honest = run(cfg.sim_config())
+    per_joint = cfg.sim_config().replace(model_limiter_horizon=0.0, damping_rate=0.0)
+    honest = run(per_joint)
     assert honest.safety_stops == 2 and honest.success_rate == 0.0
     assert all("lbr_iiwa_joint_" in r or "end effector" in r for r in honest.safety_stop_reasons)
     assert honest.mean_length < cfg.task_config().max_episode_steps  # stopped early
     assert 0.0 < honest.limiter_share <= 1.0
-    unmonitored = run(cfg.sim_config().replace(safety_monitor=False))
+    unmonitored = run(per_joint.replace(safety_monitor=False))
     assert unmonitored.safety_stops == 0 and unmonitored.speed_limit_ratio > 1.5
+    coupled = run(cfg.sim_config())
+    assert coupled.safety_stops == 0 and coupled.speed_limit_ratio <= 1.0 and coupled.limiter_share > 0.3, coupled

@@ -305,12 +305,13 @@ def test_deploy_physics_over_ros_same_torques_and_safety_stops(domain_id):
     safety monitor, gravity compensation, per-link payload, damping, motor gain, latency,
     an action delay of 0-2 steps and the encoder noise all drawn by the node: the torque that
     acted, the (noisy) observations and the safety stops equal the in-process env's, across
-    resets (bang-bang stretches trip the monitor)."""
+    resets (bang-bang stretches trip the monitor: the whole arm at half its mass, which the
+    controller's model-based limiter, predicting with the nominal masses, cannot hold)."""
     from iiwa_rl_policy.training.config import TrainConfig, profile_path
     from iiwa_rl_policy.training.ros_env import RosReachEnv
 
     cfg = TrainConfig.load(profile_path("deploy"))
-    sim = cfg.sim_config()
+    sim = cfg.sim_config().replace(mass_scale_range=(0.5, 0.5), mass_scale_per_link=False)
     task = cfg.task_config().replace(max_episode_steps=80, action_delay_range=(0, 2), limiter_penalty=1.5)
     local = IiwaReachEnv(sim, task, stage=3, terminate_on_success=False)
     remote = RosReachEnv(sim, task, stage=3, terminate_on_success=False, domain_id=domain_id)

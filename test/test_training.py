@@ -261,8 +261,8 @@ def test_every_shipped_training_profile_is_valid(path):
         assert cfg.steps == 100_000 and cfg.evaluation.freq == 10_000
     elif path.stem.startswith("fast"):  # the fast profile's budget: 20k steps, evaluated every 2k
         assert cfg.steps == 20_000 and cfg.evaluation.freq == 2_000
-    elif path.stem == "deploy":  # the budget its seeds were trained to (deploy_j, --steps 150000)
-        assert cfg.steps == 150_000 and cfg.evaluation.freq == 10_000
+    elif path.stem == "deploy":  # the budget its seeds were trained to (rest_n, resumed to 160k)
+        assert cfg.steps == 160_000 and cfg.evaluation.freq == 10_000
     else:
         assert cfg.steps == 300_000 and cfg.evaluation.freq == 10_000
 
@@ -287,10 +287,9 @@ def test_screening_candidates_are_experiments_not_profiles():
         TrainConfig.load(profile_path("smooth")).to_dict()  # smooth is smooth_f, chosen
     assert TrainConfig.load(folder / "fast_j.yaml").to_dict() == \
         TrainConfig.load(profile_path("fast")).to_dict()  # fast is fast_j, chosen
-    deploy_j = TrainConfig.load(folder / "deploy_j.yaml")  # deploy is deploy_j at its seeds' budget,
-    honest = {**deploy_j.sim, "effort_limiter": True, "safety_monitor": True}  # its limits now torque + a monitor
-    assert dataclasses.replace(deploy_j, steps=150_000, backend="sbx", sim=honest).to_dict() == \
-        TrainConfig.load(profile_path("deploy")).to_dict()
+    rest_n = TrainConfig.load(REPO / "experiments" / "deploy_rest" / "rest_n.yaml")  # deploy is the at-rest
+    assert dataclasses.replace(rest_n, steps=160_000).to_dict() == \
+        TrainConfig.load(profile_path("deploy")).to_dict()  # screening's rest_n at its seeds' budget
     assert "screening" not in (REPO / "setup.py").read_text()  # no candidate is package data
 
 

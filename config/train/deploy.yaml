@@ -1,17 +1,19 @@
-# The deploy profile, chosen by measurement: experiments/screening/deploy_j.yaml at the budget and backend
-# its seeds 601-603 were run with (`--steps 150000 --backend sbx`; results/deploy/deploy_j).
-# The LBR iiwa 14 R820's joint speed and torque limits, as torque (the effort limiter) and
-# watched by the safety monitor, and a per-joint action scale; gravity compensation as in the real torque mode; the
-# controller's Cartesian speed limit 0.45 m/s; the paper's future-work randomization in every
-# stage plus per-link payload x0.5-x1.5 and a 0-1 step action delay; a two-step history of
-# (q, qd, a) and the previous action in the observation; torque-rate and joint-speed
-# penalties; run-on episodes from Stage 3; the best model by control. docs/FIDELITY.md gives
-# every limit and its source; results/deploy/README.md the figures. The bundled model
-# (models/curriculum_sac_her_deploy) is seed 601's. Needs the SBX extra for this backend
-# (pip install '.[sbx]'; scripts/setup.sh has it); --backend sb3 trains the same SAC, slower.
+# The deploy profile, chosen by measurement: experiments/deploy_rest/rest_n.yaml (the at-rest screening,
+# results/deploy_rest/README.md) at the budget its seeds 601-603 were run to (160k steps, SBX).
+# The LBR iiwa 14 R820's joint speed and torque limits as torque: the controller's coupled,
+# model-based limiter and damping through the nominal mass matrix, watched by the safety monitor
+# (a stop ends the episode as a failure and costs 100); gravity compensation as in the real torque
+# mode; the controller's Cartesian speed limit 0.45 m/s; the paper's future-work randomization in
+# every stage plus per-link payload x0.5-x1.5 and a 0-1 step action delay; a two-step history of
+# (q, qd, a) and the previous action in the observation; torque-rate and joint-speed penalties; a
+# cost on motion and distance inside the ball and on every step the limiter bounds (the policy's
+# own commands should keep it inside the limits); run-on episodes from Stage 3; the best model by
+# control. docs/FIDELITY.md gives every limit and its source. The bundled model
+# (models/curriculum_sac_her_deploy) is one of its seeds (its COMMAND.md says which). Needs the
+# SBX extra for this backend (pip install '.[sbx]'; scripts/setup.sh has it).
 algo: curriculum-sac-her
 profile: default
-steps: 150000
+steps: 160000
 backend: sbx
 sim:
   max_torque: 320.0
@@ -23,7 +25,11 @@ sim:
   safety_monitor: true     # a speed over limit x 1.1 (or an angle past its limit) stops the arm: a failure
   mass_scale_range: [0.5, 1.5]
   mass_scale_per_link: true
-  damping_scale_range: [0.3, 1.5]
+  damping_scale_range: [0.3, 1.2]   # x1.5 with link 7 at x0.5-0.6 rings joint 7 at zero torque
+  soft_velocity_factor: 0.8
+  damping_rate: 20.0   # the controller damping through the nominal mass matrix: every mode decays at 20/s
+  model_limiter_horizon: 0.0125   # 3 physics steps: the coupled, model-based speed limiter
+  ee_speed_gain: 200.0
   actuator_gain_range: [0.8, 1.2]
   latency_range: [0.0, 0.003]
 task:
@@ -35,6 +41,11 @@ task:
   torque_scale: [71.5, 97.0, 28.5, 20.5, 1.2, 0.75, 0.05]
   obs_noise_std: [0.01, 0.05]
   action_delay_range: [0, 1]
+  safety_stop_penalty: 100.0
+  goal_speed_ref: 0.1
+  goal_distance_ref: 0.05
+  goal_speed_cap: 0.5
+  limiter_penalty: 3.0   # -1 x the share of joint-physics-steps the effort limiter bounded, per step
 run_on_from_stage: 3
-sac: {learning_starts: 1000}
+sac: {learning_starts: 1000, learning_rate: 1.0e-3, gamma: 0.95, gradient_steps: 2, rollout_actor: numpy}
 evaluation: {best_by: control}
