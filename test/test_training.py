@@ -211,10 +211,10 @@ def test_evaluate_json_on_the_bundled_model():
 
 
 def test_the_bundled_model_is_the_deploy_model_on_the_honest_simulator():
-    """``iiwa-rl up``'s default is the deploy model: its physics is the deploy
-    profile's (R820 limits as torque and a safety monitor, Cartesian limit, compensation).
-    Trained when the simulator clamped the joint speeds, it is stopped by the monitor on the
-    honest one — the documented baseline (docs/FIDELITY.md): every held-out episode here."""
+    """``iiwa-rl up``'s default is the deploy model: its physics is the deploy profile's (R820
+    limits as torque and a safety monitor, Cartesian limit, compensation), and on held-out
+    episodes its own commands keep it inside the limits — no safety stop, the limiter
+    bounding few joint-steps, every joint under its speed limit — and it comes to rest."""
     from iiwa_rl_policy.cli.common import default_model
     from iiwa_rl_policy.model_config import model_sim_params
     from iiwa_rl_sim.config import IIWA14_R820_TORQUE_LIMITS, IIWA14_R820_VELOCITY_LIMITS
@@ -230,8 +230,9 @@ def test_the_bundled_model_is_the_deploy_model_on_the_honest_simulator():
     out, err = p.communicate(timeout=300)
     assert p.returncode == 0, err
     res = json.loads(out)
-    assert res["safety_stops"] == 10 and res["success_rate"] == 0.0, res
-    assert len(res["safety_stop_reasons"]) == 10 and 0.0 < res["limiter_share"] < 1.0, res
+    assert res["safety_stops"] == 0 and res["success_rate"] >= 0.8, res
+    assert res["limiter_share"] <= 0.05 and res["speed_limit_ratio"] <= 1.0, res
+    assert res["ee_speed_settled"] <= 0.05, res
 
 
 def test_run_on_from_stage_switches_termination():

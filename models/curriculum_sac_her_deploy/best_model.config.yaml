@@ -1,6 +1,6 @@
 algo: curriculum-sac-her
 profile: default
-steps: 150000
+steps: 160000
 seed: 601
 sim:
   max_torque: 320.0
@@ -22,8 +22,6 @@ sim:
   - 40.0
   gravity_compensation: true
   ee_speed_limit: 0.45
-  # added 2026-12-22: trained when the simulator held these limits by rewriting the joint
-  # state; they now act as torque (effort limiter) and a safety monitor stops the arm
   effort_limiter: true
   safety_monitor: true
   mass_scale_range:
@@ -32,7 +30,11 @@ sim:
   mass_scale_per_link: true
   damping_scale_range:
   - 0.3
-  - 1.5
+  - 1.2
+  soft_velocity_factor: 0.8
+  damping_rate: 20.0
+  model_limiter_horizon: 0.0125
+  ee_speed_gain: 200.0
   actuator_gain_range:
   - 0.8
   - 1.2
@@ -59,16 +61,21 @@ task:
   action_delay_range:
   - 0
   - 1
+  safety_stop_penalty: 100.0
+  goal_speed_ref: 0.1
+  goal_distance_ref: 0.05
+  goal_speed_cap: 0.5
+  limiter_penalty: 3.0
 terminate_on_success: true
 run_on_from_stage: 3
 penalty_from_stage: 1
 penalty_ramp_steps: 0
 train_episode_steps: null
 sac:
-  learning_rate: 0.0003
+  learning_rate: 0.001
   batch_size: 256
   buffer_size: 500000
-  gamma: 0.99
+  gamma: 0.95
   tau: 0.005
   net_arch:
   - 256
@@ -76,11 +83,11 @@ sac:
   learning_starts: 1000
   ent_coef: auto
   train_freq: 1
-  gradient_steps: 1
+  gradient_steps: 2
   n_critics: 2
   critic_layer_norm: false
   critic_dropout: 0.0
-  rollout_actor: backend
+  rollout_actor: numpy
 her:
   n_sampled_goal: 4
   goal_selection_strategy: future

@@ -1,6 +1,6 @@
 algo: curriculum-sac-her
 profile: default
-steps: 100000
+steps: 160000
 seed: 603
 sim:
   max_torque: 320.0
