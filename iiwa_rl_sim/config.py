@@ -126,6 +126,11 @@ class SimConfig:
             no joint's speed may leave its soft bounds within h, the joints' coupling through
             the nominal mass matrix included), then the per-joint limits; 0 = per joint only
             (ros2_control's limiter).
+        controller_knows_load: the controller's model of the arm — its gravity compensation
+            and the mass matrix of its damping and model-based limiter — uses the arm's actual
+            link masses and inertias (the drawn or fixed mass scale), as a KUKA controller with
+            its load data configured; off: the URDF's nominal masses whatever the arm carries
+            (an undeclared load).
         damping_rate: ζ, 1/s — the controller's damping through its model of the arm:
             −M̂(q) ζ q̇ (M̂ the nominal mass matrix) added to every physics step's command
             before the limiter, so every mode of the arm decays at the rate ζ whatever its
@@ -179,6 +184,7 @@ class SimConfig:
     damping_rate: float = 0.0
     model_limiter_horizon: float = 0.0
     controller_damping: tuple[float, ...] | None = None
+    controller_knows_load: bool = False
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "home_pose", tuple(float(x) for x in self.home_pose))

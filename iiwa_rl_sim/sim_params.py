@@ -49,6 +49,7 @@ SIM_PARAM_FIELDS: tuple[str, ...] = (
     "damping_rate",
     "model_limiter_horizon",
     "controller_damping",
+    "controller_knows_load",
 )
 
 MODES = ("free_run", "lockstep")
@@ -165,6 +166,9 @@ def _sim_node_params() -> tuple[ParamSpec, ...]:
         ParamSpec("controller_damping", "floats", d["controller_damping"], "[0, 100000]", "N·m·s/rad",
                   length=NUM_JOINTS, doc="the controller's joint damping -D·q̇ (torque mode's joint impedance, "
                   "stiffness 0); all 0 = none"),
+        ParamSpec("controller_knows_load", "bool", d["controller_knows_load"],
+                  doc="the controller's model (gravity compensation, mass matrix) uses the arm's actual link "
+                  "masses, as with its load data configured; false = the nominal masses"),
     )
     assert tuple(s.name for s in physics) == SIM_PARAM_FIELDS
     return physics + (

@@ -159,6 +159,7 @@ class IiwaSimulator:
         self.safety_stops = 0  # since construction
         self._markers: list[tuple[int, list[float], float]] = []
         self._model_cid = -1
+        self._model_scale = np.ones(NUM_JOINTS)  # the mass scale the controller's model holds
         self._gravity = None
         if cfg.gravity_compensation:
             self._connect_nominal_model()
@@ -171,9 +172,11 @@ class IiwaSimulator:
         self.reset()
 
     def _connect_nominal_model(self) -> int:
-        """A second, headless client holding the arm with its URDF (nominal) masses: the
-        model the gravity compensation and the forward kinematics compute with, unaffected
-        by the randomization (connected once, on first use)."""
+        """A second, headless client holding the controller's model of the arm: the URDF's
+        (nominal) masses, unaffected by the randomization — or, with
+        ``config.controller_knows_load``, the arm's actual ones (:meth:`_sync_model_load`).
+        The gravity compensation, the mass matrix and the forward kinematics compute with it
+        (connected once, on first use)."""
         if self._model_cid >= 0:
             return self._model_cid
         with _quiet_c_output():
@@ -183,10 +186,32 @@ class IiwaSimulator:
         p.setGravity(0.0, 0.0, self.config.gravity, physicsClientId=cid)
         self._model_robot = p.loadURDF(URDF_PATH, useFixedBase=True, physicsClientId=cid)
         self._model_cid = cid
+        self._model_scale = np.ones(NUM_JOINTS)
+        self._sync_model_load()
         return cid
 
+    def _sync_model_load(self) -> None:
+        """With ``config.controller_knows_load``, give the controller's model the arm's
+        current link masses and inertias. PyBullet builds a body's inverse-dynamics tree
+        from its masses at the first inverse-dynamics call and never again (measured: a later
+        ``changeDynamics`` is not seen), so a changed load reloads the model's body and sets
+        them before any call."""
+        if not self.config.controller_knows_load or self._model_cid < 0:
+            return
+        scale = np.asarray(self.dynamics.mass_scale, dtype=np.float64)
+        if np.array_equal(scale, self._model_scale):
+            return
+        cid = self._model_cid
+        p.removeBody(self._model_robot, physicsClientId=cid)
+        self._model_robot = p.loadURDF(URDF_PATH, useFixedBase=True, physicsClientId=cid)
+        for j in range(NUM_JOINTS):
+            p.changeDynamics(self._model_robot, j, mass=float(self.nominal_masses[j] * scale[j]),
+                             localInertiaDiagonal=(self.nominal_inertia[j] * scale[j]).tolist(), physicsClientId=cid)
+        self._model_scale = scale.copy()
+
     def gravity_torque(self, q: np.ndarray) -> np.ndarray:
-        """Torque (N·m, (7,)) that holds the nominal arm still at ``q`` against gravity.
+        """Torque (N·m, (7,)) that holds the controller's model of the arm still at ``q``
+        against gravity (the nominal arm; the loaded one with ``controller_knows_load``).
 
         Available with ``config.gravity_compensation`` on (the nominal model is loaded then).
         """
@@ -198,8 +223,9 @@ class IiwaSimulator:
         return np.asarray(tau, dtype=np.float64)
 
     def mass_matrix(self, q: np.ndarray) -> np.ndarray:
-        """The nominal arm's joint-space mass matrix at ``q`` (kg·m², (7, 7)): the controller's
-        model (URDF masses), unaffected by the randomization."""
+        """The joint-space mass matrix at ``q`` (kg·m², (7, 7)) of the controller's model: the
+        URDF masses, unaffected by the randomization (the actual ones with
+        ``controller_knows_load``)."""
         self._connect_nominal_model()
         m = p.calculateMassMatrix(self._model_robot, [float(x) for x in q], physicsClientId=self._model_cid)
         return np.asarray(m, dtype=np.float64)
@@ -335,6 +361,7 @@ class IiwaSimulator:
         p.changeDynamics(self.robot_id, -1, lateralFriction=float(lateral_friction), physicsClientId=self._cid)
         self.dynamics = DynamicsSample(scale, float(lateral_friction), damping, gain)
         self.actuator.set_gain(gain)
+        self._sync_model_load()
 
     def command(self, torque: np.ndarray) -> None:
         """A new torque command (N·m, shape (7,), finite) for the controller: it acts from the

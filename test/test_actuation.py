@@ -211,6 +211,34 @@ def _residuals(sim_cfg: SimConfig, rng: np.random.Generator, trials: int, impuls
     return np.array(out), limited
 
 
+def test_the_controller_told_the_load_models_the_arm_it_drives():
+    """``controller_knows_load``: the controller's gravity torque and mass matrix are the
+    arm's own (a fresh model with its drawn masses), load after load; off, they stay the
+    nominal arm's whatever the arm carries (an undeclared load). With every link at ×2 the
+    loaded model's are exactly twice the nominal ones."""
+    rng = np.random.default_rng(11)
+    base = profile("deploy").sim_config().replace(load_floor=False)
+    with IiwaSimulator(base.replace(controller_knows_load=True)) as told, IiwaSimulator(base) as blind:
+        for scale in (rng.uniform(0.5, 1.5, 7), rng.uniform(0.5, 2.0, 7), np.full(7, 2.0)):
+            q = rng.uniform(-1.0, 1.0, 7) * np.array([1, 0.6, 1, 0.6, 1, 0.6, 1])
+            nominal_g, nominal_m = blind.gravity_torque(q), blind.mass_matrix(q)
+            for sim in (told, blind):
+                sim.set_dynamics(scale, 0.8)
+            cid, rid = _reference_arm(told)
+            try:
+                zeros = [0.0] * 7
+                g = np.array(p.calculateInverseDynamics(rid, q.tolist(), zeros, zeros, physicsClientId=cid))
+                m = np.array(p.calculateMassMatrix(rid, q.tolist(), physicsClientId=cid))
+            finally:
+                p.disconnect(cid)
+            assert np.abs(told.gravity_torque(q) - g).max() < 1e-9 and np.abs(told.mass_matrix(q) - m).max() < 1e-9
+            assert np.abs(blind.gravity_torque(q) - nominal_g).max() < 1e-12
+            assert np.abs(blind.mass_matrix(q) - nominal_m).max() < 1e-12
+            assert np.abs(g - nominal_g).max() > 1.0  # the load is one the nominal model misses
+            if np.all(scale == 2.0):
+                assert np.allclose(g, 2 * nominal_g, atol=1e-9) and np.allclose(m, 2 * nominal_m, atol=1e-9)
+
+
 @pytest.mark.parametrize("name", PROFILES)
 def test_accelerations_are_explained_by_the_applied_torque(name):
     """Over random states (up to 1.5x the R820's speeds), masses, damping, gains and commands,

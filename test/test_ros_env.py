@@ -337,6 +337,36 @@ def test_deploy_physics_over_ros_same_torques_and_safety_stops(domain_id):
     assert worst_tau == 0.0 and stops >= 1 and limited >= 10
 
 
+def test_the_controllers_load_data_over_ros(domain_id):
+    """``controller_knows_load`` through the sim node's parameter: with the whole arm at ×2,
+    the torque that acted over ROS is the in-process env's, and it differs from what the
+    controller without the load data applies to the same commands."""
+    from iiwa_rl_policy.training.config import TrainConfig, profile_path
+    from iiwa_rl_policy.training.ros_env import RosReachEnv
+
+    cfg = TrainConfig.load(profile_path("deploy"))
+    heavy = cfg.sim_config().replace(mass_scale_range=(2.0, 2.0), mass_scale_per_link=False)
+    told = heavy.replace(controller_knows_load=True)
+    task = cfg.task_config().replace(max_episode_steps=60)
+    local = IiwaReachEnv(told, task, stage=3, terminate_on_success=False)
+    blind = IiwaReachEnv(heavy, task, stage=3, terminate_on_success=False)
+    remote = RosReachEnv(told, task, stage=3, terminate_on_success=False, domain_id=domain_id)
+    rng = np.random.default_rng(3)
+    differs = 0.0
+    try:
+        for env in (local, blind, remote):
+            env.reset(seed=9)
+        for _ in range(40):
+            act = rng.uniform(-0.3, 0.3, 7)
+            for env in (local, blind, remote):
+                env.step(act)
+            assert np.abs(local.sim.applied_torque - remote.last_state.effort).max() == 0.0
+            differs = max(differs, float(np.abs(local.sim.applied_torque - blind.sim.applied_torque).max()))
+    finally:
+        local.close(), blind.close(), remote.close()
+    assert differs > 1.0, differs  # N·m: the load data change what the controller applies
+
+
 def test_training_over_ros_recorded_and_replayed_like_a_deployment(tmp_path, subprocess_env):
     """``iiwa-rl train --transport ros --record DIR --max-bag-size N``: every topic of the
     run in a split MCAP bag — the sim's 240 Hz samples, the commands, each episode's goal —

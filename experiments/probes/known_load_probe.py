@@ -1,11 +1,10 @@
 """Why the fixed-mass conditions break a deploy model: its controller's model is the nominal
-arm. With every link at ×f, gravity compensation and the mass matrix (the damping's and the
-model-based limiter's) are off by the factor f; a real KUKA computes both with its load data
-configured. This probe runs a model's deterministic Stage-3 episodes (run on, its own
-physics) at each fixed factor twice: the controller on the nominal model (what
-``iiwa-rl deploy-check`` measures), and the controller told the load — for a uniform factor
-both are exactly f times the nominal ones (gravity torque and mass matrix are linear in the
-link masses and inertias, which the mass scale multiplies together). The policy is the same.
+arm. With every link at ×f, the gravity compensation and the mass matrix (the damping's and the
+model-based limiter's) are off by the factor f unless the controller is told the load
+(``sim.controller_knows_load``: its model takes the arm's actual masses, as a KUKA controller
+with its load data configured). This probe runs a model's deterministic Stage-3 episodes (run
+on, its own physics) at each fixed factor twice: with the model's own controller (what
+``iiwa-rl deploy-check`` measures) and with ``controller_knows_load`` on. The policy is the same.
 
     python experiments/probes/known_load_probe.py MODEL.zip [EPISODES=100] [SEED=777001] [FACTORS=0.5,1.5,2]
 """
@@ -30,15 +29,8 @@ sim_cfg, task = cfg.sim_config(), cfg.task_config()
 print(f"{model}: {episodes} episodes per row, seed {seed}")
 for f in factors:
     for told in (False, True):
-        env = IiwaReachEnv(dataclasses.replace(sim_cfg, mass_scale_range=(f, f)), task, stage=task.num_stages,
-                           terminate_on_success=False)
-        if told:
-            s = env.sim
-            gravity, mass = s._gravity, s._mass_matrix
-            if gravity is not None:
-                s._gravity = lambda q, g=gravity: f * g(q)
-            if mass is not None:
-                s._mass_matrix = lambda q, m=mass: f * m(q)
+        sim = dataclasses.replace(sim_cfg, mass_scale_range=(f, f), controller_knows_load=told)
+        env = IiwaReachEnv(sim, task, stage=task.num_stages, terminate_on_success=False)
         try:
             r = evaluate(env, policy, episodes, seed)
         finally:
