@@ -424,3 +424,6 @@ def test_deploy_check_cli(tiny_model, tmp_path):
     text = subprocess.run(cli, capture_output=True, text=True)
     assert text.returncode == 1 and text.stdout.strip().splitlines()[-1].endswith("deploy targets"), text.stdout
     assert "misses" in text.stdout.strip().splitlines()[-1]
+    told = subprocess.run(cli + ["--json", "--controller-knows-load"], capture_output=True, text=True)
+    assert told.returncode == 1 and json.loads(told.stdout)["controller_knows_load"] is True, told.stderr
+    assert json.loads(told.stdout)["conditions"][1]["sim"] == {"mass_scale_range": [0.5, 0.5]}  # the same conditions

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import os
 import shlex
@@ -155,9 +156,12 @@ def cmd_deploy_check(args: argparse.Namespace) -> int:
 
     torch.set_num_threads(1)
     policy, cfg = evaluation_policy(Path(args.model))
+    if args.controller_knows_load:  # the load data configured: the controller's model is the loaded arm
+        cfg = dataclasses.replace(cfg, sim={**cfg.sim, "controller_knows_load": True})
     if not args.json:
+        told = ", the controller told the load" if args.controller_knows_load else ""
         print(f"{args.model}: {args.episodes} deterministic Stage-3 episodes per condition, seed {args.seed}, "
-              f"its own physics; dwell {targets.DWELL_STEPS} steps", flush=True)
+              f"its own physics{told}; dwell {targets.DWELL_STEPS} steps", flush=True)
     results, rows = {}, []
     for c in DEPLOY_CONDITIONS:
         res, sim, task = evaluate_condition(policy, cfg, c, args.episodes, args.seed, targets.DWELL_STEPS)
@@ -175,6 +179,7 @@ def cmd_deploy_check(args: argparse.Namespace) -> int:
     missed = [v for v in verdicts if not v.met]
     if args.json:
         print(json.dumps({"model": str(args.model), "episodes": args.episodes, "seed": args.seed,
+                          "controller_knows_load": bool(args.controller_knows_load),
                           "dwell_steps": targets.DWELL_STEPS, "conditions": rows,
                           "targets": [v.to_dict() for v in verdicts], "met": not missed}, indent=2, default=float))
         return 1 if missed else 0
@@ -241,6 +246,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--episodes", type=cli_type(EPISODES), default=100, help="per condition")
     p.add_argument("--seed", type=cli_type(SEED), default=616161, help="use a seed the model never trained or was picked on")
     p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.add_argument("--controller-knows-load", action="store_true",
+                   help="every condition with the controller's model told the arm's load (sim.controller_knows_load)")
     p.set_defaults(func=cmd_deploy_check)
 
 
