@@ -1,4 +1,7 @@
-# At-rest candidate t. Result: (in progress)
+# At-rest candidate t. Result (seed 601, SBX, 100k, 2,153 s beside two other processes): 0.43 first touch, 0 of 30
+# stopped, hold 0.45, final distance median 0.244 m (p95 0.85), settled EE 0.132 m/s, limiter share 0.21 — rejected:
+# worse than rest_n at every evaluation from 50k (first touch 0.43-0.60 against 0.57-0.83, limiter share 0.21-0.66
+# against 0.02-0.39); the inner ball did not bring the arm closer (median 16-36 cm, with the misses).
 # What it is: rest_n with an inner ball as the precision term: (d / 0.02 m)^4 under rest_n's cap
 # of 0.5 — a step costs 0.5 anywhere from 1.8 cm to the 5 cm edge (as rest_n's from 3.5 cm),
 # 0.06 at 1 cm, nearly nothing inside it: a two-tier sparse reward (-1 outside 5 cm, -0.5
