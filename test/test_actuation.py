@@ -381,12 +381,14 @@ def test_the_brake_is_stable_on_the_lightest_wrist(monkeypatch, factor, rings):
     commands. The full k_velocity as a brake (the negative control) rings joint 7 up, as it
     did on the bundled model's episodes. (Link 7 at ×0.5 *with* damping ×1.5 — a corner of
     the deploy profile's ranges — rings up at zero torque with no brake at all: PyBullet's
-    joint damping is unstable there, docs/FIDELITY.md; it is left out here.)"""
+    joint damping is unstable there, docs/FIDELITY.md; it is left out here.) The arm is driven
+    into the stop through ros2_control's per-joint limiter (the deploy profile's coupled one
+    holds these commands inside the limits)."""
     import iiwa_rl_sim.actuation as actuation
 
     if factor is not None:
         monkeypatch.setattr(actuation, "BRAKE_FACTOR", factor)
-    cfg = profile("deploy").sim_config().replace(randomize=False)
+    cfg = profile("deploy").sim_config().replace(randomize=False, model_limiter_horizon=0.0, damping_rate=0.0)
     peaks = []
     for link7, damping in ((0.5, 1.0), (0.6, 1.5), (0.7, 1.5)):
         with IiwaSimulator(cfg) as sim:
