@@ -1,7 +1,7 @@
 # At-rest candidate u. Result (seed 601, SBX, 100k, 2,199 s beside the test suite and CI): 0.57 first touch, 7 of 30
 # stopped, hold 0.55, final distance median 0.105 m (p95 0.47), settled EE 0.052 m/s, limiter share 0.13 — rejected:
-# 1-8 of 30 stopped at every evaluation (rest_n: 0-2), the wrist (joints 6-7) past its limit at 1.8-2.0x: per-link
-# payloads to x2 give wrist mass ratios the controller's damping cannot settle, told the load or not.
+# 1-8 of 30 stopped at every evaluation (rest_n: 0-2), 35 of the 45 stops the wrist's (joints 5-7); likely the
+# per-link payloads to x2 (wrist mass ratios where PyBullet's joint damping rings), not measured apart.
 # What it is: rest_n with the controller told the load (sim.controller_knows_load: its gravity
 # compensation and the mass matrix of its damping and limiter take the arm's actual link masses,
 # as a KUKA with its load data set) and payloads up to x2.0 per link (rest_n: x0.5-x1.5, the
