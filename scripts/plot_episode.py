@@ -29,13 +29,15 @@ SUCCESS_RADIUS = 0.05  # m
 PRECISION = 0.01  # m, the at-rest target for the final distance
 SETTLED_SPEED = 0.05  # m/s
 CARTESIAN_LIMIT = 0.45  # m/s, the deploy controller's
-SETTLE_AFTER = 1.0  # s after the first touch
 MONITOR = 1.1  # the safety monitor's factor on the speed limit
+POLICY_HZ = 60.0
+SIM_HZ = 240.0
 
 
-def load_episode(bag: Path, episode: int, sim_hz: float = 240.0, policy_hz: float = 60.0) -> dict:
-    """Episode ``episode`` (1-based) of ``bag``: times, distances and EE speeds on the policy
-    grid, and every sample's joint speeds as shares of the R820's limits."""
+def load_episode(bag: Path, episode: int) -> dict:
+    """Episode ``episode`` (1-based) of ``bag`` as ``iiwa-rl bag-figures`` reads it: its
+    :class:`EpisodeRecord` on the policy grid, the times of its steps, and every sample's joint
+    speeds as shares of the R820's limits."""
     from iiwa_rl_policy.cli.cmd_bag import decode_figure_topics
     from iiwa_rl_policy.training import recorded
     from iiwa_rl_sim.config import IIWA14_R820_VELOCITY_LIMITS
@@ -45,38 +47,37 @@ def load_episode(bag: Path, episode: int, sim_hz: float = 240.0, policy_hz: floa
     if len(episodes) < episode:
         raise SystemExit(f"{bag}: {len(episodes)} complete episodes recorded, asked for episode {episode}")
     goal, result, ep = episodes[episode - 1]
-    if len(ep) < 2:
-        raise SystemExit(f"{bag}: episode {episode} has fewer than two samples")
+    step = max(1, int(round(SIM_HZ / POLICY_HZ)))
+    if len(ep) <= step:
+        raise SystemExit(f"{bag}: episode {episode} has less than two policy steps of samples")
     ep = sorted(ep, key=lambda x: x.stamp)
-    step = max(1, int(round(sim_hz / policy_hz)))
-    grid = ep[::step]
-    ee = np.array([x.ee for x in grid])
-    t0 = ep[0].stamp
     stop = next((s.description for s in stops if goal.log_ns < s.log_ns <= result.log_ns), None)
+    rec = recorded.record_of(goal, ep, step, stop)
+    t0 = ep[0].stamp
     return {
-        "t": np.array([x.stamp for x in grid]) - t0,
-        "dist": np.linalg.norm(ee - goal.position, axis=1),
-        "speed": np.r_[0.0, np.linalg.norm(np.diff(ee, axis=0), axis=1) * policy_hz],
+        "record": rec,
+        "t": np.array([x.stamp for x in ep[::step][1:]]) - t0,  # after each policy step
+        "speed": np.linalg.norm(np.diff(rec.ee, axis=0), axis=1) * POLICY_HZ,  # over each step
         "t_all": np.array([x.stamp for x in ep]) - t0,
         "ratio": np.abs(np.array([x.qd for x in ep])) / np.array(IIWA14_R820_VELOCITY_LIMITS),
-        "stop": stop,
-        "node_success": result.success,
     }
 
 
 def describe(label: str, ep: dict) -> str:
-    inside = ep["dist"] <= SUCCESS_RADIUS
+    """The episode's figures as ``bag-figures`` defines them (a safety stop fails the episode)."""
+    from iiwa_rl_policy.training.evaluation import summarize
+    from iiwa_rl_sim.config import IIWA14_R820_VELOCITY_LIMITS
+
+    rec = ep["record"]
+    f = summarize([rec], SUCCESS_RADIUS, POLICY_HZ, np.array(IIWA14_R820_VELOCITY_LIMITS))
     peaks = " ".join(f"{r:.2f}" for r in ep["ratio"].max(axis=0))
-    tail = (f"final distance {ep['dist'][-1]:.3f} m; peak |q̇| / R820 limit per joint {peaks}; "
-            f"safety stop: {ep['stop'] or 'none'}")
-    if not inside.any():
+    tail = (f"final distance {rec.distances[-1]:.3f} m; peak |q̇| / R820 limit per joint {peaks}; "
+            f"safety stop: {rec.safety_stop or 'none'}")
+    if not f.success_rate:
         return f"{label}: no touch in {ep['t'][-1]:.2f} s; {tail}"
-    k = int(np.argmax(inside))
-    settled = ep["t"] >= ep["t"][k] + SETTLE_AFTER
-    settled_speed = f"{ep['speed'][settled].mean():.3f} m/s" if settled.any() else "n/a (episode too short)"
-    hold = f"{inside[k + 1:].mean():.3f}" if k + 1 < len(inside) else "n/a"
-    return (f"{label}: first touch at {ep['t'][k]:.2f} s, EE {ep['speed'][k]:.2f} m/s there; settled EE speed "
-            f"{settled_speed}; hold {hold}; {tail}")
+    settled = "n/a (episode too short)" if f.ee_speed_settled is None else f"{f.ee_speed_settled:.3f} m/s"
+    return (f"{label}: first touch at {ep['t'][int(f.mean_steps_to_reach) - 1]:.2f} s, EE {f.mean_ee_speed_at_reach:.2f} m/s "
+            f"there; settled EE speed {settled}; hold {f.hold_fraction:.3f}; {tail}")
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -106,11 +107,11 @@ def main(argv: list[str] | None = None) -> int:
     for col, (label, ep) in enumerate(zip(labels, eps)):
         print(describe(label, ep))
         ax = axes[0, col]
-        ax.plot(ep["t"], np.maximum(ep["dist"], 1e-4), color="k", lw=1.0)
+        ax.plot(ep["t"], np.maximum(ep["record"].distances, 1e-4), color="k", lw=1.0)
         ax.axhline(SUCCESS_RADIUS, color="tab:red", ls="--", lw=0.8, label="success radius 5 cm")
         ax.axhline(PRECISION, color="tab:green", ls=":", lw=0.8, label="precision target 1 cm")
         ax.set_yscale("log")
-        ax.set_title(label + (f" (safety stop)" if ep["stop"] else ""))
+        ax.set_title(label + (" (safety stop)" if ep["record"].safety_stop else ""))
         ax.set_ylabel("EE-goal distance, m")
         ax.legend(fontsize=7)
         ax.grid(alpha=0.3, which="both")
