@@ -124,7 +124,7 @@ class SimConfig:
         model_limiter_horizon: h, s — with the effort limiter, first hold the command's
             acceleration through the arm model (:func:`iiwa_rl_sim.actuation.model_limited`:
             no joint's speed may leave its soft bounds within h, the joints' coupling through
-            the nominal mass matrix included), then the per-joint limits; 0 = per joint only
+            the model's mass matrix included), then the per-joint limits; 0 = per joint only
             (ros2_control's limiter).
         controller_knows_load: the controller's model of the arm — its gravity compensation
             and the mass matrix of its damping and model-based limiter — uses the arm's actual
@@ -132,7 +132,8 @@ class SimConfig:
             its load data configured; off: the URDF's nominal masses whatever the arm carries
             (an undeclared load).
         damping_rate: ζ, 1/s — the controller's damping through its model of the arm:
-            −M̂(q) ζ q̇ (M̂ the nominal mass matrix) added to every physics step's command
+            −M̂(q) ζ q̇ (M̂ the model's mass matrix: nominal, or the loaded arm's with
+            ``controller_knows_load``) added to every physics step's command
             before the limiter, so every mode of the arm decays at the rate ζ whatever its
             inertia (explicit per-joint damping ``controller_damping`` is unstable at 240 Hz
             where two joint axes align and the mode between them is light; this stays stable

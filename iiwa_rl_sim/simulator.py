@@ -186,7 +186,6 @@ class IiwaSimulator:
         p.setGravity(0.0, 0.0, self.config.gravity, physicsClientId=cid)
         self._model_robot = p.loadURDF(URDF_PATH, useFixedBase=True, physicsClientId=cid)
         self._model_cid = cid
-        self._model_scale = np.ones(NUM_JOINTS)
         self._sync_model_load()
         return cid
 
@@ -205,9 +204,14 @@ class IiwaSimulator:
         p.removeBody(self._model_robot, physicsClientId=cid)
         self._model_robot = p.loadURDF(URDF_PATH, useFixedBase=True, physicsClientId=cid)
         for j in range(NUM_JOINTS):
-            p.changeDynamics(self._model_robot, j, mass=float(self.nominal_masses[j] * scale[j]),
-                             localInertiaDiagonal=(self.nominal_inertia[j] * scale[j]).tolist(), physicsClientId=cid)
+            p.changeDynamics(self._model_robot, j, **self._link_mass(j, scale), physicsClientId=cid)
         self._model_scale = scale.copy()
+
+    def _link_mass(self, j: int, scale: np.ndarray) -> dict:
+        """``changeDynamics`` arguments for link ``j`` at mass scale ``scale[j]``: its mass and
+        inertia scaled together (a uniform change of density)."""
+        return {"mass": float(self.nominal_masses[j] * scale[j]),
+                "localInertiaDiagonal": (self.nominal_inertia[j] * scale[j]).tolist()}
 
     def gravity_torque(self, q: np.ndarray) -> np.ndarray:
         """Torque (N·m, (7,)) that holds the controller's model of the arm still at ``q``
@@ -350,14 +354,8 @@ class IiwaSimulator:
                 p.changeDynamics(self.robot_id, j, jointDamping=float(self.config.joint_damping * damping[j]),
                                  physicsClientId=self._cid)
         for j in self.joint_indices:
-            p.changeDynamics(
-                self.robot_id,
-                j,
-                mass=float(self.nominal_masses[j] * scale[j]),
-                localInertiaDiagonal=(self.nominal_inertia[j] * scale[j]).tolist(),
-                lateralFriction=float(lateral_friction),
-                physicsClientId=self._cid,
-            )
+            p.changeDynamics(self.robot_id, j, **self._link_mass(j, scale), lateralFriction=float(lateral_friction),
+                             physicsClientId=self._cid)
         p.changeDynamics(self.robot_id, -1, lateralFriction=float(lateral_friction), physicsClientId=self._cid)
         self.dynamics = DynamicsSample(scale, float(lateral_friction), damping, gain)
         self.actuator.set_gain(gain)
